@@ -1,0 +1,116 @@
+"""The ``rwalk`` command line: a thin layer over the Python API.
+
+Every sub-command checks its arguments up front and reports a bad input as one
+line on stderr with a non-zero exit status, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+from rwalk_drake.errors import RwalkError
+
+EXIT_BAD_INPUT = 2
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got '{text}'")
+    return value
+
+
+def _nonnegative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got '{text}'")
+    return value
+
+
+def _write_json(path: pathlib.Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def _cmd_stand(args: argparse.Namespace) -> int:
+    from rwalk_drake.model import PlantConfig
+    from rwalk_drake.standing import StandingConfig, simulate_standing
+
+    out = pathlib.Path(args.out)
+    config = StandingConfig(
+        duration=args.duration,
+        plant=PlantConfig(time_step=args.time_step, friction=args.friction),
+    )
+    start = time.perf_counter()
+    print(f"rwalk stand: simulating {args.duration:g} s of standing under a joint PD ...")
+    result = simulate_standing(config, html=out / "replay.html" if args.html else None)
+    wall = time.perf_counter() - start
+    metrics = {
+        "sim_time_s": float(result.time[-1]),
+        "wall_time_s": wall,
+        "pelvis_height_start_m": float(result.pelvis_height[0]),
+        "pelvis_height_final_m": float(result.pelvis_height[-1]),
+        "pelvis_height_min_m": float(result.pelvis_height.min()),
+    }
+    _write_json(out / "metrics.json", metrics)
+    print(f"rwalk stand: wrote {out / 'metrics.json'}")
+    if result.html is not None:
+        print(f"rwalk stand: wrote {result.html} (open it in a browser, works offline)")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``rwalk`` with all its sub-commands."""
+    parser = argparse.ArgumentParser(
+        prog="rwalk",
+        description="Robust humanoid walking in Drake: LIPM pattern generator, iLQG, "
+        "Bayesian optimisation of the planner weights.",
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    stand = commands.add_parser(
+        "stand",
+        help="simulate the humanoid standing under a joint PD",
+        description="Simulate the humanoid holding its standing pose under Drake's "
+        "actuator PD; write DIR/metrics.json and, with --html, DIR/replay.html.",
+    )
+    stand.add_argument("--duration", type=_positive_float, default=2.0, help="simulated time, s")
+    stand.add_argument("--time-step", type=_positive_float, default=0.002, help="plant step, s")
+    stand.add_argument(
+        "--friction", type=_nonnegative_float, default=1.0, help="ground friction coefficient"
+    )
+    stand.add_argument("--out", default="out/stand", help="output folder (default: out/stand)")
+    stand.add_argument("--html", action="store_true", help="write DIR/replay.html")
+    stand.set_defaults(run=_cmd_stand)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rwalk`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run: Callable[[argparse.Namespace], int] = args.run
+    try:
+        return run(args)
+    except RwalkError as err:
+        print(f"rwalk {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"rwalk {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

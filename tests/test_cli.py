@@ -1,0 +1,57 @@
+"""The rwalk command line: help on every command, one-line errors, files written."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from rwalk_drake.cli import build_parser, main
+
+
+def test_every_command_has_help(capsys):
+    parser = build_parser()
+    commands = parser._subparsers._group_actions[0].choices
+    assert "stand" in commands
+    for name in commands:
+        with pytest.raises(SystemExit) as exit_info:
+            main([name, "--help"])
+        assert exit_info.value.code == 0
+        assert "usage: rwalk" in capsys.readouterr().out
+
+
+def test_stand_writes_metrics_and_replay(tmp_path):
+    status = main(["stand", "--duration", "0.2", "--out", str(tmp_path), "--html"])
+    assert status == 0
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["sim_time_s"] == pytest.approx(0.2)
+    assert abs(metrics["pelvis_height_final_m"] - metrics["pelvis_height_start_m"]) < 0.02
+    assert (tmp_path / "replay.html").stat().st_size > 100_000
+
+
+def test_bad_value_is_one_line_and_nonzero(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "rwalk_drake.cli", "stand", "--time-step", "-1"],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    assert "expected a positive number" in proc.stderr
+
+
+def test_package_error_is_one_line_and_nonzero(tmp_path, monkeypatch, capsys):
+    from rwalk_drake import standing
+    from rwalk_drake.errors import ModelError
+
+    def fail(*args, **kwargs):
+        raise ModelError("robot model file not found: 'x.sdf'")
+
+    monkeypatch.setattr(standing, "simulate_standing", fail)
+    status = main(["stand", "--out", str(tmp_path)])
+    assert status == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["rwalk stand: error: robot model file not found: 'x.sdf'"]
