@@ -1,0 +1,123 @@
+"""The time-varying affine feedback policy that an iLQG solve produces."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rwalk_drake.errors import SolverError
+
+__all__ = ["IlqgPolicy"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _vector_difference(x_from: FloatArray, x_to: FloatArray) -> FloatArray:
+    return np.asarray(x_to, dtype=float) - np.asarray(x_from, dtype=float)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class IlqgPolicy:
+    """Nominal trajectory plus feedback gains, held zero-order over each knot.
+
+    ``action(x, t) = clip(us[i] + gains[i] @ difference(xs[i], x), u_min, u_max)``
+    with ``i`` the knot whose interval ``[t0 + i dt, t0 + (i+1) dt)`` holds ``t``
+    (the first knot before ``t0``, the last one after the horizon).
+
+    After a solve, ``xs``/``us`` is the accepted trajectory and ``gains`` come
+    from the last backward pass, computed about the trajectory before that
+    pass's accepted step (they coincide at convergence).
+
+    Attributes:
+        xs: Nominal states (points), shape (N+1, n_point).
+        us: Nominal controls, shape (N, nu), within the bounds.
+        gains: Feedback gains ``K``, shape (N, nu, nx) (tangent coordinates);
+            rows of controls clamped by the box QP are zero.
+        feedforward: Last backward pass's open-loop increments ``k``, shape
+            (N, nu) (warm starts the box QP of the next solve).
+        t0: Time of knot 0, s.
+        dt: Time between knots, s.
+        u_min: Lower control bounds, shape (nu,).
+        u_max: Upper control bounds, shape (nu,).
+        difference: ``(x_from, x_to) -> dx`` in tangent coordinates, the
+            problem's :meth:`IlqgProblem.difference`.
+    """
+
+    xs: FloatArray
+    us: FloatArray
+    gains: FloatArray
+    feedforward: FloatArray
+    t0: float
+    dt: float
+    u_min: FloatArray
+    u_max: FloatArray
+    difference: Callable[[FloatArray, FloatArray], FloatArray] = _vector_difference
+
+    def __post_init__(self) -> None:
+        n, nu = np.shape(self.us)
+        if np.shape(self.xs)[0] != n + 1:
+            raise SolverError(f"policy has {np.shape(self.xs)[0]} states for {n} controls")
+        if np.shape(self.gains)[:2] != (n, nu) or np.ndim(self.gains) != 3:
+            raise SolverError(
+                f"policy gains have shape {np.shape(self.gains)}, expected ({n}, {nu}, nx)"
+            )
+        if np.shape(self.feedforward) != (n, nu):
+            raise SolverError(
+                f"policy feedforward has shape {np.shape(self.feedforward)}, expected ({n}, {nu})"
+            )
+        if np.shape(self.u_min) != (nu,) or np.shape(self.u_max) != (nu,):
+            raise SolverError(f"policy bounds must have shape ({nu},)")
+        if not (math.isfinite(self.dt) and self.dt > 0.0):
+            raise SolverError(f"policy dt must be positive, got {self.dt!r}")
+
+    @property
+    def horizon(self) -> int:
+        """Number of control knots N."""
+        return int(np.shape(self.us)[0])
+
+    @property
+    def times(self) -> FloatArray:
+        """Knot times ``t0 + k dt`` for k = 0..N, s, shape (N+1,)."""
+        return self.t0 + self.dt * np.arange(self.horizon + 1)
+
+    def knot_index(self, t: float) -> int:
+        """Index of the knot that holds time ``t`` (s), clipped to [0, N-1]."""
+        # A relative tolerance so that t = t0 + k dt lands on knot k despite rounding.
+        position = (t - self.t0) / self.dt + 1e-9
+        return int(min(max(math.floor(position), 0), self.horizon - 1))
+
+    def action(self, x: ArrayLike, t: float) -> FloatArray:
+        """Control for state ``x`` (a point) at time ``t`` (s), shape (nu,)."""
+        i = self.knot_index(t)
+        dx = self.difference(self.xs[i], np.asarray(x, dtype=float))
+        u = self.us[i] + self.gains[i] @ dx
+        return np.clip(u, self.u_min, self.u_max)
+
+    def shifted(self, n_knots: int) -> IlqgPolicy:
+        """The policy advanced by ``n_knots`` knots, for an MPC warm start.
+
+        Drops the first ``n_knots`` knots; the controls, gains and states at
+        the end are padded by repeating the last ones, the feedforward with
+        zeros. ``t0`` advances by ``n_knots * dt``.
+        """
+        n = self.horizon
+        if isinstance(n_knots, bool) or not isinstance(n_knots, int | np.integer):
+            raise SolverError(f"n_knots must be an integer, got {n_knots!r}")
+        if not 0 <= n_knots < n:
+            raise SolverError(f"cannot shift a policy of {n} knots by {n_knots} knots")
+        u_index = np.minimum(np.arange(n_knots, n_knots + n), n - 1)
+        x_index = np.minimum(np.arange(n_knots, n_knots + n + 1), n)
+        feedforward = np.zeros_like(self.feedforward)
+        feedforward[: n - n_knots] = self.feedforward[n_knots:]
+        return dataclasses.replace(
+            self,
+            xs=np.asarray(self.xs)[x_index].copy(),
+            us=np.asarray(self.us)[u_index].copy(),
+            gains=np.asarray(self.gains)[u_index].copy(),
+            feedforward=feedforward,
+            t0=self.t0 + n_knots * self.dt,
+        )

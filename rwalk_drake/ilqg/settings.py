@@ -1,0 +1,221 @@
+"""Settings of the box-constrained iLQG solver and of its box QP.
+
+Both are plain dataclasses with documented defaults, so they can be loaded from
+YAML with ``pydrake.common.yaml.yaml_load_typed``. That loader sets fields after
+construction, so nothing is checked in ``__post_init__``: call
+:meth:`IlqgSettings.validate` (the solver does it on entry).
+
+The defaults follow the reference implementation of Tassa, Mansard and Todorov,
+"Control-limited differential dynamic programming", ICRA 2014.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import itertools
+import math
+from typing import Any
+
+import numpy as np
+
+from rwalk_drake.errors import ConfigError
+
+__all__ = ["BoxQpSettings", "IlqgSettings", "RegularisationType", "default_line_search_alphas"]
+
+
+def default_line_search_alphas() -> list[float]:
+    """The line-search step sizes ``10**linspace(0, -3, 11)``, from 1 down to 1e-3."""
+    return [float(a) for a in 10.0 ** np.linspace(0.0, -3.0, 11)]
+
+
+class RegularisationType(enum.StrEnum):
+    """Where the backward pass adds the regularisation ``lambda * I``.
+
+    Attributes:
+        CONTROL: on ``Quu`` (Tassa's ``regType = 1``). Shrinks the step
+            towards gradient descent in the controls; does not change the
+            feedback gains' dependence on the state metric.
+        STATE: on the next knot's value Hessian ``V'xx`` (Tassa's
+            ``regType = 2``, in the tangent coordinates of the state). Penalises
+            deviation of the *state* from the nominal, which is invariant to
+            the scaling of the controls; it changes ``Quu`` and ``Qux``.
+    """
+
+    CONTROL = "control"
+    STATE = "state"
+
+
+def _fail(owner: str, name: str, requirement: str, value: Any) -> ConfigError:
+    return ConfigError(f"{owner}.{name} {requirement}, got {value!r}")
+
+
+def _check_int(owner: str, name: str, value: Any, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
+        raise _fail(owner, name, f"must be an integer >= {minimum}", value)
+
+
+def _check_real(
+    owner: str,
+    name: str,
+    value: Any,
+    *,
+    low: float = -math.inf,
+    high: float = math.inf,
+    low_open: bool = False,
+    high_open: bool = False,
+) -> None:
+    ok = isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool)
+    ok = ok and math.isfinite(float(value))
+    if ok:
+        v = float(value)
+        ok = (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
+    if not ok:
+        lo = "(" if low_open else "["
+        hi = ")" if high_open else "]"
+        raise _fail(owner, name, f"must be a finite number in {lo}{low}, {high}{hi}", value)
+
+
+@dataclasses.dataclass
+class BoxQpSettings:
+    """Settings of the projected-Newton box QP (Tassa's ``boxQP``).
+
+    Args:
+        max_iterations: Maximum number of projected-Newton iterations.
+        min_gradient: Stop when the norm of the gradient restricted to the free
+            variables falls below this (units of the QP's gradient).
+        min_relative_improvement: Stop when an iteration improves the objective
+            by less than this fraction of its magnitude.
+        step_decrease: Factor in (0, 1) by which the Armijo line search shrinks
+            the step.
+        min_step: The Armijo line search gives up below this step size.
+        armijo: Armijo sufficient-decrease fraction in (0, 1).
+    """
+
+    max_iterations: int = 100
+    min_gradient: float = 1e-8
+    min_relative_improvement: float = 1e-8
+    step_decrease: float = 0.6
+    min_step: float = 1e-22
+    armijo: float = 0.1
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` naming the first field out of range."""
+        owner = "BoxQpSettings"
+        _check_int(owner, "max_iterations", self.max_iterations, 1)
+        _check_real(owner, "min_gradient", self.min_gradient, low=0.0)
+        _check_real(owner, "min_relative_improvement", self.min_relative_improvement, low=0.0)
+        _check_real(
+            owner,
+            "step_decrease",
+            self.step_decrease,
+            low=0.0,
+            high=1.0,
+            low_open=True,
+            high_open=True,
+        )
+        _check_real(owner, "min_step", self.min_step, low=0.0, high=1.0, low_open=True)
+        _check_real(owner, "armijo", self.armijo, low=0.0, high=1.0, low_open=True, high_open=True)
+
+
+@dataclasses.dataclass
+class IlqgSettings:
+    """Settings of the box-constrained iLQG solver.
+
+    Args:
+        max_iterations: Maximum number of iLQG iterations (backward pass plus
+            line search). For MPC, one or a few iterations per control period.
+        regularisation_initial: Regularisation ``lambda`` of the first
+            backward pass (dimensionless multiple of the identity added to
+            ``Quu`` or ``V'xx``, see ``regularisation_type``). For MPC, pass
+            the previous solve's ``IlqgResult.regularisation`` here. Zero makes
+            the first iteration an exact (Riccati) Newton step.
+        regularisation_min: Below this, a shrinking regularisation is set to
+            zero; a growing one restarts from it.
+        regularisation_max: The solve gives up (status ``regularisation_cap``)
+            when the regularisation would exceed this.
+        regularisation_growth: Base factor (> 1) of Tassa's quadratic
+            schedule: on failure ``d = max(d * f, f); lambda = max(lambda * d,
+            lambda_min)``, on success ``d = min(d / f, 1 / f); lambda = lambda
+            * d`` (zero below ``regularisation_min``).
+        regularisation_type: ``"control"`` (on ``Quu``) or ``"state"`` (on
+            ``V'xx``); see :class:`RegularisationType`.
+        line_search_alphas: Step sizes tried by the forward pass, strictly
+            decreasing, in (0, 1].
+        acceptance_ratio: A step is accepted when actual / expected cost
+            reduction exceeds this, in [0, 1). With 0 (Tassa's default) any
+            step that lowers the cost is accepted.
+        cost_tolerance: Converged when an accepted step lowers the cost by less
+            than this fraction of its magnitude.
+        gradient_tolerance: Converged when the gradient measure
+            ``mean_k max_i |k_i| / (|u_i| + 1)`` (dimensionless) falls below
+            this while the regularisation is below
+            ``gradient_check_regularisation``.
+        gradient_check_regularisation: The gradient test above only applies
+            when the regularisation is below this, because a large
+            regularisation shrinks the feedforward ``k`` artificially.
+        box_qp: Settings of the per-knot box QP.
+    """
+
+    max_iterations: int = 100
+    regularisation_initial: float = 1.0
+    regularisation_min: float = 1e-6
+    regularisation_max: float = 1e10
+    regularisation_growth: float = 1.6
+    regularisation_type: str = RegularisationType.CONTROL.value
+    line_search_alphas: list[float] = dataclasses.field(default_factory=default_line_search_alphas)
+    acceptance_ratio: float = 0.0
+    cost_tolerance: float = 1e-7
+    gradient_tolerance: float = 1e-4
+    gradient_check_regularisation: float = 1e-5
+    box_qp: BoxQpSettings = dataclasses.field(default_factory=BoxQpSettings)
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` naming the first field out of range."""
+        owner = "IlqgSettings"
+        _check_int(owner, "max_iterations", self.max_iterations, 1)
+        _check_real(owner, "regularisation_min", self.regularisation_min, low=0.0, low_open=True)
+        _check_real(owner, "regularisation_max", self.regularisation_max, low=0.0, low_open=True)
+        if self.regularisation_max <= self.regularisation_min:
+            raise ConfigError(
+                f"{owner}.regularisation_max ({self.regularisation_max!r}) must exceed "
+                f"regularisation_min ({self.regularisation_min!r})"
+            )
+        _check_real(
+            owner,
+            "regularisation_initial",
+            self.regularisation_initial,
+            low=0.0,
+            high=float(self.regularisation_max),
+        )
+        _check_real(
+            owner, "regularisation_growth", self.regularisation_growth, low=1.0, low_open=True
+        )
+        valid_types = [t.value for t in RegularisationType]
+        if self.regularisation_type not in valid_types:
+            raise ConfigError(
+                f"{owner}.regularisation_type {self.regularisation_type!r} is not valid. "
+                f"Valid values are: {valid_types}"
+            )
+        alphas = self.line_search_alphas
+        try:
+            values = [float(a) for a in alphas]
+        except (TypeError, ValueError):
+            raise _fail(owner, "line_search_alphas", "must be a list of numbers", alphas) from None
+        if not values:
+            raise _fail(owner, "line_search_alphas", "must not be empty", alphas)
+        if not all(math.isfinite(a) and 0.0 < a <= 1.0 for a in values):
+            raise _fail(owner, "line_search_alphas", "must all lie in (0, 1]", alphas)
+        if any(b >= a for a, b in itertools.pairwise(values)):
+            raise _fail(owner, "line_search_alphas", "must be strictly decreasing", alphas)
+        _check_real(
+            owner, "acceptance_ratio", self.acceptance_ratio, low=0.0, high=1.0, high_open=True
+        )
+        _check_real(owner, "cost_tolerance", self.cost_tolerance, low=0.0)
+        _check_real(owner, "gradient_tolerance", self.gradient_tolerance, low=0.0)
+        _check_real(
+            owner, "gradient_check_regularisation", self.gradient_check_regularisation, low=0.0
+        )
+        if not isinstance(self.box_qp, BoxQpSettings):
+            raise _fail(owner, "box_qp", "must be a BoxQpSettings", self.box_qp)
+        self.box_qp.validate()

@@ -1,0 +1,538 @@
+"""Box-constrained iLQG (Tassa, Mansard, Todorov, ICRA 2014) on an :class:`IlqgProblem`.
+
+One iteration:
+
+1. Derivatives along the nominal: :meth:`IlqgProblem.linearize` (or, in the
+   first iteration, the ``linearization`` the caller passed, e.g. shifted
+   from the previous MPC solve) and :meth:`IlqgProblem.quadratize`.
+2. Backward pass (:mod:`rwalk_drake.ilqg.backward_pass`). When a box QP fails
+   (``Quu`` not positive definite on the free set) the regularisation grows
+   and the pass is retried; above ``regularisation_max`` the solve stops with
+   status ``regularisation_cap``.
+3. Convergence test on the gradient measure ``mean_k max_i |k_i| / (|u_i|+1)``.
+4. Forward pass: closed-loop rollouts
+   ``u = clip(u_bar + alpha k + K (x (-) x_bar))`` for each ``alpha`` of the
+   line search; the first with ``actual / expected reduction >
+   acceptance_ratio`` is accepted and the regularisation shrinks; if none is,
+   it grows. A trial whose rollout produces NaN or inf is rejected.
+5. Convergence test on the relative cost change.
+
+The nominal trajectory is always finite: NaN from the dynamics in the first
+rollout ends the solve with status ``nan_dynamics`` before any iteration, and
+non-finite trial rollouts are never accepted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import functools
+import logging
+import math
+import time
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rwalk_drake.errors import SolverError
+from rwalk_drake.ilqg.backward_pass import (
+    BackwardPassResult,
+    TrajectoryDerivatives,
+    backward_pass,
+)
+from rwalk_drake.ilqg.policy import IlqgPolicy
+from rwalk_drake.ilqg.problem import IlqgProblem, Linearization
+from rwalk_drake.ilqg.settings import IlqgSettings
+
+__all__ = ["IlqgResult", "IlqgStatus", "IterationDiagnostics", "solve"]
+
+FloatArray = NDArray[np.float64]
+_logger = logging.getLogger(__name__)
+
+
+class IlqgStatus(enum.StrEnum):
+    """Why a solve stopped.
+
+    Attributes:
+        CONVERGED: small gradient, small relative cost change, or no
+            predicted reduction left.
+        MAX_ITERATIONS: ``max_iterations`` reached first.
+        REGULARISATION_CAP: the regularisation exceeded
+            ``regularisation_max`` (failed backward passes or line searches).
+        NAN_DYNAMICS: the dynamics returned NaN or inf in the initial rollout.
+        NAN_COST: the cost was NaN or inf in the initial rollout.
+        NAN_DERIVATIVES: a Jacobian or cost derivative was NaN or inf.
+    """
+
+    CONVERGED = "converged"
+    MAX_ITERATIONS = "max_iterations"
+    REGULARISATION_CAP = "regularisation_cap"
+    NAN_DYNAMICS = "nan_dynamics"
+    NAN_COST = "nan_cost"
+    NAN_DERIVATIVES = "nan_derivatives"
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class IterationDiagnostics:
+    """What one iteration did.
+
+    Attributes:
+        iteration: 1-based iteration number.
+        cost: Cost of the nominal at the start of the iteration.
+        new_cost: Cost at its end (equal to ``cost`` unless a step was accepted).
+        regularisation: ``lambda`` of the backward pass that succeeded (or the
+            value that exceeded the cap).
+        backward_pass_failures: Failed backward passes (Cholesky) this
+            iteration, each followed by a regularisation increase.
+        seconds_linearize: Wall time in linearize + quadratize, s (0 when the
+            nominal did not change since the last iteration).
+        seconds_backward_pass: Wall time in backward passes, s.
+        used_supplied_linearization: The caller's ``linearization`` was used
+            instead of ``problem.linearize``.
+        gradient_norm: ``mean_k max_i |k_i| / (|u_i| + 1)``; NaN if the
+            backward pass failed.
+        expected_reduction: Predicted reduction for the last step size tried
+            (for the accepted one when ``accepted``); NaN if none was tried or
+            the trial was not finite.
+        actual_reduction: ``cost - trial cost`` for that step; NaN likewise.
+        step_size: Accepted ``alpha``; 0 when no step was accepted.
+        accepted: Whether a step was accepted.
+        line_search_trials: Rollouts tried by the line search.
+        nan_trials: Of these, the ones that produced NaN or inf.
+        seconds_forward_pass: Wall time in line-search rollouts, s.
+    """
+
+    iteration: int
+    cost: float
+    new_cost: float
+    regularisation: float
+    backward_pass_failures: int
+    seconds_linearize: float
+    seconds_backward_pass: float
+    used_supplied_linearization: bool
+    gradient_norm: float = math.nan
+    expected_reduction: float = math.nan
+    actual_reduction: float = math.nan
+    step_size: float = 0.0
+    accepted: bool = False
+    line_search_trials: int = 0
+    nan_trials: int = 0
+    seconds_forward_pass: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class IlqgResult:
+    """Outcome of :func:`solve`.
+
+    Attributes:
+        xs: Final nominal states, shape (N+1, n_point), finite, except after
+            ``nan_dynamics`` in the initial rollout, where the states from the
+            failing knot on repeat the last finite state.
+        us: Final nominal controls, shape (N, nu), finite and within bounds.
+        policy: Nominal plus the last backward pass's gains (zero gains if no
+            backward pass succeeded).
+        cost: Total cost of ``xs``, ``us`` (inf after a failed initial rollout).
+        converged: ``status is IlqgStatus.CONVERGED``.
+        status: Why the solve stopped.
+        message: One human-readable line about the stop.
+        iterations: Iterations run.
+        diagnostics: One :class:`IterationDiagnostics` per iteration.
+        linearize_calls: Calls to ``problem.linearize`` (the caller's
+            ``linearization`` is not counted).
+        seconds_linearize: Total wall time in linearize + quadratize, s.
+        seconds_total: Total wall time of the solve, s.
+        regularisation: Final ``lambda``; pass it as the next solve's
+            ``regularisation_initial`` in MPC.
+        linearization: Dynamics Jacobians of the last backward pass, about the
+            nominal before its accepted step (None if none was computed).
+    """
+
+    xs: FloatArray
+    us: FloatArray
+    policy: IlqgPolicy
+    cost: float
+    converged: bool
+    status: IlqgStatus
+    message: str
+    iterations: int
+    diagnostics: list[IterationDiagnostics]
+    linearize_calls: int
+    seconds_linearize: float
+    seconds_total: float
+    regularisation: float
+    linearization: Linearization | None
+
+
+class _Regulariser:
+    """Tassa's quadratic regularisation schedule."""
+
+    def __init__(self, settings: IlqgSettings) -> None:
+        self.value = float(settings.regularisation_initial)
+        self._delta = 1.0
+        self._factor = float(settings.regularisation_growth)
+        self._min = float(settings.regularisation_min)
+        self._max = float(settings.regularisation_max)
+
+    def increase(self) -> bool:
+        """Grow lambda; False when it exceeds the cap (value is then left above it)."""
+        self._delta = max(self._delta * self._factor, self._factor)
+        self.value = max(self.value * self._delta, self._min)
+        return self.value <= self._max
+
+    def decrease(self) -> None:
+        """Shrink lambda; it becomes 0 once at or below the minimum."""
+        self._delta = min(self._delta / self._factor, 1.0 / self._factor)
+        self.value = self.value * self._delta if self.value > self._min else 0.0
+
+
+@dataclasses.dataclass
+class _Rollout:
+    xs: FloatArray
+    us: FloatArray
+    cost: float
+    failure: IlqgStatus | None = None
+    failed_knot: int | None = None
+
+
+def _rollout(
+    problem: IlqgProblem,
+    x0: FloatArray,
+    us_nominal: FloatArray,
+    xs_nominal: FloatArray | None = None,
+    gains: FloatArray | None = None,
+    feedforward: FloatArray | None = None,
+    alpha: float = 0.0,
+) -> _Rollout:
+    """Simulate from ``x0``; with ``gains``, in closed loop about ``xs_nominal``."""
+    n = problem.horizon
+    xs = np.empty((n + 1, x0.shape[0]))
+    us = np.empty((n, problem.nu))
+    xs[0] = x0
+    cost = 0.0
+    for k in range(n):
+        x = xs[k]
+        u = us_nominal[k]
+        if gains is not None and xs_nominal is not None:
+            dx = problem.difference(xs_nominal[k], x)
+            u = u + gains[k] @ dx
+            if feedforward is not None and alpha != 0.0:
+                u = u + alpha * feedforward[k]
+        u = problem.clamp(u)
+        us[k] = u
+        if not np.isfinite(u).all():
+            xs[k + 1 :] = x
+            us[k:] = us_nominal[k:]
+            return _Rollout(xs, us, math.inf, IlqgStatus.NAN_DYNAMICS, k)
+        cost += problem.running_cost_value(x, u, k)
+        x_next = np.asarray(problem.step(x, u, k), dtype=float)
+        if x_next.shape != x0.shape:
+            raise SolverError(
+                f"problem.step returned shape {x_next.shape} at knot {k}, expected {x0.shape}"
+            )
+        if not np.isfinite(x_next).all():
+            xs[k + 1 :] = x
+            us[k + 1 :] = problem.clamp(us_nominal[k + 1 :])
+            return _Rollout(xs, us, math.inf, IlqgStatus.NAN_DYNAMICS, k)
+        xs[k + 1] = x_next
+    cost += problem.final_cost_value(xs[n])
+    if not math.isfinite(cost):
+        return _Rollout(xs, us, math.inf, IlqgStatus.NAN_COST, None)
+    return _Rollout(xs, us, float(cost))
+
+
+def _gradient_norm(feedforward: FloatArray, us: FloatArray) -> float:
+    return float(np.mean(np.max(np.abs(feedforward) / (np.abs(us) + 1.0), axis=1)))
+
+
+def _initial_controls(
+    problem: IlqgProblem, us_init: ArrayLike | IlqgPolicy
+) -> tuple[FloatArray, IlqgPolicy | None]:
+    n, nu = problem.horizon, problem.nu
+    if isinstance(us_init, IlqgPolicy):
+        if us_init.horizon != n or np.shape(us_init.us)[1] != nu:
+            raise SolverError(
+                f"initial policy has {us_init.horizon} knots of {np.shape(us_init.us)[1]} "
+                f"controls, the problem {n} knots of {nu}"
+            )
+        if np.shape(us_init.gains)[2] != problem.nx:
+            raise SolverError(
+                f"initial policy gains have {np.shape(us_init.gains)[2]} state columns, "
+                f"the problem's tangent dimension is {problem.nx}"
+            )
+        us = np.asarray(us_init.us, dtype=float)
+        policy: IlqgPolicy | None = us_init
+    else:
+        us = np.array(us_init, dtype=float)
+        if us.shape != (n, nu):
+            raise SolverError(f"us_init has shape {us.shape}, expected ({n}, {nu})")
+        policy = None
+    if not np.isfinite(us).all():
+        raise SolverError("us_init contains NaN or inf")
+    return problem.clamp(us), policy
+
+
+def solve(
+    problem: IlqgProblem,
+    x0: ArrayLike,
+    us_init: ArrayLike | IlqgPolicy,
+    settings: IlqgSettings | None = None,
+    linearization: Linearization | tuple[ArrayLike, ArrayLike] | None = None,
+    *,
+    t0: float = 0.0,
+) -> IlqgResult:
+    """Minimise the problem's cost from ``x0`` with box-constrained iLQG.
+
+    Args:
+        problem: The system, cost and control bounds.
+        x0: Initial state (a point), shape (n_point,).
+        us_init: Initial controls, shape (N, nu) (clipped into the bounds and
+            rolled out open loop), or an :class:`IlqgPolicy` (e.g.
+            ``previous.policy.shifted(1)``), rolled out in closed loop
+            ``clip(u_bar + K (x (-) x_bar))``, which keeps a warm start near
+            its nominal on unstable systems; its feedforward warm-starts the
+            box QP.
+        settings: Solver settings (validated here); default ``IlqgSettings()``.
+        linearization: Jacobians ``(fx (N, nx, nx), fu (N, nx, nu))`` to use
+            instead of ``problem.linearize`` in the first iteration, e.g. the
+            previous solve's, shifted. They need not be exact (the line search
+            guards the step); later iterations call ``problem.linearize``.
+        t0: Time of knot 0, s (for the returned policy).
+
+    Returns:
+        An :class:`IlqgResult`. Non-convergence, NaN dynamics and the
+        regularisation cap are reported in ``status``, not raised.
+
+    Raises:
+        ConfigError: Invalid settings.
+        SolverError: Inconsistent shapes of ``x0``, ``us_init``,
+            ``linearization`` or of what the problem returns.
+    """
+    start = time.perf_counter()
+    settings = settings if settings is not None else IlqgSettings()
+    settings.validate()
+    n, nx, nu = problem.horizon, problem.nx, problem.nu
+    x0 = np.array(x0, dtype=float).reshape(-1)
+    if not np.isfinite(x0).all():
+        raise SolverError(f"x0 contains NaN or inf: {x0}")
+    dx0 = np.asarray(problem.difference(x0, x0))
+    if dx0.shape != (nx,):
+        raise SolverError(
+            f"problem.difference returns shape {dx0.shape}, expected the tangent "
+            f"dimension ({nx},); override difference() for non-vector states"
+        )
+    us_nominal, init_policy = _initial_controls(problem, us_init)
+    if init_policy is not None:
+        rollout = _rollout(
+            problem, x0, us_nominal, np.asarray(init_policy.xs, dtype=float), init_policy.gains
+        )
+        feedforward_warm: FloatArray | None = np.asarray(init_policy.feedforward, dtype=float)
+    else:
+        rollout = _rollout(problem, x0, us_nominal)
+        feedforward_warm = None
+
+    gains = np.zeros((n, nu, nx))
+    feedforward = np.zeros((n, nu)) if feedforward_warm is None else feedforward_warm.copy()
+    regulariser = _Regulariser(settings)
+    diagnostics: list[IterationDiagnostics] = []
+    linearize_calls = 0
+    seconds_linearize = 0.0
+    last_linearization: Linearization | None = None
+
+    def result(status: IlqgStatus, message: str, iterations: int) -> IlqgResult:
+        _logger.debug("iLQG stopped after %d iterations: %s", iterations, message)
+        policy = IlqgPolicy(
+            xs=xs.copy(),
+            us=us.copy(),
+            gains=gains,
+            feedforward=feedforward,
+            t0=float(t0),
+            dt=problem.dt,
+            u_min=problem.u_min.copy(),
+            u_max=problem.u_max.copy(),
+            difference=problem.difference,
+        )
+        return IlqgResult(
+            xs=xs,
+            us=us,
+            policy=policy,
+            cost=cost,
+            converged=status is IlqgStatus.CONVERGED,
+            status=status,
+            message=message,
+            iterations=iterations,
+            diagnostics=diagnostics,
+            linearize_calls=linearize_calls,
+            seconds_linearize=seconds_linearize,
+            seconds_total=time.perf_counter() - start,
+            regularisation=regulariser.value,
+            linearization=last_linearization,
+        )
+
+    xs, us, cost = rollout.xs, rollout.us, rollout.cost
+    if rollout.failure is not None:
+        where = f" at knot {rollout.failed_knot}" if rollout.failed_knot is not None else ""
+        return result(rollout.failure, f"initial rollout is not finite{where}", 0)
+
+    derivatives: TrajectoryDerivatives | None = None
+    status, message = IlqgStatus.MAX_ITERATIONS, f"{settings.max_iterations} iterations reached"
+    iteration = 0
+    for iteration in range(1, settings.max_iterations + 1):
+        # 1. Derivatives (only after the nominal changed).
+        seconds_lin = 0.0
+        supplied = False
+        if derivatives is None:
+            tic = time.perf_counter()
+            if iteration == 1 and linearization is not None:
+                lin = Linearization(*linearization)
+                supplied = True
+            else:
+                lin = problem.linearize(xs, us)
+                linearize_calls += 1
+            running, final = problem.quadratize(xs, us)
+            derivatives = TrajectoryDerivatives.from_terms(lin, running, final, nx, nu)
+            last_linearization = Linearization(derivatives.fx, derivatives.fu)
+            seconds_lin = time.perf_counter() - tic
+            seconds_linearize += seconds_lin
+            if not derivatives.is_finite():
+                status, message = IlqgStatus.NAN_DERIVATIVES, "derivatives contain NaN or inf"
+                break
+
+        # 2. Backward pass, growing the regularisation on failure.
+        tic = time.perf_counter()
+        failures = 0
+        capped = False
+        while True:
+            bp: BackwardPassResult = backward_pass(
+                derivatives,
+                us,
+                problem.u_min,
+                problem.u_max,
+                regulariser.value,
+                settings.regularisation_type,
+                settings.box_qp,
+                feedforward_warm,
+            )
+            if bp.success:
+                break
+            failures += 1
+            if not regulariser.increase():
+                capped = True
+                break
+        seconds_bw = time.perf_counter() - tic
+
+        record = functools.partial(
+            IterationDiagnostics,
+            iteration=iteration,
+            cost=cost,
+            backward_pass_failures=failures,
+            seconds_linearize=seconds_lin,
+            seconds_backward_pass=seconds_bw,
+            used_supplied_linearization=supplied,
+        )
+
+        if capped:
+            diagnostics.append(record(new_cost=cost, regularisation=regulariser.value))
+            status = IlqgStatus.REGULARISATION_CAP
+            message = (
+                f"backward pass failed at knot {bp.failed_knot} (Quu not positive definite) "
+                f"up to the regularisation cap {settings.regularisation_max:g}"
+            )
+            break
+        lam = regulariser.value
+        gains, feedforward = bp.gains, bp.feedforward
+        feedforward_warm = feedforward
+
+        # 3. Gradient test.
+        gradient = _gradient_norm(feedforward, us)
+        if gradient < settings.gradient_tolerance and lam < settings.gradient_check_regularisation:
+            regulariser.decrease()
+            diagnostics.append(record(new_cost=cost, regularisation=lam, gradient_norm=gradient))
+            status = IlqgStatus.CONVERGED
+            message = f"gradient measure {gradient:.3g} < {settings.gradient_tolerance:g}"
+            break
+
+        # 4. Forward pass with line search.
+        tic = time.perf_counter()
+        accepted: _Rollout | None = None
+        expected = actual = math.nan
+        alpha = 0.0
+        trials = nan_trials = 0
+        for alpha in settings.line_search_alphas:
+            trial = _rollout(problem, x0, us, xs, gains, feedforward, alpha)
+            trials += 1
+            if trial.failure is not None:
+                nan_trials += 1
+                expected = actual = math.nan
+                continue
+            actual = cost - trial.cost
+            expected = bp.expected_reduction(alpha)
+            ratio = actual / expected if expected > 0.0 else math.copysign(1.0, actual)
+            if actual > 0.0 and ratio > settings.acceptance_ratio:
+                accepted = trial
+                break
+        seconds_fw = time.perf_counter() - tic
+
+        if accepted is not None:
+            regulariser.decrease()
+            diagnostics.append(
+                record(
+                    new_cost=accepted.cost,
+                    regularisation=lam,
+                    gradient_norm=gradient,
+                    expected_reduction=expected,
+                    actual_reduction=actual,
+                    step_size=alpha,
+                    accepted=True,
+                    line_search_trials=trials,
+                    nan_trials=nan_trials,
+                    seconds_forward_pass=seconds_fw,
+                )
+            )
+            old_cost = cost
+            xs, us, cost = accepted.xs, accepted.us, accepted.cost
+            derivatives = None
+            _logger.debug(
+                "iLQG iteration %d: cost %.6g, alpha %.3g, lambda %.3g",
+                iteration,
+                cost,
+                alpha,
+                lam,
+            )
+            if actual < settings.cost_tolerance * abs(old_cost):
+                status = IlqgStatus.CONVERGED
+                message = (
+                    f"relative cost change {actual / max(abs(old_cost), 1e-300):.3g} < "
+                    f"{settings.cost_tolerance:g}"
+                )
+                break
+            continue
+
+        diagnostics.append(
+            record(
+                new_cost=cost,
+                regularisation=lam,
+                gradient_norm=gradient,
+                expected_reduction=expected,
+                actual_reduction=actual,
+                line_search_trials=trials,
+                nan_trials=nan_trials,
+                seconds_forward_pass=seconds_fw,
+            )
+        )
+        predicted = bp.expected_reduction(1.0)
+        if (
+            predicted <= settings.cost_tolerance * abs(cost)
+            and lam < settings.gradient_check_regularisation
+        ):
+            status = IlqgStatus.CONVERGED
+            message = f"no reduction left: predicted {predicted:.3g}, line search failed"
+            break
+        if not regulariser.increase():
+            status = IlqgStatus.REGULARISATION_CAP
+            message = (
+                f"line search failed ({nan_trials} of {trials} trials not finite) up to the "
+                f"regularisation cap {settings.regularisation_max:g}"
+            )
+            break
+
+    return result(status, message, iteration)
