@@ -6,8 +6,6 @@ afterwards (the loader sets fields after construction, so nothing is checked
 on loading).
 """
 
-from __future__ import annotations
-
 import dataclasses as dc
 import math
 
@@ -53,7 +51,7 @@ class OsqpConfig:
 
     eps_abs: float = 1.0e-4
     eps_rel: float = 1.0e-4
-    max_iter: int = 4000
+    max_iter: int = 20000
     polishing: bool = False
     verbose: bool = False
 
@@ -228,7 +226,7 @@ class PatternGeneratorConfig:
             )
         check_velocity_reachable(self)
 
-    def validated(self) -> PatternGeneratorConfig:
+    def validated(self) -> "PatternGeneratorConfig":
         """Validates and returns self (for chaining)."""
         self.validate()
         return self
