@@ -1,0 +1,66 @@
+"""Times the walking QP: coefficient update plus OsqpSolver solve per replanning.
+
+Walks open loop (each replanning starts from the previous plan's prediction)
+at the configured desired velocity and prints one JSON object with the median
+and 95th percentile over the replannings, in ms.
+"""
+
+import argparse
+import json
+import os
+import platform
+
+import numpy as np
+
+from rwalk_drake.pattern_generator import PatternGenerator
+from rwalk_drake.pattern_generator_config import PatternGeneratorConfig
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--replannings", type=int, default=300, help="number of QPs (>= 1)")
+    parser.add_argument("--beta", type=float, default=1.0)
+    parser.add_argument("--gamma", type=float, default=1.0)
+    parser.add_argument("--vx", type=float, default=0.3, help="desired forward velocity (m/s)")
+    args = parser.parse_args()
+    if args.replannings < 1:
+        parser.error("--replannings must be >= 1")
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
+    c = PatternGeneratorConfig(beta=args.beta, gamma=args.gamma)
+    c.desired_velocity = [args.vx, 0.0, 0.0]
+    c.validate()
+    pg = PatternGenerator(c, open_loop=True)
+    plan = pg.plan(pg.CreateDefaultContext())
+    times, failures = [], 0
+    for i in range(args.replannings):
+        t = c.start_time + i * c.sampling_period
+        state = np.array(
+            [plan.com_position(t)[:2], plan.com_velocity(t)[:2], plan.com_acceleration(t)[:2]]
+        )
+        plan, ok = pg.compute_plan(t, plan, state)
+        failures += not ok
+        if ok:
+            times.append(plan.solve_ms)
+    times = np.array(times)
+    print(
+        json.dumps(
+            {
+                "qp_solve_ms_median": round(float(np.median(times)), 4),
+                "qp_solve_ms_p95": round(float(np.percentile(times, 95)), 4),
+                "qp_solve_ms_max": round(float(np.max(times)), 4),
+                "replannings": args.replannings,
+                "failures": failures,
+                "num_variables": pg.qp.num_variables,
+                "num_constraints": pg.qp.num_constraints,
+                "beta": args.beta,
+                "gamma": args.gamma,
+                "desired_velocity_mps": args.vx,
+                "machine": platform.machine(),
+            }
+        )
+    )
+
+
+if __name__ == "__main__":
+    main()
