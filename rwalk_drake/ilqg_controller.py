@@ -15,8 +15,8 @@ at ``t``, not where it was at the update. (A stiff feedback held constant for
 
 Ports:
     state (input): plant state [q (28), v (27)].
-    walking_plan (input, abstract): a :class:`TrackingReference` (the pattern
-        generator's plan, or a :class:`StandingReference`).
+    walking_plan (input, abstract): a :class:`TrackingReference`, normally the
+        pattern generator's :class:`WalkingPlan` (or a standing one).
     actuation (output): joint torques (21), N m, within the torque limits.
 """
 
@@ -32,12 +32,9 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
 from rwalk_drake.errors import ConfigError
 from rwalk_drake.ilqg import IlqgPolicy, IlqgSettings, IlqgStatus, solve
-from rwalk_drake.whole_body_cost import (
-    StandingReference,
-    TrackingReference,
-    WholeBodyCost,
-    WholeBodyCostConfig,
-)
+from rwalk_drake.model import SIDES
+from rwalk_drake.walking_plan import WalkingPlan
+from rwalk_drake.whole_body_cost import TrackingReference, WholeBodyCost, WholeBodyCostConfig
 from rwalk_drake.whole_body_model import WholeBodyModel, WholeBodyModelConfig
 from rwalk_drake.whole_body_problem import (
     LinearizationCache,
@@ -175,14 +172,19 @@ class IlqgController(LeafSystem):
         """The internal model."""
         return self._model
 
-    def standing_reference(self) -> StandingReference:
-        """A reference that holds the nominal standing pose."""
+    def standing_reference(self) -> WalkingPlan:
+        """A plan that holds the nominal standing pose (CoM over the feet)."""
         humanoid = self._model.humanoid
         x = np.concatenate([humanoid.standing_positions(), np.zeros(self._model.nv)])
         self._model.set_state(x)
-        com, _, _ = self._model.com()
-        feet = {side: self._model.sole_pose(side)[0] for side in ("left", "right")}
-        return StandingReference(com=com.copy(), feet=feet)
+        com, _, _ = self._model.com(jacobian=False)
+        feet = {s: self._model.sole_pose(s, jacobian=False)[0].translation() for s in SIDES}
+        return WalkingPlan.standing(
+            com_xy=com[:2],
+            left_foot_xy=feet["left"][:2],
+            right_foot_xy=feet["right"][:2],
+            com_height=float(com[2]),
+        )
 
     def memory(self, context: Context) -> ControllerMemory:
         """The controller's memory in ``context`` (policy, statistics)."""

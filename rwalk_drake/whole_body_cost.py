@@ -9,7 +9,8 @@ is dropped). The residuals, with the units of their weights:
 * each sole's position (m) and orientation (rad, rotation vector) against the
   planned foot pose: a stance foot stays where it is planned, a swing foot
   follows its swing trajectory;
-* torso and pelvis orientation (rad) against upright at the planned heading;
+* torso and pelvis orientation (rad) against upright, heading midway between
+  the planned feet;
 * posture: joint angles (rad) against the nominal standing pose;
 * joint velocities (rad/s) and torques (N m), as regularisers.
 """
@@ -22,7 +23,7 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
 from rwalk_drake.errors import ConfigError
 from rwalk_drake.ilqg import CostTerms
@@ -33,9 +34,8 @@ FloatArray = NDArray[np.float64]
 
 
 class TrackingReference(Protocol):
-    """What the controller tracks; the pattern generator's plan provides it.
-
-    Times are absolute simulation times, s.
+    """What the controller tracks: :class:`rwalk_drake.walking_plan.WalkingPlan`
+    provides it (a standing plan too). Times are absolute simulation times, s.
     """
 
     def com_position(self, t: float) -> FloatArray:
@@ -47,41 +47,8 @@ class TrackingReference(Protocol):
     def foot_pose(self, side: Side, t: float) -> RigidTransform:
         """Desired pose of the sole frame ``side`` in the world."""
 
-    def in_contact(self, side: Side, t: float) -> bool:
+    def contact(self, side: Side, t: float) -> bool:
         """Whether foot ``side`` is planned to be on the ground at ``t``."""
-
-    def heading(self, t: float) -> float:
-        """Desired torso heading (yaw), rad."""
-
-
-@dataclasses.dataclass
-class StandingReference:
-    """A constant reference: stand still with the CoM over the feet.
-
-    Args:
-        com: CoM position to hold (3), m.
-        feet: Pose of each sole frame to hold.
-        yaw: Heading, rad.
-    """
-
-    com: FloatArray
-    feet: dict[str, RigidTransform]
-    yaw: float = 0.0
-
-    def com_position(self, t: float) -> FloatArray:
-        return self.com
-
-    def com_velocity(self, t: float) -> FloatArray:
-        return np.zeros(3)
-
-    def foot_pose(self, side: Side, t: float) -> RigidTransform:
-        return self.feet[side]
-
-    def in_contact(self, side: Side, t: float) -> bool:
-        return True
-
-    def heading(self, t: float) -> float:
-        return self.yaw
 
 
 @dataclasses.dataclass
@@ -196,16 +163,20 @@ class WholeBodyCost:
         p, v, J_com = model.com(jacobian=jacobians)
         add(p - reference.com_position(t), J_com, None, c.com_position)
         add(v - reference.com_velocity(t), None, J_com, c.com_velocity)
+        headings = []
         for side in SIDES:
             X, J = model.sole_pose(side, jacobian=jacobians)
             X_ref = reference.foot_pose(side, t)
-            stance = reference.in_contact(side, t)
+            headings.append(RollPitchYaw(X_ref.rotation()).yaw_angle())
+            stance = reference.contact(side, t)
             w_p = c.stance_foot_position if stance else c.swing_foot_position
             w_r = c.stance_foot_rotation if stance else c.swing_foot_rotation
             add(X.translation() - X_ref.translation(), None if J is None else J[3:], None, w_p)
             e = rotation_log(X.rotation().matrix() @ X_ref.rotation().matrix().T)
             add(e, None if J is None else J[:3], None, w_r)
-        upright = RotationMatrix.MakeZRotation(reference.heading(t)).matrix()
+        # Upright, heading midway between the planned feet.
+        heading = math.atan2(sum(math.sin(h) for h in headings), sum(math.cos(h) for h in headings))
+        upright = RotationMatrix.MakeZRotation(heading).matrix()
         for body_frame, weight in (
             (self._torso_frame, c.torso_rotation),
             (self._pelvis_frame, c.pelvis_rotation),
