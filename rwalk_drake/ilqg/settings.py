@@ -9,8 +9,6 @@ The defaults follow the reference implementation of Tassa, Mansard and Todorov,
 "Control-limited differential dynamic programming", ICRA 2014.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import enum
 import itertools
