@@ -454,6 +454,7 @@ def test_nan_derivatives_are_reported() -> None:
     )
     result = solve(problem, np.zeros(2), np.zeros((10, 1)))
     assert result.status is IlqgStatus.NAN_DERIVATIVES
+    assert result.iterations == len(result.diagnostics) == 1
     assert np.all(np.isfinite(result.us))
 
 

@@ -135,7 +135,7 @@ class IlqgResult:
         converged: ``status is IlqgStatus.CONVERGED``.
         status: Why the solve stopped.
         message: One human-readable line about the stop.
-        iterations: Iterations run.
+        iterations: Iterations run (one ``diagnostics`` entry each).
         diagnostics: One :class:`IterationDiagnostics` per iteration.
         linearize_calls: Calls to ``problem.linearize`` (the caller's
             ``linearization`` is not counted).
@@ -375,7 +375,6 @@ def solve(
 
     derivatives: TrajectoryDerivatives | None = None
     status, message = IlqgStatus.MAX_ITERATIONS, f"{settings.max_iterations} iterations reached"
-    iteration = 0
     for iteration in range(1, settings.max_iterations + 1):
         # 1. Derivatives (only after the nominal changed).
         seconds_lin = 0.0
@@ -394,6 +393,18 @@ def solve(
             seconds_lin = time.perf_counter() - tic
             seconds_linearize += seconds_lin
             if not derivatives.is_finite():
+                diagnostics.append(
+                    IterationDiagnostics(
+                        iteration=iteration,
+                        cost=cost,
+                        new_cost=cost,
+                        regularisation=regulariser.value,
+                        backward_pass_failures=0,
+                        seconds_linearize=seconds_lin,
+                        seconds_backward_pass=0.0,
+                        used_supplied_linearization=supplied,
+                    )
+                )
                 status, message = IlqgStatus.NAN_DERIVATIVES, "derivatives contain NaN or inf"
                 break
 
@@ -434,7 +445,8 @@ def solve(
             diagnostics.append(record(new_cost=cost, regularisation=regulariser.value))
             status = IlqgStatus.REGULARISATION_CAP
             message = (
-                f"backward pass failed at knot {bp.failed_knot} (Quu not positive definite) "
+                f"backward pass failed at knot {bp.failed_knot} (Quu not positive definite "
+                f"or not finite) "
                 f"up to the regularisation cap {settings.regularisation_max:g}"
             )
             break
@@ -535,4 +547,4 @@ def solve(
             )
             break
 
-    return result(status, message, iteration)
+    return result(status, message, len(diagnostics))
