@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.common.eigen_geometry import Quaternion
+from pydrake.geometry import CollisionFilterDeclaration, CollisionFilterManager, GeometrySet
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
@@ -136,6 +137,58 @@ class WholeBodyModel:
         self._seed_u = np.zeros((self.nu, n_derivatives))
         self._seed_u[:, self.nx :] = np.eye(self.nu)
         self._world = self.plant.world_frame()
+
+        # Contact schedule: a foot planned in swing gets no contact with the
+        # ground in the model (see set_contact_mode).
+        scene_graph = parts.scene_graph
+        scene_graph_ad = self._diagram_ad.GetSubsystemByName(scene_graph.get_name())
+        self._filter_managers = [
+            scene_graph.collision_filter_manager(
+                scene_graph.GetMyMutableContextFromRoot(self._context)
+            ),
+            scene_graph_ad.collision_filter_manager(
+                scene_graph_ad.GetMyMutableContextFromRoot(self._context_ad)
+            ),
+        ]
+        ground = GeometrySet(self.plant.GetCollisionGeometriesForBody(self.plant.world_body()))
+        self._swing_filters = {
+            side: CollisionFilterDeclaration().ExcludeBetween(
+                GeometrySet(
+                    self.plant.GetCollisionGeometriesForBody(self.humanoid.foot_bodies[side])
+                ),
+                ground,
+            )
+            for side in SIDES
+        }
+        self._contact_mode = (True, True)
+        self._filter_ids: list[tuple[CollisionFilterManager, object]] = []
+
+    # -- contact schedule ---------------------------------------------------
+    def set_contact_mode(self, left: bool, right: bool) -> None:
+        """Let (True) or forbid (False) each sole to touch the ground in the model.
+
+        The controller plans over the pattern generator's contact schedule: a
+        foot in swing has no contact in the model, so lifting it is a free
+        motion in the Jacobians rather than a change of a stiff contact force.
+        """
+        mode = (bool(left), bool(right))
+        if mode == self._contact_mode:
+            return
+        for manager, declaration_id in self._filter_ids:
+            manager.RemoveDeclaration(declaration_id)
+        self._filter_ids = []
+        for side, enabled in zip(SIDES, mode, strict=True):
+            if not enabled:
+                for manager in self._filter_managers:
+                    self._filter_ids.append(
+                        (manager, manager.ApplyTransient(self._swing_filters[side]))
+                    )
+        self._contact_mode = mode
+
+    @property
+    def contact_mode(self) -> tuple[bool, bool]:
+        """Whether the (left, right) sole may touch the ground in the model."""
+        return self._contact_mode
 
     # -- points and tangent vectors --------------------------------------
     def difference(self, x_from: FloatArray, x_to: FloatArray) -> FloatArray:

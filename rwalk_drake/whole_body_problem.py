@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from rwalk_drake.errors import ConfigError
 from rwalk_drake.ilqg import CostTerms, IlqgProblem, Linearization
+from rwalk_drake.model import SIDES
 from rwalk_drake.whole_body_cost import TrackingReference, WholeBodyCost
 from rwalk_drake.whole_body_model import WholeBodyModel
 
@@ -119,10 +120,22 @@ class WholeBodyProblem(IlqgProblem):
         """Absolute time of knot ``k``, s."""
         return self.t0 + k * self.dt
 
+    def contact_mode(self, k: int) -> tuple[bool, bool]:
+        """Which soles may touch the ground during step ``k`` (k -> k+1).
+
+        A foot is allowed contact if the plan has it on the ground at either
+        end of the step, so lift-off and touch-down fall inside a contact step.
+        """
+        t0, t1 = self.time_of(k), self.time_of(k + 1)
+        ref = self.reference
+        return tuple(ref.contact(side, t0) or ref.contact(side, t1) for side in SIDES)
+
     def step(self, x: FloatArray, u: FloatArray, k: int) -> FloatArray:
+        self.model.set_contact_mode(*self.contact_mode(k))
         return self.model.step(x, u)
 
     def step_derivatives(self, x: FloatArray, u: FloatArray, k: int):
+        self.model.set_contact_mode(*self.contact_mode(k))
         _, fx, fu = self.model.step_derivatives(x, u)
         return fx, fu
 
@@ -161,7 +174,7 @@ class WholeBodyProblem(IlqgProblem):
         todo = todo[:budget]
         start = time.perf_counter()
         for k in todo:
-            _, fx, fu = self.model.step_derivatives(xs[k], us[k])
+            fx, fu = self.step_derivatives(xs[k], us[k], k)
             self.cache.entries[self._index0 + k] = _CachedJacobian(
                 xs[k].copy(), us[k].copy(), fx, fu
             )
