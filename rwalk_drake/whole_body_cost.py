@@ -72,7 +72,7 @@ class WholeBodyCostConfig:
     """
 
     com_position: list[float] = dataclasses.field(default_factory=lambda: [2e3, 2e3, 2e3])
-    com_velocity: list[float] = dataclasses.field(default_factory=lambda: [20.0, 20.0, 20.0])
+    com_velocity: list[float] = dataclasses.field(default_factory=lambda: [200.0, 200.0, 200.0])
     stance_foot_position: float = 2e3
     stance_foot_rotation: float = 2e2
     swing_foot_position: float = 2e3
