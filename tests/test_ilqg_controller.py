@@ -1,0 +1,257 @@
+"""The iLQG controller's contract as a Drake LeafSystem.
+
+Ports, the start-up solve and one periodic update from the standing state with
+FixValue'd inputs, torque limits, a NaN state, and configuration errors. The
+controller runs alone in a Simulator (``Simulator(controller, context)``): its
+inputs are fixed in the context, ``Initialize()`` runs the start-up solve
+(about 1 s), and ``AdvanceTo`` past a multiple of the control period runs the
+periodic update (Drake processes an update at time t when it steps from t).
+Each FixValue is made afresh: a kept handle dangles after the next FixValue.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import PortDataType
+
+from rwalk_drake.errors import ConfigError
+from rwalk_drake.ilqg_controller import (
+    ControllerMemory,
+    IlqgController,
+    IlqgControllerConfig,
+    solve_time_statistics,
+)
+from rwalk_drake.walking_plan import WalkingPlan
+from rwalk_drake.whole_body_cost import WholeBodyCostConfig
+from rwalk_drake.whole_body_problem import RelinearizationConfig
+
+GOOD_STATUSES = {"converged", "max_iterations"}
+
+
+@pytest.fixture(scope="module")
+def controller() -> IlqgController:
+    return IlqgController()
+
+
+def standing_state(controller: IlqgController) -> np.ndarray:
+    model = controller.model
+    return np.concatenate([model.humanoid.standing_positions(), np.zeros(model.nv)])
+
+
+def simulator_with_inputs(controller: IlqgController, x: np.ndarray) -> Simulator:
+    """A Simulator of the controller alone, inputs fixed, not yet initialised."""
+    context = controller.CreateDefaultContext()
+    controller.get_state_input_port().FixValue(context, x)
+    controller.get_walking_plan_input_port().FixValue(context, controller.standing_reference())
+    return Simulator(controller, context)
+
+
+def actuation(controller: IlqgController, simulator: Simulator) -> np.ndarray:
+    return np.array(controller.get_actuation_output_port().Eval(simulator.get_context()))
+
+
+def assert_torques_within_limits(controller: IlqgController, u: np.ndarray) -> None:
+    limit = controller.model.humanoid.effort_limit
+    assert u.shape == (21,)
+    assert np.all(np.isfinite(u)), f"non-finite torques: {u}"
+    excess = np.abs(u) - limit
+    assert excess.max() <= 1e-9, f"torque limit exceeded by {excess.max():.3g} N m: {u}"
+
+
+@pytest.fixture(scope="module")
+def initialized(controller):
+    """The controller after its start-up solve from the standing state (read only)."""
+    simulator = simulator_with_inputs(controller, standing_state(controller))
+    simulator.Initialize()
+    return simulator
+
+
+# -- ports --------------------------------------------------------------------
+
+
+def test_ports(controller):
+    assert controller.num_input_ports() == 2
+    assert controller.num_output_ports() == 1
+    state = controller.get_state_input_port()
+    plan = controller.get_walking_plan_input_port()
+    out = controller.get_actuation_output_port()
+    assert (state.get_name(), state.size(), state.get_data_type()) == (
+        "state",
+        55,
+        PortDataType.kVectorValued,
+    )
+    assert (plan.get_name(), plan.get_data_type()) == ("walking_plan", PortDataType.kAbstractValued)
+    assert (out.get_name(), out.size(), out.get_data_type()) == (
+        "actuation",
+        21,
+        PortDataType.kVectorValued,
+    )
+    assert controller.GetInputPort("state").get_index() == state.get_index()
+    assert controller.GetInputPort("walking_plan").get_index() == plan.get_index()
+    assert controller.GetOutputPort("actuation").get_index() == out.get_index()
+    assert controller.control_period == pytest.approx(0.01)
+    # The plan port's model value is a standing WalkingPlan.
+    assert isinstance(plan.Allocate().get_value(), WalkingPlan)
+
+
+def test_no_policy_before_initialisation_gives_zero_torques(controller):
+    context = controller.CreateDefaultContext()
+    controller.get_state_input_port().FixValue(context, standing_state(controller))
+    assert controller.memory(context).policy is None
+    u = controller.get_actuation_output_port().Eval(context)
+    np.testing.assert_array_equal(u, np.zeros(21))
+
+
+# -- solves -------------------------------------------------------------------
+
+
+def test_startup_solve_from_standing_gives_finite_torques_within_limits(controller, initialized):
+    memory = controller.memory(initialized.get_context())
+    assert isinstance(memory, ControllerMemory)
+    assert (memory.solves, memory.failures) == (1, 0)
+    assert memory.last_status in GOOD_STATUSES, memory.last_status
+    assert memory.policy is not None and memory.policy.t0 == 0.0
+    u = actuation(controller, initialized)
+    assert_torques_within_limits(controller, u)
+    # Standing needs torque at the knees (in actuator order, by name).
+    humanoid = controller.model.humanoid
+    for side in ("left", "right"):
+        knee = u[humanoid.actuator_index(f"{side}_knee")]
+        assert abs(knee) > 1.0, f"{side} knee torque {knee:.3g} N m: not holding the weight"
+    # Symmetric pose and plan, symmetric sagittal torques.
+    for joint in ("hip_y", "knee", "ankle_y"):
+        left = u[humanoid.actuator_index(f"left_{joint}")]
+        right = u[humanoid.actuator_index(f"right_{joint}")]
+        assert left == pytest.approx(right, abs=1e-3 + 1e-3 * abs(left)), joint
+
+
+def test_one_periodic_update_from_standing():
+    # A controller of its own: contexts of one controller share solve_seconds
+    # (see test_contexts_do_not_share_the_controller_memory).
+    controller = IlqgController()
+    simulator = simulator_with_inputs(controller, standing_state(controller))
+    simulator.Initialize()
+    simulator.AdvanceTo(0.015)  # the update at t = 0.01
+    memory = controller.memory(simulator.get_context())
+    assert (memory.solves, memory.failures) == (2, 0)
+    assert memory.last_status in GOOD_STATUSES, memory.last_status
+    assert memory.policy.t0 == pytest.approx(0.01)
+    assert len(memory.solve_seconds) == 2 and all(s > 0 for s in memory.solve_seconds)
+    assert_torques_within_limits(controller, actuation(controller, simulator))
+    stats = solve_time_statistics(memory)
+    assert stats["controller_step_ms_median"] == pytest.approx(1e3 * memory.solve_seconds[1])
+
+
+def test_startup_solve_is_deterministic(controller, initialized):
+    again = simulator_with_inputs(controller, standing_state(controller))
+    again.Initialize()
+    np.testing.assert_array_equal(actuation(controller, again), actuation(controller, initialized))
+
+
+def test_torques_are_clipped_to_the_limits_far_from_the_plan(controller, initialized):
+    context = initialized.get_context().Clone()
+    x = standing_state(controller)
+    x[controller.model.nq :] = 5.0  # every velocity 5 rad/s or m/s: huge feedback
+    controller.get_state_input_port().FixValue(context, x)
+    u = np.array(controller.get_actuation_output_port().Eval(context))
+    assert_torques_within_limits(controller, u)
+    limit = controller.model.humanoid.effort_limit
+    assert np.any(np.abs(u) >= limit - 1e-9), "expected some torques at their limit"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="ControllerMemory.__deepcopy__ is shallow and _solve appends to "
+    "solve_seconds and fills cache in place, so every context of one controller "
+    "shares the list and the Jacobian cache of the port's model value",
+)
+def test_contexts_do_not_share_the_controller_memory(controller, initialized):
+    fresh = controller.CreateDefaultContext()
+    memory = controller.memory(fresh)
+    assert memory.solves == 0
+    assert memory.solve_seconds == [], f"a fresh context has solve times {memory.solve_seconds}"
+    assert not memory.cache.entries, "a fresh context has cached Jacobians"
+
+
+# -- NaN state ----------------------------------------------------------------
+
+
+def nan_state(controller: IlqgController) -> np.ndarray:
+    x = standing_state(controller)
+    x[6] = np.nan  # pelvis height
+    return x
+
+
+def test_nan_state_at_startup_counts_a_failure_and_outputs_zero(controller):
+    simulator = simulator_with_inputs(controller, nan_state(controller))
+    simulator.Initialize()
+    memory = controller.memory(simulator.get_context())
+    assert (memory.solves, memory.failures, memory.last_status) == (1, 1, "nan_state")
+    assert memory.policy is None
+    np.testing.assert_array_equal(actuation(controller, simulator), np.zeros(21))
+
+
+def test_nan_state_after_a_good_solve_keeps_the_previous_policy(controller):
+    simulator = simulator_with_inputs(controller, standing_state(controller))
+    simulator.Initialize()
+    context = simulator.get_mutable_context()
+    controller.get_state_input_port().FixValue(context, nan_state(controller))
+    simulator.AdvanceTo(0.015)  # the update at t = 0.01 sees the NaN state
+    memory = controller.memory(simulator.get_context())
+    assert (memory.solves, memory.failures, memory.last_status) == (2, 1, "nan_state")
+    assert memory.policy is not None
+    assert memory.policy.t0 == pytest.approx(0.01)  # previous policy shifted by one knot
+    assert_torques_within_limits(controller, actuation(controller, simulator))
+    # The state comes back: the next update solves normally again.
+    controller.get_state_input_port().FixValue(context, standing_state(controller))
+    simulator.AdvanceTo(0.025)
+    memory = controller.memory(simulator.get_context())
+    assert (memory.solves, memory.failures) == (3, 1)
+    assert memory.last_status in GOOD_STATUSES, memory.last_status
+    assert_torques_within_limits(controller, actuation(controller, simulator))
+
+
+# -- configuration ----------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("config", "message"),
+    [
+        (IlqgControllerConfig(horizon=-1), r"horizon must be an integer >= 1, got -1"),
+        (IlqgControllerConfig(horizon=0), r"horizon must be an integer >= 1, got 0"),
+        (IlqgControllerConfig(horizon=2.5), r"horizon must be an integer >= 1, got 2.5"),
+        (
+            IlqgControllerConfig(cost=WholeBodyCostConfig(posture=-1.0)),
+            r"cost weight posture must be finite and >= 0, got -1.0",
+        ),
+        (
+            IlqgControllerConfig(cost=WholeBodyCostConfig(com_position=[1.0, -2.0, 1.0])),
+            r"cost weight com_position must be finite and >= 0",
+        ),
+        (
+            IlqgControllerConfig(cost=WholeBodyCostConfig(torque=float("nan"))),
+            r"cost weight torque must be finite and >= 0",
+        ),
+        (
+            IlqgControllerConfig(relinearization=RelinearizationConfig(max_jacobians=0)),
+            r"max_jacobians must be an integer >= 1, got 0",
+        ),
+    ],
+    ids=["negative-horizon", "zero-horizon", "fractional-horizon", "negative-weight",
+         "negative-com-weight", "nan-weight", "no-jacobians"],
+)  # fmt: skip
+def test_bad_config_raises_config_error(config, message):
+    with pytest.raises(ConfigError, match=message):
+        IlqgController(config)
+
+
+def test_config_errors_are_value_errors():
+    with pytest.raises(ValueError, match="horizon"):
+        IlqgControllerConfig(horizon=-3).validate()
+    config = IlqgControllerConfig()
+    config.validate()
+    assert dataclasses.replace(config, horizon=5).horizon == 5
