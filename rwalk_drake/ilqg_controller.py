@@ -20,8 +20,6 @@ Ports:
     actuation (output): joint torques (21), N m, within the torque limits.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 import time
@@ -108,7 +106,7 @@ class ControllerMemory:
     last_status: str = ""
     solve_seconds: list[float] = dataclasses.field(default_factory=list)
 
-    def __deepcopy__(self, memo) -> ControllerMemory:
+    def __deepcopy__(self, memo) -> "ControllerMemory":
         # The Simulator copies abstract state around unrestricted updates; the
         # memory is only ever replaced as a whole by the update, so a shallow
         # copy is a faithful (and cheap) copy.
@@ -256,6 +254,10 @@ class IlqgController(LeafSystem):
         t = context.get_time()
         i = policy.knot_index(t)
         s = min(max((t - policy.t0) / policy.dt - i, 0.0), 1.0)
+        if not np.all(np.isfinite(x)):
+            # No feedback on a broken measurement: hold the nominal torque.
+            output.SetFromVector(np.clip(policy.us[i], policy.u_min, policy.u_max))
+            return
         x_ref = policy.xs[i]
         if s > 0.0:
             x_ref = self._model.integrate(

@@ -8,8 +8,6 @@ their limits, the nominal standing configuration, the total mass and the standin
 centre-of-mass height.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import importlib.resources
 import logging

@@ -3,7 +3,8 @@
 Ports:
     walking_plan (input, abstract): a :class:`~rwalk_drake.walking_plan.WalkingPlan`.
     plan_sample (output): the plan evaluated at the context's time, laid out as
-        :data:`PLAN_SAMPLE_FIELDS` (m, m/s; contact flags are 0 or 1).
+        :data:`PLAN_SAMPLE_FIELDS` (m, m/s; flags are 0 or 1), followed by the
+        plan's own replanning time (s), QP solve time (ms) and convergence flag.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ PLAN_SAMPLE_FIELDS: tuple[str, ...] = (
     "left_x", "left_y", "left_z",
     "right_x", "right_y", "right_z",
     "left_contact", "right_contact",
+    "plan_start_time", "qp_solve_ms", "plan_converged",
 )  # fmt: skip
 
 
@@ -31,8 +33,12 @@ class PlanSampler(LeafSystem):
     def __init__(self) -> None:
         super().__init__()
         self._plan_port = self.DeclareAbstractInputPort(
-            "walking_plan", AbstractValue.Make(WalkingPlan.standing(
-                np.zeros(2), np.array([0.0, 0.09]), np.array([0.0, -0.09]), 0.78))
+            "walking_plan",
+            AbstractValue.Make(
+                WalkingPlan.standing(
+                    np.zeros(2), np.array([0.0, 0.09]), np.array([0.0, -0.09]), 0.78
+                )
+            ),
         )
         self._sample_port = self.DeclareVectorOutputPort(
             "plan_sample", len(PLAN_SAMPLE_FIELDS), self._calc
@@ -58,6 +64,7 @@ class PlanSampler(LeafSystem):
                     plan.foot_position("left", t),
                     plan.foot_position("right", t),
                     [float(plan.contact("left", t)), float(plan.contact("right", t))],
+                    [plan.start_time, plan.solve_ms, float(plan.converged)],
                 ]
             )
         )

@@ -7,8 +7,6 @@ at a point fixed in it, with a constant world-frame force (and optional
 torque) during ``[start, start + duration)``.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 

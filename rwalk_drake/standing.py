@@ -6,8 +6,6 @@ the contact and the replay end to end, and is the baseline that the iLQG
 controller must beat.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 import pathlib

@@ -27,6 +27,7 @@ from rwalk_drake.com_estimator import ComEstimator
 from rwalk_drake.errors import ConfigError
 from rwalk_drake.ilqg_controller import IlqgController, IlqgControllerConfig
 from rwalk_drake.model import Humanoid, PlantConfig, add_humanoid_plant
+from rwalk_drake.objective import FallConfig, ObjectiveConfig
 from rwalk_drake.pattern_generator import PatternGenerator
 from rwalk_drake.pattern_generator_config import PatternGeneratorConfig
 from rwalk_drake.plan_sampler import PLAN_SAMPLE_FIELDS, PlanSampler
@@ -56,8 +57,14 @@ class WalkConfig:
         controller: The whole-body iLQG controller.
         pushes: External pushes on the robot.
         log_period: Period of the state, plan and torque logs, s.
+        fall: What counts as a fall (the rollout then stops).
+        objective: The objective J.
+        scenario: Name of the disturbance scenario this rollout belongs to
+            (a label; the disturbances themselves are ``pushes`` and
+            ``plant.friction``).
     """
 
+    scenario: str = "none"
     seed: int = 0
     duration: float = 10.0
     nominal_friction: float = 1.0
@@ -68,6 +75,8 @@ class WalkConfig:
     controller: IlqgControllerConfig = dataclasses.field(default_factory=IlqgControllerConfig)
     pushes: list[Push] = dataclasses.field(default_factory=list)
     log_period: float = 0.01
+    fall: FallConfig = dataclasses.field(default_factory=FallConfig)
+    objective: ObjectiveConfig = dataclasses.field(default_factory=ObjectiveConfig)
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` (or PlannerError) if a field is out of range."""
@@ -84,6 +93,8 @@ class WalkConfig:
         self.controller.validate()
         for push in self.pushes:
             push.validate()
+        self.fall.validate()
+        self.objective.validate()
 
 
 @dataclasses.dataclass

@@ -15,8 +15,6 @@ is dropped). The residuals, with the units of their weights:
 * joint velocities (rad/s) and torques (N m), as regularisers.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 from typing import Protocol

@@ -20,8 +20,6 @@ velocity-to-qdot map ``N``, so a Jacobian with respect to ``v`` (Drake's
 respect to ``dq``.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 

@@ -8,8 +8,6 @@ and those whose nominal moved most since their Jacobians were computed, at most
 ``max_jacobians`` per call.
 """
 
-from __future__ import annotations
-
 import dataclasses
 import math
 import time
