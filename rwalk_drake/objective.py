@@ -84,7 +84,7 @@ def falling_penalty(final_height: float, desired_height: float, threshold: float
 
 def samples_in(duration: float, sample_period: float) -> int:
     """Number of velocity samples J sums over a rollout of ``duration`` s."""
-    return int(math.floor(duration / sample_period + 1e-9))
+    return math.floor(duration / sample_period + 1e-9)
 
 
 def objective(

@@ -277,7 +277,7 @@ def _score(
     foot_time = np.array([gait.touchdown_time(k) for k in steps])
     planned_steps = np.zeros((len(steps), 2))
     realised_steps = np.zeros((len(steps), 2))
-    for j, (k, side_index) in enumerate(zip(steps, sides, strict=True)):
+    for j, side_index in enumerate(sides):
         side = SIDES[side_index]
         i_plan = min(int(np.searchsorted(times, foot_time[j] - 1e-9)), n - 1)
         column = _PLAN["left_x"] if side == "left" else _PLAN["right_x"]
