@@ -1,0 +1,100 @@
+"""The objective of the Bayesian optimisation: one rollout of a weight setting.
+
+:func:`evaluate` and :func:`evaluate_randomised` are module-level functions
+(they pickle, so process pools and Dask workers can run them). Each builds the
+walking diagram for the weights and the scenario, simulates it and returns a
+JSON-friendly dict with at least ``cost`` (J), ``fell``, ``fall_reason`` and
+``wall_time_s``. A failed rollout is a fall with its reason, never an
+exception; a bad argument is a :class:`~rwalk_drake.errors.ConfigError`.
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+from rwalk_drake.rollout import run_rollout
+from rwalk_drake.scenarios import load_experiment, make_walk_config
+
+#: Metrics copied from the rollout into an evaluation record.
+RECORDED_METRICS = (
+    "cost",
+    "fell",
+    "fall_reason",
+    "wall_time_s",
+    "sim_time_s",
+    "distance_m",
+    "steps",
+    "velocity_rmse_mps",
+    "cost_velocity_error",
+    "cost_penalty",
+    "qp_failures",
+)
+
+
+def _split_weights(weights: dict[str, float]) -> tuple[float, float, dict[str, float]]:
+    weights = dict(weights)
+    beta = weights.pop("beta", None)
+    gamma = weights.pop("gamma", None)
+    # Split weights (beta_x, beta_y, ...) configure the pattern generator
+    # directly; the scalar beta and gamma then only need to be valid numbers.
+    if beta is None:
+        beta = max((v for k, v in weights.items() if k.startswith("beta")), default=0.0)
+    if gamma is None:
+        gamma = max((v for k, v in weights.items() if k.startswith("gamma")), default=0.0)
+    return float(beta), float(gamma), weights
+
+
+def evaluate(
+    weights: dict[str, float],
+    scenario: str,
+    duration: float,
+    seed: int,
+    config_file: str | None = None,
+    *,
+    randomised: bool = False,
+    html: str | pathlib.Path | None = None,
+) -> dict[str, object]:
+    """J of ``weights`` on ``scenario``: one rollout with the nominal disturbance.
+
+    Args:
+        weights: ``{"beta": ..., "gamma": ...}`` (alpha stays 1).
+        scenario: One of ``none``, ``push``, ``friction``, ``push_friction``.
+        duration: Simulated time, s.
+        seed: Seed of the rollout (and of the disturbance if randomised).
+        config_file: An experiment YAML (see :class:`ExperimentConfig`).
+        randomised: Draw the disturbance from the scenario's ranges with ``seed``.
+        html: Also write a replay of the rollout.
+    """
+    experiment = load_experiment(config_file)
+    beta, gamma, extra = _split_weights(weights)
+    config = make_walk_config(
+        scenario,
+        beta,
+        gamma,
+        seed=seed,
+        duration=duration,
+        randomised=randomised,
+        base=experiment.walk,
+        scenarios=experiment.scenarios,
+        extra_weights=extra,
+    )
+    rollout = run_rollout(config, html=html)
+    record: dict[str, object] = {name: rollout.metrics[name] for name in RECORDED_METRICS}
+    record["disturbance"] = {
+        "friction": config.plant.friction,
+        "pushes": [
+            {"start": p.start, "duration": p.duration, "force": p.force} for p in config.pushes
+        ],
+    }
+    return record
+
+
+def evaluate_randomised(
+    weights: dict[str, float],
+    scenario: str,
+    duration: float,
+    seed: int,
+    config_file: str | None = None,
+) -> dict[str, object]:
+    """:func:`evaluate` on a disturbance drawn from the scenario's ranges with ``seed``."""
+    return evaluate(weights, scenario, duration, seed, config_file, randomised=True)
