@@ -1,0 +1,166 @@
+"""Times the whole-body iLQG controller in closed loop and prints one JSON object.
+
+The humanoid (SAP plant, dt 0.002 s) runs under :class:`IlqgController` for
+``--duration`` seconds; every controller update (one periodic solve, every
+0.01 s) is timed by the controller itself (``ControllerMemory.solve_seconds``).
+The start-up solve (at initialisation, several iterations over all knots) is
+excluded from every figure. Reported, per update:
+
+* ``controller_step_ms_median`` / ``_p95`` / ``_max``: wall time of one update, ms;
+* ``jacobians_per_update``: AutoDiff step Jacobians computed (mean; median, max);
+* ``seconds_in_jacobians_per_update``: wall time spent on them, s (mean);
+* the rest of the update (rollouts, cost, backward pass), ms (median);
+
+plus the whole run's real-time factor and the machine. The process pins itself
+to one core (``os.sched_setaffinity``) and limits BLAS to one thread; on a
+machine without ``sched_setaffinity`` run it as
+``taskset -c 0 python benchmarks/controller.py``.
+
+Cases (``--case``): ``standing`` holds the standing plan. A ``walking`` case
+(the pattern generator's plan) is to be added to ``CASES`` with the same keys.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import json
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.primitives import ConstantValueSource
+from threadpoolctl import threadpool_limits
+
+from rwalk_drake.ilqg_controller import IlqgController
+from rwalk_drake.model import HumanoidPlant, PlantConfig, add_humanoid_plant
+
+PLANT_DT = 0.002
+
+
+def standing_case(builder: DiagramBuilder) -> tuple[HumanoidPlant, IlqgController]:
+    """The humanoid under the controller, tracking the standing plan."""
+    parts = add_humanoid_plant(builder, PlantConfig(time_step=PLANT_DT))
+    controller = builder.AddSystem(IlqgController())
+    builder.Connect(parts.plant.get_state_output_port(), controller.get_state_input_port())
+    builder.Connect(controller.get_actuation_output_port(), parts.plant.get_actuation_input_port())
+    plan = builder.AddSystem(
+        ConstantValueSource(AbstractValue.Make(controller.standing_reference()))
+    )
+    builder.Connect(plan.get_output_port(), controller.get_walking_plan_input_port())
+    return parts, controller
+
+
+#: Case name -> function that adds the plant and the controller to a builder.
+CASES: dict[str, Callable[[DiagramBuilder], tuple[HumanoidPlant, IlqgController]]] = {
+    "standing": standing_case,
+}
+
+
+def run(case: str, duration: float) -> dict:
+    builder = DiagramBuilder()
+    parts, controller = CASES[case](builder)
+    diagram: Diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    parts.plant.SetPositions(
+        parts.plant.GetMyMutableContextFromRoot(context), parts.humanoid.standing_positions()
+    )
+    controller_context = controller.GetMyContextFromRoot(context)
+
+    tic = time.perf_counter()
+    simulator.Initialize()
+    startup_s = time.perf_counter() - tic
+    memory = controller.memory(controller_context)
+    startup_solves = memory.solves
+    # Per update: Jacobians computed and seconds in them (deltas of the cache's
+    # counters, read after every plant step; the memory changes once per update).
+    last = {"solves": memory.solves, "computed": memory.cache.computed, "s": memory.cache.seconds}
+    jacobians: list[int] = []
+    jacobian_seconds: list[float] = []
+
+    def monitor(root_context) -> EventStatus:
+        m = controller.memory(controller.GetMyContextFromRoot(root_context))
+        if m.solves != last["solves"]:
+            jacobians.append(m.cache.computed - last["computed"])
+            jacobian_seconds.append(m.cache.seconds - last["s"])
+            last.update(solves=m.solves, computed=m.cache.computed, s=m.cache.seconds)
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    tic = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    run_s = time.perf_counter() - tic
+
+    memory = controller.memory(controller_context)
+    step_s = np.asarray(memory.solve_seconds[startup_solves:])
+    if step_s.size == 0:
+        raise SystemExit(f"no controller update in {duration} s: use a longer --duration")
+    jac_s = np.asarray(jacobian_seconds)
+    rest_ms = 1e3 * (step_s[: jac_s.size] - jac_s)
+    q = parts.plant.GetPositions(parts.plant.GetMyContextFromRoot(context))
+    return {
+        "case": case,
+        "duration_s": duration,
+        "plant_time_step_s": PLANT_DT,
+        "control_period_s": controller.control_period,
+        "updates": int(step_s.size),
+        "failures": memory.failures,
+        "controller_step_ms_median": 1e3 * float(np.median(step_s)),
+        "controller_step_ms_p95": 1e3 * float(np.percentile(step_s, 95)),
+        "controller_step_ms_max": 1e3 * float(step_s.max()),
+        "jacobians_per_update": statistics.fmean(jacobians),
+        "jacobians_per_update_median": statistics.median(jacobians),
+        "jacobians_per_update_max": max(jacobians),
+        "seconds_in_jacobians_per_update": float(jac_s.mean()),
+        "ms_per_jacobian": 1e3 * float(jac_s.sum()) / max(sum(jacobians), 1),
+        "update_ms_outside_jacobians_median": float(np.median(rest_ms)),
+        "startup_solve_s": startup_s,
+        "real_time_factor": run_s / duration,
+        "final_pelvis_height_m": float(q[6]),
+    }
+
+
+def machine() -> dict:
+    affinity = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None
+    return {
+        "cpu_count": os.cpu_count(),
+        "affinity": affinity,
+        "platform": platform.platform(),
+        "machine": platform.machine(),
+        "processor": platform.processor(),
+        "python": platform.python_version(),
+        "drake": importlib.metadata.version("drake"),
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--case", choices=sorted(CASES), default="standing", help="what to run")
+    parser.add_argument(
+        "--duration",
+        type=float,
+        default=2.0,
+        help="simulated time, s (> 0; 2 s: about 200 updates)",
+    )
+    parser.add_argument(
+        "--all-cores", action="store_true", help="do not pin the process to one core"
+    )
+    args = parser.parse_args()
+    if not args.duration > 0.0:
+        parser.error("--duration must be positive")
+    if not args.all_cores and hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    with threadpool_limits(limits=1):
+        result = run(args.case, args.duration)
+    print(json.dumps({**result, "machine": machine()}, indent=2))
+
+
+if __name__ == "__main__":
+    main()
