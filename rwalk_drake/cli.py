@@ -39,6 +39,16 @@ def _nonnegative_float(text: str) -> float:
     return value
 
 
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got '{text}'")
+    return value
+
+
 def _write_json(path: pathlib.Path, data: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=2) + "\n")
@@ -71,6 +81,65 @@ def _cmd_stand(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_walk(args: argparse.Namespace) -> int:
+    from rwalk_drake.plots_walk import plot_rollout
+    from rwalk_drake.rollout import run_rollout
+    from rwalk_drake.scenarios import load_experiment, make_walk_config
+
+    experiment = load_experiment(args.config)
+    walk = experiment.walk
+    config = make_walk_config(
+        args.scenario,
+        walk.pattern_generator.beta if args.beta is None else args.beta,
+        walk.pattern_generator.gamma if args.gamma is None else args.gamma,
+        seed=walk.seed if args.seed is None else args.seed,
+        duration=args.duration,
+        randomised=args.randomised,
+        base=walk,
+        scenarios=experiment.scenarios,
+    )
+    out = pathlib.Path(args.out)
+    pg = config.pattern_generator
+    print(
+        f"rwalk walk: scenario {config.scenario}, beta {pg.beta:g}, gamma {pg.gamma:g}, "
+        f"{config.duration:g} s at {pg.desired_velocity[0]:g} m/s, seed {config.seed}",
+        flush=True,
+    )
+
+    def progress(sim_time: float, wall_time: float) -> None:
+        rate = sim_time / wall_time if wall_time > 0 else float("nan")
+        left = (config.duration - sim_time) / rate if rate > 0 else float("nan")
+        print(
+            f"  t = {sim_time:5.1f} / {config.duration:g} s   wall {wall_time:6.1f} s   "
+            f"(about {left:.0f} s left)",
+            flush=True,
+        )
+
+    rollout = run_rollout(
+        config, html=out / "replay.html" if args.html else None, progress=progress
+    )
+    rollout.save(out)
+    plot_rollout(
+        rollout.arrays,
+        out / "rollout.png",
+        title=f"{config.scenario}: beta {pg.beta:g}, gamma {pg.gamma:g}, J = {rollout.cost:.2f}",
+    )
+    m = rollout.metrics
+    state = (
+        f"FELL ({rollout.fall_reason}) at t = {m['sim_time_s']:.2f} s" if rollout.fell else "walked"
+    )
+    print(
+        f"rwalk walk: {state}; J = {m['cost']:.3f}, distance {m['distance_m']:.2f} m, "
+        f"{m['steps']} steps, velocity RMSE {m['velocity_rmse_mps']:.3f} m/s, "
+        f"wall {m['wall_time_s']:.1f} s"
+    )
+    written = ["metrics.json", "rollout.npz", "rollout.png"] + (
+        ["replay.html"] if args.html else []
+    )
+    print(f"rwalk walk: wrote {', '.join(str(out / name) for name in written)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rwalk`` with all its sub-commands."""
     parser = argparse.ArgumentParser(
@@ -94,6 +163,33 @@ def build_parser() -> argparse.ArgumentParser:
     stand.add_argument("--out", default="out/stand", help="output folder (default: out/stand)")
     stand.add_argument("--html", action="store_true", help="write DIR/replay.html")
     stand.set_defaults(run=_cmd_stand)
+
+    walk = commands.add_parser(
+        "walk",
+        help="simulate one walking rollout and score it",
+        description="Simulate one walk (pattern generator + iLQG + plant) under a "
+        "disturbance scenario; write DIR/metrics.json, DIR/rollout.npz, DIR/rollout.png "
+        "and, with --html, DIR/replay.html.",
+    )
+    walk.add_argument(
+        "--scenario",
+        choices=["none", "push", "friction", "push_friction"],
+        default="none",
+        help="disturbance case (default: none)",
+    )
+    walk.add_argument("--beta", type=_nonnegative_float, help="ZMP weight, in [0, 1000]")
+    walk.add_argument("--gamma", type=_nonnegative_float, help="RCoF weight, in [0, 1000]")
+    walk.add_argument("--duration", type=_positive_float, help="simulated time, s (default 10)")
+    walk.add_argument("--seed", type=_nonnegative_int, help="seed of the rollout")
+    walk.add_argument(
+        "--randomised",
+        action="store_true",
+        help="draw the disturbance from the scenario's ranges with the seed",
+    )
+    walk.add_argument("--config", help="experiment YAML (walk: ..., scenarios: ...)")
+    walk.add_argument("--out", default="out/walk", help="output folder (default: out/walk)")
+    walk.add_argument("--html", action="store_true", help="write DIR/replay.html")
+    walk.set_defaults(run=_cmd_walk)
     return parser
 
 
