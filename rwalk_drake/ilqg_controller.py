@@ -106,11 +106,17 @@ class ControllerMemory:
     last_status: str = ""
     solve_seconds: list[float] = dataclasses.field(default_factory=list)
 
+    def copy(self) -> "ControllerMemory":
+        """An independent copy; the policy (immutable) and the cached Jacobian
+        arrays (never written after they are computed) are shared."""
+        return dataclasses.replace(
+            self, cache=self.cache.copy(), solve_seconds=list(self.solve_seconds)
+        )
+
     def __deepcopy__(self, memo) -> "ControllerMemory":
-        # The Simulator copies abstract state around unrestricted updates; the
-        # memory is only ever replaced as a whole by the update, so a shallow
-        # copy is a faithful (and cheap) copy.
-        return dataclasses.replace(self)
+        # Drake copies abstract state for each new context and around every
+        # unrestricted update; sharing the immutable parts keeps that cheap.
+        return self.copy()
 
 
 _BAD_STATUSES = {IlqgStatus.NAN_DYNAMICS, IlqgStatus.NAN_COST, IlqgStatus.NAN_DERIVATIVES}
@@ -201,14 +207,14 @@ class IlqgController(LeafSystem):
         reference: TrackingReference = self._plan_port.Eval(context)
         t0 = context.get_time()
         config = self._config
-        new_memory = dataclasses.replace(memory, solve_seconds=memory.solve_seconds)
+        new_memory = memory.copy()
         problem = WholeBodyProblem(
             self._model,
             self._cost,
             reference,
             t0,
             config.horizon,
-            memory.cache,
+            new_memory.cache,
             config.relinearization,
             force_full=startup or memory.policy is None,
         )

@@ -214,6 +214,8 @@ class WholeBodyModel:
 
         The returned quaternion is normalised. NaN in, NaN out: the caller checks.
         """
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            return np.full(self.nq + self.nv, np.nan)
         self.plant.SetPositionsAndVelocities(self._plant_context, x)
         self._actuation_port.FixValue(self._plant_context, u)
         x_next = self.plant.EvalUniquePeriodicDiscreteUpdate(self._plant_context).value().copy()
@@ -231,7 +233,15 @@ class WholeBodyModel:
         Returns:
             ``(x_next, fx, fu)``: the next point (55), ``fx`` (54 x 54) and ``fu``
             (54 x 21) with ``difference(x_next, f(x (+) dx, u + du)) ~= fx dx + fu du``.
+            All NaN if ``x`` or ``u`` is not finite.
         """
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            nan = np.nan
+            return (
+                np.full(self.nq + self.nv, nan),
+                np.full((self.nx, self.nx), nan),
+                np.full((self.nx, self.nu), nan),
+            )
         q, v = x[: self.nq], x[self.nq :]
         self.plant.SetPositions(self._plant_context, q)
         N = self.plant.MakeVelocityToQDotMap(self._plant_context).toarray()

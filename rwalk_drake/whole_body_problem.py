@@ -73,6 +73,10 @@ class LinearizationCache:
     computed: int = 0
     seconds: float = 0.0
 
+    def copy(self) -> "LinearizationCache":
+        """A copy with its own table (the cached entries themselves are shared)."""
+        return LinearizationCache(dict(self.entries), self.computed, self.seconds)
+
     def drop_before(self, index: int) -> None:
         """Forget the entries of knots before time index ``index``."""
         for key in [k for k in self.entries if k < index]:

@@ -163,12 +163,6 @@ def test_torques_are_clipped_to_the_limits_far_from_the_plan(controller, initial
     assert np.any(np.abs(u) >= limit - 1e-9), "expected some torques at their limit"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ControllerMemory.__deepcopy__ is shallow and _solve appends to "
-    "solve_seconds and fills cache in place, so every context of one controller "
-    "shares the list and the Jacobian cache of the port's model value",
-)
 def test_contexts_do_not_share_the_controller_memory(controller, initialized):
     fresh = controller.CreateDefaultContext()
     memory = controller.memory(fresh)

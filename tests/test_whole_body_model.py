@@ -186,13 +186,6 @@ def test_step_returns_a_unit_quaternion(model, standing):
         assert error < 1e-12, f"step_derivatives: |q| - 1 = {error:.3e} at {spin} rad/s"
 
 
-@pytest.mark.xfail(
-    raises=SystemExit,
-    strict=True,
-    reason="WholeBodyModel.step documents 'NaN in, NaN out', but Drake's "
-    "SetPositionsAndVelocities rejects a non-finite state with SystemExit "
-    "(a BaseException, not caught by `except Exception`)",
-)
 def test_step_propagates_nan(model, standing):
     x, u = standing
     x = x.copy()
