@@ -14,6 +14,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, LeafSystem
 
 from rwalk_drake.errors import ConfigError, ModelError
@@ -77,28 +78,23 @@ class PushDisturbance(LeafSystem):
         super().__init__()
         self._pushes = [dataclasses.replace(p) for p in pushes]
         self._body_indices = []
+        instances = (
+            [model_instance]
+            if model_instance is not None
+            else [ModelInstanceIndex(i) for i in range(plant.num_model_instances())]
+        )
+        bodies = {
+            plant.get_body(index).name(): plant.get_body(index)
+            for instance in instances
+            for index in plant.GetBodyIndices(instance)
+        }
         for push in self._pushes:
             push.validate()
-            has = (
-                plant.HasBodyNamed(push.body)
-                if model_instance is None
-                else plant.HasBodyNamed(push.body, model_instance)
-            )
-            if not has:
-                names = sorted(
-                    plant.get_body(i).name()
-                    for i in (
-                        plant.GetBodyIndices(model_instance)
-                        if model_instance is not None
-                        else range(plant.num_bodies())
-                    )
+            if push.body not in bodies:
+                raise ModelError(
+                    f"Push body '{push.body}' not found. Valid names are: {sorted(bodies)}"
                 )
-                raise ModelError(f"Push body '{push.body}' not found. Valid names are: {names}")
-            body = (
-                plant.GetBodyByName(push.body)
-                if model_instance is None
-                else plant.GetBodyByName(push.body, model_instance)
-            )
+            body = bodies[push.body]
             self._body_indices.append(body.index())
         self._output = self.DeclareAbstractOutputPort(
             "applied_spatial_force",
