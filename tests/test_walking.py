@@ -1,0 +1,112 @@
+"""The walking diagram: its structure, a short closed-loop walk, and its metrics."""
+
+import json
+
+import numpy as np
+import pytest
+
+from rwalk_drake.objective import objective, samples_in
+from rwalk_drake.rollout import ROLLOUT_ARRAYS, compute_metrics, run_rollout
+from rwalk_drake.walking_diagram import WalkConfig, build_walking_diagram
+
+
+def test_diagram_structure():
+    walking = build_walking_diagram(WalkConfig(duration=1.0))
+    diagram = walking.diagram
+    names = {system.get_name() for system in diagram.GetSystems()}
+    for expected in (
+        "plant",
+        "scene_graph",
+        "pattern_generator",
+        "ilqg_controller",
+        "com_estimator",
+        "plan_sampler",
+        "state_log",
+        "plan_log",
+        "torque_log",
+    ):
+        assert expected in names, names
+    assert walking.plant.num_velocities() == 27
+    assert walking.plant.num_positions() == 28
+    connections = {
+        (src.get_name(), src.get_output_port(out).get_name(), dst.get_name(),
+         dst.get_input_port(inp).get_name())
+        for (dst, inp), (src, out) in diagram.connection_map().items()
+    }  # fmt: skip
+    for connection in (
+        ("plant", "state", "com_estimator", "state"),
+        ("com_estimator", "com_state", "pattern_generator", "com_state"),
+        ("pattern_generator", "walking_plan", "ilqg_controller", "walking_plan"),
+        ("pattern_generator", "walking_plan", "plan_sampler", "walking_plan"),
+        ("plant", "state", "ilqg_controller", "state"),
+        ("ilqg_controller", "actuation", "plant", "actuation"),
+        ("plant", "state", "state_log", "data"),
+    ):
+        assert connection in connections, sorted(connections)
+    assert walking.controller.get_actuation_output_port().size() == 21
+    assert walking.pattern_generator.get_com_state_input_port().size() == 6
+
+
+@pytest.fixture(scope="module")
+def short_walk(tmp_path_factory):
+    config = WalkConfig(duration=3.0)
+    rollout = run_rollout(config)
+    out = tmp_path_factory.mktemp("walk")
+    rollout.save(out)
+    return config, rollout, out
+
+
+@pytest.mark.slow
+def test_a_short_walk_stays_up_steps_and_moves_forward(short_walk):
+    _, rollout, _ = short_walk
+    m = rollout.metrics
+    assert not rollout.fell, rollout.fall_reason
+    assert m["steps"] >= 2
+    assert m["distance_m"] >= 0.3
+    assert m["pelvis_height_min_m"] > 0.7
+    assert m["footstep_error_max_m"] < 0.03
+    assert m["qp_failures"] == 0
+
+
+@pytest.mark.slow
+def test_metrics_json_agrees_with_the_arrays(short_walk):
+    config, _, out = short_walk
+    metrics = json.loads((out / "metrics.json").read_text())
+    arrays = dict(np.load(out / "rollout.npz"))
+    assert set(ROLLOUT_ARRAYS) == set(arrays)
+    for key in (
+        "cost",
+        "fell",
+        "sim_time_s",
+        "wall_time_s",
+        "distance_m",
+        "steps",
+        "com_height_final_m",
+        "velocity_rmse_mps",
+        "controller_step_ms_median",
+        "qp_solve_ms_median",
+    ):
+        assert key in metrics, key
+    # Distance, steps and RMSE recomputed from the arrays.
+    com = arrays["com_position"]
+    assert metrics["distance_m"] == pytest.approx(com[-1, 0] - com[0, 0])
+    assert metrics["steps"] == len(arrays["footstep_index"])
+    first_touchdown = arrays["footstep_time"][0]
+    after = arrays["time"] > first_touchdown
+    error = arrays["com_velocity"][after, :2] - arrays["desired_velocity"]
+    assert metrics["velocity_rmse_mps"] == pytest.approx(np.sqrt(np.mean(np.sum(error**2, axis=1))))
+    assert metrics["com_height_final_m"] == pytest.approx(com[-1, 2])
+    again = compute_metrics(arrays, first_touchdown)
+    assert again["distance_m"] == pytest.approx(metrics["distance_m"])
+    # J by hand: the velocity samples every 0.01 s, no fall, so no penalty
+    # while the CoM height stays within the threshold.
+    period = config.objective.sample_period
+    n = samples_in(config.duration, period)
+    t = arrays["time"]
+    idx = [int(np.argmin(np.abs(t - period * (i + 1)))) for i in range(n)]
+    v = arrays["com_velocity"][idx, :2]
+    by_hand = float(np.sum((v - arrays["desired_velocity"]) ** 2))
+    assert metrics["cost"] == pytest.approx(by_hand, rel=1e-9)
+    assert objective(v, arrays["desired_velocity"], com[-1, 2], False, n, config.objective, 0.78)[
+        "cost"
+    ] == pytest.approx(by_hand)
