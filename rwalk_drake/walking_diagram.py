@@ -35,10 +35,28 @@ from rwalk_drake.push_disturbance import Push, PushDisturbance
 from rwalk_drake.replay import ReplayRecorder
 from rwalk_drake.whole_body_model import WholeBodyModel
 
+#: Step length (m, forward and back) the walking planner may use; the pattern
+#: generator's own default (0.25 m) leaves this robot no margin at 0.3 m/s.
+WALKING_STEP_REACH = 0.35
+
 
 def _default_pattern_generator() -> PatternGeneratorConfig:
-    # A 0.3 s standing phase before the first step: 12 touch-downs in 10 s.
-    return PatternGeneratorConfig(initial_double_support_duration=0.3)
+    """The planner of the walking rollouts (measured on this robot, docs/walking.md).
+
+    0.6 s per step instead of the pattern generator's 0.8 s, and a step length up
+    to 0.35 m: with 0.8 s steps the plan's own lateral sway alone gives a CoM
+    velocity RMSE of 0.125 m/s, and with beta = gamma = 0 the 0.25 m reach at
+    0.3 m/s leaves no room to catch a tracking error (the walk fell after two
+    steps). A 0.3 s standing phase comes before the first step.
+    """
+    r = WALKING_STEP_REACH
+    return PatternGeneratorConfig(
+        step_period=0.6,
+        initial_double_support_duration=0.3,
+        reach_polygon=[
+            [-r, 0.15], [r, 0.15], [r, 0.22], [0.6 * r, 0.30], [-0.6 * r, 0.30], [-r, 0.22]
+        ],
+    )  # fmt: skip
 
 
 @dataclasses.dataclass
