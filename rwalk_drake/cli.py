@@ -140,9 +140,16 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (exit status 2)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rwalk`` with all its sub-commands."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="rwalk",
         description="Robust humanoid walking in Drake: LIPM pattern generator, iLQG, "
         "Bayesian optimisation of the planner weights.",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -55,3 +56,40 @@ def test_package_error_is_one_line_and_nonzero(tmp_path, monkeypatch, capsys):
     assert status == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["rwalk stand: error: robot model file not found: 'x.sdf'"]
+
+
+def _run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "rwalk_drake.cli", *args],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (["walk", "--beta", "2000"], r"beta must be a number in \[0, 1000\]"),
+        (["walk", "--gamma", "-3"], "expected a number >= 0"),
+        (["walk", "--beta", "nan"], "expected a number >= 0"),
+        (["walk", "--scenario", "wind"], "invalid choice: 'wind'"),
+        (["walk", "--duration", "0"], "expected a positive number"),
+    ],
+)
+def test_walk_bad_input_is_one_line(args, pattern):
+    proc = _run_cli(*args, "--out", "/nonexistent/never-written")
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert re.search(pattern, lines[0]), lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_walk_yaml_with_unknown_key_is_named(tmp_path):
+    config = tmp_path / "experiment.yaml"
+    config.write_text("walk:\n  duratoin: 2.0\n")
+    proc = _run_cli("walk", "--config", str(config), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "duratoin" in lines[0], proc.stderr
