@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import multiprocessing
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from rwalk_drake.errors import ConfigError
@@ -145,6 +145,15 @@ def make_executor(
     return cf.ProcessPoolExecutor(
         max_workers=int(workers), mp_context=multiprocessing.get_context("spawn")
     )
+
+
+def as_completed(futures: Iterable[cf.Future]) -> Iterator[cf.Future]:
+    """Like :func:`concurrent.futures.as_completed`, but futures already done come first,
+    in the given order (so an :class:`InlineExecutor`'s results keep submission order)."""
+    futures = list(futures)
+    done = [f for f in futures if f.done()]
+    yield from done
+    yield from cf.as_completed([f for f in futures if f not in done])
 
 
 def stop_executor(executor: cf.Executor) -> None:

@@ -53,6 +53,7 @@ from rwalk_drake.errors import ConfigError, RwalkError
 from rwalk_drake.executors import (
     DEFAULT_SCHEDULER_TIMEOUT,
     EXECUTORS,
+    as_completed,
     make_executor,
     stop_executor,
 )
@@ -673,7 +674,7 @@ def tune(
                 for n in pending
             }
             failure: TuningError | None = None
-            for future in cf.as_completed(futures):
+            for future in as_completed(futures):
                 number = futures[future]
                 weights = dict(zip(config.names, points[number], strict=True))
                 try:

@@ -26,7 +26,12 @@ from pathlib import Path
 import numpy as np
 
 from rwalk_drake.errors import ConfigError, RwalkError
-from rwalk_drake.executors import DEFAULT_SCHEDULER_TIMEOUT, make_executor, stop_executor
+from rwalk_drake.executors import (
+    DEFAULT_SCHEDULER_TIMEOUT,
+    as_completed,
+    make_executor,
+    stop_executor,
+)
 from rwalk_drake.tuning import SCENARIOS, Objective, call_objective
 
 VALIDATION_NAME = "validation.json"
@@ -120,7 +125,7 @@ def validate(
             ): i
             for i, s in enumerate(seeds)
         }
-        for done, future in enumerate(cf.as_completed(futures), start=1):
+        for done, future in enumerate(as_completed(futures), start=1):
             i = futures[future]
             try:
                 out = future.result()
