@@ -16,8 +16,9 @@ to one core (``os.sched_setaffinity``) and limits BLAS to one thread; on a
 machine without ``sched_setaffinity`` run it as
 ``taskset -c 0 python benchmarks/controller.py``.
 
-Cases (``--case``): ``standing`` holds the standing plan. A ``walking`` case
-(the pattern generator's plan) is to be added to ``CASES`` with the same keys.
+Cases (``--case``): ``standing`` holds the standing plan; ``walking`` runs the
+whole walking diagram (the pattern generator's plan at 0.3 m/s; use
+``--duration 5`` or more to include several steps).
 """
 
 from __future__ import annotations
@@ -39,13 +40,15 @@ from pydrake.systems.primitives import ConstantValueSource
 from threadpoolctl import threadpool_limits
 
 from rwalk_drake.ilqg_controller import IlqgController
-from rwalk_drake.model import HumanoidPlant, PlantConfig, add_humanoid_plant
+from rwalk_drake.model import Humanoid, PlantConfig, add_humanoid_plant
+from rwalk_drake.walking_diagram import WalkConfig, build_walking_diagram
 
 PLANT_DT = 0.002
 
 
-def standing_case(builder: DiagramBuilder) -> tuple[HumanoidPlant, IlqgController]:
+def standing_case() -> tuple[Diagram, object, Humanoid, IlqgController]:
     """The humanoid under the controller, tracking the standing plan."""
+    builder = DiagramBuilder()
     parts = add_humanoid_plant(builder, PlantConfig(time_step=PLANT_DT))
     controller = builder.AddSystem(IlqgController())
     builder.Connect(parts.plant.get_state_output_port(), controller.get_state_input_port())
@@ -54,24 +57,27 @@ def standing_case(builder: DiagramBuilder) -> tuple[HumanoidPlant, IlqgControlle
         ConstantValueSource(AbstractValue.Make(controller.standing_reference()))
     )
     builder.Connect(plan.get_output_port(), controller.get_walking_plan_input_port())
-    return parts, controller
+    return builder.Build(), parts.plant, parts.humanoid, controller
 
 
-#: Case name -> function that adds the plant and the controller to a builder.
-CASES: dict[str, Callable[[DiagramBuilder], tuple[HumanoidPlant, IlqgController]]] = {
+def walking_case() -> tuple[Diagram, object, Humanoid, IlqgController]:
+    """The whole walking diagram (pattern generator + controller), 0.3 m/s."""
+    walking = build_walking_diagram(WalkConfig(plant=PlantConfig(time_step=PLANT_DT)))
+    return walking.diagram, walking.plant, walking.humanoid, walking.controller
+
+
+#: Case name -> function that builds (diagram, plant, humanoid, controller).
+CASES: dict[str, Callable[[], tuple[Diagram, object, Humanoid, IlqgController]]] = {
     "standing": standing_case,
+    "walking": walking_case,
 }
 
 
 def run(case: str, duration: float) -> dict:
-    builder = DiagramBuilder()
-    parts, controller = CASES[case](builder)
-    diagram: Diagram = builder.Build()
+    diagram, plant, humanoid, controller = CASES[case]()
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    parts.plant.SetPositions(
-        parts.plant.GetMyMutableContextFromRoot(context), parts.humanoid.standing_positions()
-    )
+    plant.SetPositions(plant.GetMyMutableContextFromRoot(context), humanoid.standing_positions())
     controller_context = controller.GetMyContextFromRoot(context)
 
     tic = time.perf_counter()
@@ -104,7 +110,7 @@ def run(case: str, duration: float) -> dict:
         raise SystemExit(f"no controller update in {duration} s: use a longer --duration")
     jac_s = np.asarray(jacobian_seconds)
     rest_ms = 1e3 * (step_s[: jac_s.size] - jac_s)
-    q = parts.plant.GetPositions(parts.plant.GetMyContextFromRoot(context))
+    q = plant.GetPositions(plant.GetMyContextFromRoot(context))
     return {
         "case": case,
         "duration_s": duration,
