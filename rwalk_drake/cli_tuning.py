@@ -87,7 +87,10 @@ def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
         help=f"seconds to wait for the scheduler (default: {DEFAULT_SCHEDULER_TIMEOUT:g})",
     )
     parser.add_argument(
-        "--duration", type=_number, default=None, help="simulated time per rollout, s"
+        "--duration",
+        type=_number,
+        default=None,
+        help="simulated time per rollout, s (default: the walking configuration's)",
     )
     parser.add_argument(
         "--config", default=None, metavar="FILE.yaml", help="walking/experiment configuration"

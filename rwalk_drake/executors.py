@@ -14,9 +14,11 @@ callers neither know nor care where a rollout runs:
   futures are mirrored into ``concurrent.futures`` futures.
 
 The submitted function and its arguments must pickle (module-level functions,
-plain data). :func:`make_executor` builds one from the names the command line
-uses; an unreachable scheduler raises :class:`~rwalk_drake.errors.ConfigError`
-after ``timeout`` seconds instead of hanging.
+plain data), and on a Dask cluster rwalk_drake must be installed on every
+worker (the function is pickled by reference). :func:`make_executor` builds
+one from the names the command line uses; an unreachable scheduler raises
+:class:`~rwalk_drake.errors.ConfigError` after ``timeout`` seconds instead of
+hanging.
 """
 
 from __future__ import annotations

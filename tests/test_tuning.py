@@ -90,6 +90,13 @@ def test_config_loads_from_yaml_with_split_dimensions():
     assert TuningConfig().calls == 30
 
 
+def test_scenarios_and_the_default_objective_are_the_walking_ones():
+    from rwalk_drake import evaluation, scenarios
+
+    assert scenarios.SCENARIOS == tuning.SCENARIOS
+    assert tuning.default_objective() is evaluation.evaluate
+
+
 def test_calls_to_settle():
     assert calls_to_settle([5.0]) == 1
     assert calls_to_settle([10.0, 5.0, 4.0, 3.9, 3.89]) == 4  # 3.9 -> 3.89 is < 1 %
