@@ -38,7 +38,7 @@ from rwalk_drake.walking_plan import WalkingPlan
 from rwalk_drake.walking_qp import WalkingQp
 
 #: Discrete state layout.
-REPLANS, FAILURES = 0, 1
+REPLANS, FAILURES, FALLBACKS = 0, 1, 2
 
 
 class PatternGenerator(LeafSystem):
@@ -119,7 +119,7 @@ class PatternGenerator(LeafSystem):
             converged=False,
         )
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(standing))
-        self._counts_index = self.DeclareDiscreteState(2)
+        self._counts_index = self.DeclareDiscreteState(3)
         if self._open_loop:
             self._com_state_port = None
         else:
@@ -173,8 +173,13 @@ class PatternGenerator(LeafSystem):
         return int(context.get_discrete_state(self._counts_index).GetAtIndex(REPLANS))
 
     def failure_count(self, context: Context) -> int:
-        """Number of failed QP solves so far (each kept the previous plan)."""
+        """Replannings that produced no plan so far (each kept the previous plan)."""
         return int(context.get_discrete_state(self._counts_index).GetAtIndex(FAILURES))
+
+    def fallback_count(self, context: Context) -> int:
+        """Replannings infeasible from the measured state that succeeded from a
+        state moved toward the prediction (see ``infeasible_fallback``)."""
+        return int(context.get_discrete_state(self._counts_index).GetAtIndex(FALLBACKS))
 
     # ---------------------------------------------------------------- events
     def _calc_plan(self, context: Context, output: AbstractValue) -> None:
@@ -183,23 +188,43 @@ class PatternGenerator(LeafSystem):
     def _replan(self, context: Context, state: State) -> None:
         t = context.get_time()
         previous = self.plan(context)
-        plan, ok = self.compute_plan(t, previous, self._measured_state(context, previous, t))
+        measured = self._measured_state(context, previous, t)
+        plan, ok = self.compute_plan(t, previous, measured)
+        fallback = False
+        if not ok and self._com_state_port is not None and np.all(np.isfinite(measured)):
+            # Infeasible from the measurement (e.g. after a push): move the
+            # state toward the previous plan's prediction, which was feasible.
+            predicted = self._predicted_state(previous, t)
+            for weight in self._config.infeasible_fallback:
+                plan, ok = self.compute_plan(
+                    t, previous, predicted + weight * (measured - predicted)
+                )
+                if ok:
+                    fallback = True
+                    break
         state.get_mutable_abstract_state(self._plan_index).set_value(plan)
         counts = np.array(context.get_discrete_state(self._counts_index).get_value())
         counts[REPLANS] += 1
+        if fallback:
+            counts[FALLBACKS] += 1
         if not ok:
             counts[FAILURES] += 1
         state.get_mutable_discrete_state(self._counts_index).set_value(counts)
 
-    def _measured_state(self, context: Context, previous: WalkingPlan, t: float) -> np.ndarray:
-        """(3, 2) LIPM state to plan from: measured c, cdot; predicted c_ddot."""
-        predicted = np.array(
+    @staticmethod
+    def _predicted_state(previous: WalkingPlan, t: float) -> np.ndarray:
+        """(3, 2) LIPM state at t predicted by the previous plan."""
+        return np.array(
             [
                 previous.com_position(t)[:2],
                 previous.com_velocity(t)[:2],
                 previous.com_acceleration(t)[:2],
             ]
         )
+
+    def _measured_state(self, context: Context, previous: WalkingPlan, t: float) -> np.ndarray:
+        """(3, 2) LIPM state to plan from: measured c, cdot; predicted c_ddot."""
+        predicted = self._predicted_state(previous, t)
         if self._com_state_port is None:
             return predicted
         m = self._com_state_port.Eval(context)

@@ -121,6 +121,12 @@ class PatternGeneratorConfig:
         desired_velocity: [vx (m/s), vy (m/s), yaw rate (rad/s)] in the world
             frame; the yaw rate must be 0 (footstep yaws are fixed in advance).
         osqp: solver settings.
+        infeasible_fallback: closed loop only: when the QP is infeasible from
+            the measured state, it is solved again from
+            ``predicted + w * (measured - predicted)`` for each w in this list
+            (in order, each in [0, 1), the previous plan's prediction at w = 0)
+            until one converges; only if none does is the replanning a failure.
+            An empty list turns the fallback off.
     """
 
     alpha: float = 1.0
@@ -147,6 +153,7 @@ class PatternGeneratorConfig:
     swing_apex_height: float = 0.05
     desired_velocity: list[float] = dc.field(default_factory=lambda: [0.3, 0.0, 0.0])
     osqp: OsqpConfig = dc.field(default_factory=OsqpConfig)
+    infeasible_fallback: list[float] = dc.field(default_factory=lambda: [0.5, 0.0])
 
     def validate(self) -> None:
         """Checks every field; raises ConfigError naming the field and its range.
@@ -206,6 +213,14 @@ class PatternGeneratorConfig:
         _positive("foot_separation", self.foot_separation)
         _in_range("swing_apex_height", self.swing_apex_height, 0.0, 1.0)
         self.osqp.validate()
+        if not all(
+            isinstance(w, int | float) and math.isfinite(w) and 0.0 <= w < 1.0
+            for w in self.infeasible_fallback
+        ):
+            raise ConfigError(
+                "infeasible_fallback weights must each be in [0, 1); "
+                f"got {self.infeasible_fallback!r}."
+            )
         normals, offsets = reach_halfspaces(self.reach_polygon)
         if len(self.desired_velocity) != 3 or not all(
             math.isfinite(v) for v in self.desired_velocity

@@ -325,6 +325,7 @@ def _score(
     pg_context = walking.pattern_generator.GetMyContextFromRoot(root)
     metrics["qp_failures"] = int(walking.pattern_generator.failure_count(pg_context))
     metrics["qp_replans"] = int(walking.pattern_generator.replan_count(pg_context))
+    metrics["qp_fallbacks"] = int(walking.pattern_generator.fallback_count(pg_context))
     metrics["scenario"] = config.scenario
     metrics["seed"] = int(config.seed)
     metrics["beta"] = float(config.pattern_generator.beta)

@@ -119,7 +119,7 @@ def test_closed_loop_plan_follows_the_measured_state():
 
 
 def test_forced_failure_keeps_the_previous_plan_and_counts():
-    c = PatternGeneratorConfig().validated()
+    c = PatternGeneratorConfig(infeasible_fallback=[]).validated()
     pg = PatternGenerator(c)
     sim = Simulator(pg)
     ctx = sim.get_mutable_context()
@@ -141,6 +141,30 @@ def test_forced_failure_keeps_the_previous_plan_and_counts():
     sim.AdvanceTo(0.35)
     assert pg.failure_count(ctx) == 1
     assert pg.plan(ctx).converged
+
+
+def test_infeasible_measurement_falls_back_toward_the_prediction():
+    c = PatternGeneratorConfig().validated()
+    assert c.infeasible_fallback == [0.5, 0.0]
+    pg = PatternGenerator(c)
+    sim = Simulator(pg)
+    ctx = sim.get_mutable_context()
+    pg.get_com_state_input_port().FixValue(ctx, _standing_com_state())
+    sim.AdvanceTo(0.15)
+    pg.get_com_state_input_port().FixValue(ctx, _standing_com_state(vy=3.0))
+    sim.AdvanceTo(0.25)
+    assert pg.failure_count(ctx) == 0
+    assert pg.fallback_count(ctx) == 1
+    plan = pg.plan(ctx)
+    assert plan.converged and plan.start_time == pytest.approx(0.2)
+    # Planned from a state between the prediction and the measurement: its
+    # initial velocity is below the measured 3 m/s.
+    assert abs(plan.com_velocity(0.2)[1]) < 3.0
+
+
+def test_bad_fallback_weights():
+    with pytest.raises(ConfigError, match="infeasible_fallback"):
+        PatternGeneratorConfig(infeasible_fallback=[1.0]).validate()
 
 
 def test_open_loop_walk_makes_ten_steps():
