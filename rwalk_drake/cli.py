@@ -197,6 +197,29 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument("--out", default="out/walk", help="output folder (default: out/walk)")
     walk.add_argument("--html", action="store_true", help="write DIR/replay.html")
     walk.set_defaults(run=_cmd_walk)
+
+    from rwalk_drake import cli_tuning
+
+    tune = commands.add_parser(
+        "tune",
+        help="Bayesian optimisation of the pattern generator's weights",
+        description="Tune beta and gamma in [0, 1000] (alpha = 1) with a Gaussian-process "
+        "surrogate against full-body rollouts of a scenario, starting at (1000, 1000). "
+        "Writes DIR/evaluations.jsonl as it goes (--resume continues it), then "
+        "DIR/result.json, DIR/convergence.png, DIR/surrogate.png and DIR/best_replay.html.",
+    )
+    cli_tuning.add_tune_arguments(tune)
+    tune.set_defaults(run=cli_tuning.run_tune_command)
+
+    validate = commands.add_parser(
+        "validate",
+        help="robustness of given weights on randomised disturbances",
+        description="Run N rollouts of a scenario with disturbances drawn from its ranges "
+        "(seeded) and write DIR/validation.json (trials, falls, fall_rate, cost_mean, "
+        "cost_std).",
+    )
+    cli_tuning.add_validate_arguments(validate)
+    validate.set_defaults(run=cli_tuning.run_validate_command)
     return parser
 
 

@@ -69,7 +69,7 @@ def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
     )
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: 0)")
     parser.add_argument(
-        "--workers", type=int, default=None, help="evaluations at once (default: 1)"
+        "--workers", type=int, default=None, help="evaluations at once (default: 2)"
     )
     parser.add_argument(
         "--executor",
@@ -90,7 +90,7 @@ def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
         "--duration",
         type=_number,
         default=None,
-        help="simulated time per rollout, s (default: the walking configuration's)",
+        help="simulated time per rollout, s (default: 5)",
     )
     parser.add_argument(
         "--config", default=None, metavar="FILE.yaml", help="walking/experiment configuration"
@@ -231,11 +231,11 @@ def run_validate_command(args: argparse.Namespace) -> int:
         scenario,
         args.trials,
         seed=0 if args.seed is None else args.seed,
-        workers=1 if args.workers is None else args.workers,
+        workers=2 if args.workers is None else args.workers,
         executor=executor,
         scheduler=args.scheduler or "",
         scheduler_timeout=args.scheduler_timeout or DEFAULT_SCHEDULER_TIMEOUT,
-        duration=args.duration,
+        duration=5.0 if args.duration is None else args.duration,
         config_file=args.config,
         out_dir=out,
     )

@@ -127,12 +127,16 @@ class TuningConfig:
         seed: random state of the optimiser and seed of every evaluation's
             scenario (the same disturbance for every call), >= 0.
         workers: points evaluated at once (the batch size of ``ask``), >= 1;
-            with the local executor also the number of processes.
+            with the local executor also the number of processes. The default,
+            2, fits the 2-core machines this project targets; it is a fixed
+            number (not the core count) because the history depends on it.
         executor: "local" (processes on this machine) or "dask" (a cluster).
         scheduler: the Dask scheduler's address, e.g. "tcp://host:8786" (dask only).
         scheduler_timeout: seconds to wait for the Dask scheduler, > 0.
-        duration: simulated walking time of each evaluation, s, > 0; None: the
-            walking configuration's own (the objective decides).
+        duration: simulated walking time of each evaluation, s, > 0 (5 s by
+            default: both pushes of the push scenarios and 1.5 s after the
+            second; a 5 s rollout costs about 30-40 s of wall time here);
+            None: the walking configuration's own (10 s).
         alpha: the fixed CoM velocity weight handed to the objective ((m/s)^-2).
         dimensions: the searched weights and their bounds; the default is the
             paper's beta, gamma in [0, 1000].
@@ -147,11 +151,11 @@ class TuningConfig:
     scenario: str = "none"
     calls: int = 30
     seed: int = 0
-    workers: int = 1
+    workers: int = 2
     executor: str = "local"
     scheduler: str = ""
     scheduler_timeout: float = DEFAULT_SCHEDULER_TIMEOUT
-    duration: float | None = None
+    duration: float | None = 5.0
     alpha: float = 1.0
     dimensions: list[WeightDimension] = dc.field(default_factory=_paper_dimensions)
     initial_points: int = 6
