@@ -127,6 +127,9 @@ class PatternGeneratorConfig:
             (in order, each in [0, 1), the previous plan's prediction at w = 0)
             until one converges; only if none does is the replanning a failure.
             An empty list turns the fallback off.
+        beta_x, beta_y, gamma_x, gamma_y: the paper's future work: separate
+            sagittal (x) and lateral (y) ZMP and RCoF weights; None (default)
+            uses beta or gamma for that axis. Same ranges as beta and gamma.
     """
 
     alpha: float = 1.0
@@ -154,6 +157,18 @@ class PatternGeneratorConfig:
     desired_velocity: list[float] = dc.field(default_factory=lambda: [0.3, 0.0, 0.0])
     osqp: OsqpConfig = dc.field(default_factory=OsqpConfig)
     infeasible_fallback: list[float] = dc.field(default_factory=lambda: [0.5, 0.0])
+    beta_x: float | None = None
+    beta_y: float | None = None
+    gamma_x: float | None = None
+    gamma_y: float | None = None
+
+    def axis_weights(self, axis: int) -> tuple[float, float]:
+        """(beta, gamma) of the sagittal (axis 0, world x) or lateral (1, y) terms."""
+        if axis == 0:
+            beta, gamma = self.beta_x, self.gamma_x
+        else:
+            beta, gamma = self.beta_y, self.gamma_y
+        return (self.beta if beta is None else beta, self.gamma if gamma is None else gamma)
 
     def validate(self) -> None:
         """Checks every field; raises ConfigError naming the field and its range.
@@ -165,6 +180,9 @@ class PatternGeneratorConfig:
         """
         for name in ("alpha", "beta", "gamma"):
             _in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
+        for name in ("beta_x", "beta_y", "gamma_x", "gamma_y"):
+            if getattr(self, name) is not None:
+                _in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
         _positive("jerk_weight", self.jerk_weight)
         _positive("footstep_weight", self.footstep_weight)
         _in_range("sampling_period", self.sampling_period, 0.0, 1.0, low_open=True)

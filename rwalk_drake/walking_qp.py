@@ -193,17 +193,17 @@ class WalkingQp:
         self._fx = slice(2 * N, 2 * N + nf)
         self._fy = slice(2 * N + nf, n)
         H = np.zeros((n, n))
-        jj = (
-            c.alpha * pm.P_vu.T @ pm.P_vu
-            + c.gamma * pm.P_mu.T @ pm.P_mu
-            + c.beta * pm.P_zu.T @ pm.P_zu
-            + c.jerk_weight * np.eye(N)
-        )
         # Footstep regulariser on successive differences f_j - f_{j-1} - d_j.
         Dm = np.eye(nf) - np.eye(nf, k=-1)
         ff = c.footstep_weight * Dm.T @ Dm
-        for sj, sf in ((self._jx, self._fx), (self._jy, self._fy)):
-            H[sj, sj] = jj
+        for axis, sj, sf in ((0, self._jx, self._fx), (1, self._jy, self._fy)):
+            beta, gamma = c.axis_weights(axis)
+            H[sj, sj] = (
+                c.alpha * pm.P_vu.T @ pm.P_vu
+                + gamma * pm.P_mu.T @ pm.P_mu
+                + beta * pm.P_zu.T @ pm.P_zu
+                + c.jerk_weight * np.eye(N)
+            )
             H[sf, sf] = ff
         self._H_const = H
         self._Dm = Dm
@@ -381,22 +381,22 @@ class WalkingQp:
 
         # Cost: sum_w ||M x + m||^2 -> 0.5 x'(2 sum M'M)x + (2 sum M'm)'x.
         Hh = self._H_const.copy()
-        beta = c.beta
-        if beta > 0.0:
-            cross = -beta * self._P_zu_T @ U
-            ff = beta * U.T @ U
-            for sj, sf in ((self._jx, self._fx), (self._jy, self._fy)):
+        for axis, sj, sf in ((0, self._jx, self._fx), (1, self._jy, self._fy)):
+            beta = c.axis_weights(axis)[0]
+            if beta > 0.0:
+                cross = -beta * self._P_zu_T @ U
                 Hh[sj, sf] += cross
                 Hh[sf, sj] += cross.T
-                Hh[sf, sf] += ff
+                Hh[sf, sf] += beta * U.T @ U
         g = np.zeros(n)
         for a, sj, sf in ((0, self._jx, self._fx), (1, self._jy, self._fy)):
+            beta, gamma = c.axis_weights(a)
             v_off = pm.P_vs @ s[:, a] - v_ref[a]
             mu_off = pm.P_ms @ s[:, a]
             z_off = pm.P_zs @ s[:, a] - zref_known[:, a]
             g[sj] = (
                 c.alpha * pm.P_vu.T @ v_off
-                + c.gamma * pm.P_mu.T @ mu_off
+                + gamma * pm.P_mu.T @ mu_off
                 + beta * self._P_zu_T @ z_off
             )
             g[sf] = -beta * U.T @ z_off

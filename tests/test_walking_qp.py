@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from rwalk_drake.errors import ConfigError
 from rwalk_drake.gait import Footstep, GaitSchedule
 from rwalk_drake.lipm import prediction_matrices
 from rwalk_drake.pattern_generator import PatternGenerator
@@ -261,6 +262,43 @@ def test_velocity_converges_without_robustness_terms():
     vx = (xs[-1] - xs[0]) / (len(xs) - 1) / c.sampling_period
     assert abs(vx - 0.3) < 0.02, vx
     assert last is not None and len(ts) > 0
+
+
+def _standing_feet(c: PatternGeneratorConfig) -> dict[int, Footstep]:
+    half = 0.5 * c.foot_separation
+    return {
+        -1: Footstep(-1, "left", (0.0, half), 0.0, -math.inf, "initial"),
+        0: Footstep(0, "right", (0.0, -half), 0.0, -math.inf, "initial"),
+    }
+
+
+def test_split_weights_default_to_the_scalar_ones():
+    scalar = PatternGeneratorConfig(beta=5.0, gamma=7.0)
+    split = PatternGeneratorConfig(
+        beta=1.0, gamma=1.0, beta_x=5.0, beta_y=5.0, gamma_x=7.0, gamma_y=7.0
+    )
+    assert scalar.axis_weights(0) == scalar.axis_weights(1) == (5.0, 7.0)
+    assert split.axis_weights(0) == split.axis_weights(1) == (5.0, 7.0)
+    state = np.zeros((3, 2))
+    state[1, 0] = 0.2
+    data = [WalkingQp(c).build(1.0, state, _standing_feet(c), _gait(c)) for c in (scalar, split)]
+    np.testing.assert_allclose(data[0].H, data[1].H, rtol=0, atol=0)
+    np.testing.assert_allclose(data[0].g, data[1].g, rtol=0, atol=0)
+
+
+def test_lateral_beta_acts_on_the_lateral_zmp_only():
+    base = PatternGeneratorConfig(beta=1.0, gamma=1.0)
+    lateral = PatternGeneratorConfig(beta=1.0, gamma=1.0, beta_y=1000.0)
+    state = np.zeros((3, 2))
+    state[1] = [0.2, 0.1]
+    feet_base = _standing_feet(base)
+    a = WalkingQp(base).build(1.0, state, feet_base, _gait(base))
+    b = WalkingQp(lateral).build(1.0, state, feet_base, _gait(lateral))
+    N = base.horizon_samples
+    np.testing.assert_allclose(a.H[:N, :N], b.H[:N, :N])  # sagittal jerks untouched
+    assert np.trace(b.H[N : 2 * N, N : 2 * N]) > 10 * np.trace(a.H[N : 2 * N, N : 2 * N])
+    with pytest.raises(ConfigError, match="beta_y"):
+        PatternGeneratorConfig(beta_y=-1.0).validate()
 
 
 def test_forced_failure_is_reported_not_raised():

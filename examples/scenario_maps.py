@@ -1,0 +1,171 @@
+"""Maps the objective J over a grid of (beta, gamma) for each disturbance scenario.
+
+Each grid point is one rollout of ``rwalk_drake.evaluation.evaluate`` (the
+nominal disturbance of the scenario, seed 0). Results are appended to
+OUT/scenario_maps.jsonl as they finish, so an interrupted run continues where
+it stopped; then OUT/scenario_map_<scenario>.png shows J as a heat map with
+the falls marked, and OUT/scenario_maps.md a table of the values.
+
+    python examples/scenario_maps.py --out docs --workers 2
+    python examples/scenario_maps.py --grid 0,1000 --duration 1 --out /tmp/maps  # tiny
+"""
+
+import argparse
+import concurrent.futures as cf
+import json
+import math
+import pathlib
+import time
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from rwalk_drake.evaluation import evaluate
+from rwalk_drake.executors import make_executor, stop_executor
+from rwalk_drake.scenarios import SCENARIOS, load_experiment
+
+DEFAULT_GRID = "0,10,100,400,1000"
+
+
+def _read(path: pathlib.Path) -> dict[tuple, dict]:
+    done = {}
+    if path.is_file():
+        for line in path.read_text().splitlines():
+            try:
+                record = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # A line cut by an interruption: evaluated again.
+            done[(record["scenario"], record["beta"], record["gamma"])] = record
+    return done
+
+
+def _plot(
+    records: list[dict], scenario: str, grid: list[float], path: pathlib.Path, disturbance: str
+) -> None:
+    n = len(grid)
+    cost = np.full((n, n), np.nan)
+    fell = np.zeros((n, n), dtype=bool)
+    for r in records:
+        i, j = grid.index(r["gamma"]), grid.index(r["beta"])
+        cost[i, j] = r["cost"]
+        fell[i, j] = r["fell"]
+    fig, ax = plt.subplots(figsize=(6.4, 5.2))
+    image = ax.imshow(np.log10(cost), origin="lower", cmap="viridis")
+    fig.colorbar(image, ax=ax, label="log10 J")
+    for i in range(n):
+        for j in range(n):
+            if np.isfinite(cost[i, j]):
+                label = f"{cost[i, j]:.0f}" + ("\nfell" if fell[i, j] else "")
+                ax.text(
+                    j,
+                    i,
+                    label,
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white" if fell[i, j] else "black",
+                )
+    ax.set_xticks(range(n), [f"{g:g}" for g in grid])
+    ax.set_yticks(range(n), [f"{g:g}" for g in grid])
+    ax.set_xlabel("beta (ZMP weight)")
+    ax.set_ylabel("gamma (RCoF weight)")
+    ax.set_title(f"J over (beta, gamma): {scenario}\n{disturbance}", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _describe(scenario: str, config_file: str | None) -> str:
+    scenarios = load_experiment(config_file).scenarios
+    case = scenarios.get(scenario)
+    parts = []
+    if case.push:
+        p = case.pushes
+        parts.append(
+            f"pushes of {p.magnitude:g} N for {p.duration:g} s ({p.magnitude * p.duration:g} N s) "
+            f"on the {p.body} at t = {', '.join(f'{t:g}' for t in p.times)} s, "
+            f"direction {math.degrees(p.direction):.0f} deg"
+        )
+    if case.friction_drop:
+        parts.append(
+            f"ground friction {case.low_friction:g} (assumed {scenarios.nominal_friction:g})"
+        )
+    return "; ".join(parts) or f"no disturbance, friction {scenarios.nominal_friction:g}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
+    parser.add_argument("--grid", default=DEFAULT_GRID, help="weights for beta and gamma")
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--config", default=None, help="experiment YAML")
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs"))
+    args = parser.parse_args()
+    scenarios = args.scenarios.split(",")
+    for s in scenarios:
+        if s not in SCENARIOS:
+            parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
+    grid = [float(g) for g in args.grid.split(",")]
+    if any(not 0 <= g <= 1000 for g in grid) or args.duration <= 0 or args.workers < 1:
+        parser.error("grid values must be in [0, 1000], --duration > 0, --workers >= 1")
+    args.out.mkdir(parents=True, exist_ok=True)
+    log = args.out / "scenario_maps.jsonl"
+    done = _read(log)
+    todo = [(s, b, g) for s in scenarios for g in grid for b in grid if (s, b, g) not in done]
+    print(f"{len(done)} points logged, {len(todo)} to evaluate", flush=True)
+    start = time.perf_counter()
+    executor = make_executor("local", args.workers)
+    try:
+        futures = {
+            executor.submit(evaluate, {"beta": b, "gamma": g}, s, args.duration, 0, args.config): (
+                s,
+                b,
+                g,
+            )
+            for s, b, g in todo
+        }
+        for k, future in enumerate(cf.as_completed(futures), 1):
+            s, b, g = futures[future]
+            record = {
+                "scenario": s,
+                "beta": b,
+                "gamma": g,
+                "duration": args.duration,
+                **future.result(),
+            }
+            with log.open("a") as f:
+                f.write(json.dumps(record) + "\n")
+                f.flush()
+            done[(s, b, g)] = record
+            elapsed = time.perf_counter() - start
+            print(
+                f"[{k}/{len(todo)}] {s:13s} beta {b:6g} gamma {g:6g}  J = {record['cost']:8.2f}"
+                f"{'  FELL ' + record['fall_reason'] if record['fell'] else ''}"
+                f"   elapsed {elapsed:5.0f} s, about {elapsed / k * (len(todo) - k):5.0f} s left",
+                flush=True,
+            )
+    except KeyboardInterrupt:
+        stop_executor(executor)
+        raise
+    executor.shutdown()
+    lines = ["| scenario | beta | gamma | J | fell |", "|---|---|---|---|---|"]
+    for s in scenarios:
+        records = [r for (sc, _, _), r in done.items() if sc == s]
+        _plot(records, s, grid, args.out / f"scenario_map_{s}.png", _describe(s, args.config))
+        for r in sorted(records, key=lambda r: (r["gamma"], r["beta"])):
+            lines.append(
+                f"| {s} | {r['beta']:g} | {r['gamma']:g} | {r['cost']:.2f} | "
+                f"{r['fall_reason'] if r['fell'] else 'no'} |"
+            )
+    (args.out / "scenario_maps.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out}/scenario_map_*.png and scenario_maps.md")
+
+
+if __name__ == "__main__":
+    main()
