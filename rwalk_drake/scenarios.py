@@ -57,11 +57,11 @@ class PushSchedule:
     body: str = "torso"
     times: list[float] = dataclasses.field(default_factory=lambda: [1.5, 3.5])
     duration: float = 0.1
-    magnitude: float = 150.0
+    magnitude: float = 80.0
     direction: float = math.pi / 2
     height: float = 0.15
     time_jitter: float = 0.3
-    magnitude_range: list[float] = dataclasses.field(default_factory=lambda: [120.0, 180.0])
+    magnitude_range: list[float] = dataclasses.field(default_factory=lambda: [60.0, 100.0])
     direction_range: list[float] = dataclasses.field(default_factory=lambda: [-math.pi, math.pi])
 
     def validate(self) -> None:

@@ -49,15 +49,15 @@ def test_same_seed_same_disturbance_different_seed_different():
     assert [p.force for p in a.pushes] != [p.force for p in c.pushes]
     assert 0.2 <= a.plant.friction <= 0.4
     for push in a.pushes:
-        assert 120.0 <= np.linalg.norm(push.force) <= 180.0
+        assert 60.0 <= np.linalg.norm(push.force) <= 100.0
 
 
 def test_nominal_push_is_lateral():
     config = make_walk_config("push", 1.0, 1.0)
     force = np.array(config.pushes[0].force)
     assert force[0] == pytest.approx(0.0, abs=1e-9)
-    assert force[1] == pytest.approx(150.0)
-    assert config.pushes[0].duration * np.linalg.norm(force) == pytest.approx(15.0)
+    assert force[1] == pytest.approx(80.0)
+    assert config.pushes[0].duration * np.linalg.norm(force) == pytest.approx(8.0)
 
 
 @pytest.mark.parametrize(
@@ -79,7 +79,7 @@ def test_yaml_round_trip_and_unknown_key(tmp_path):
     path = tmp_path / "experiment.yaml"
     path.write_text(yaml_dump_typed(ExperimentConfig()))
     loaded = load_experiment(path)
-    assert loaded.scenarios.push.pushes.magnitude == 150.0
+    assert loaded.scenarios.push.pushes.magnitude == 80.0
     bad = tmp_path / "bad.yaml"
     bad.write_text("walk:\n  duration: 3.0\nscenarios:\n  push:\n    strength: 2\n")
     with pytest.raises(ConfigError, match="strength"):
