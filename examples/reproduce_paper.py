@@ -1,0 +1,180 @@
+"""Reproduces the paper's four cases: tune (beta, gamma) per scenario, then validate.
+
+For each scenario (none, push, friction, push_friction) this runs the Bayesian
+optimisation (``rwalk_drake.tuning.tune``: 30 calls from (1000, 1000), 5 s
+walks, seed 0), then measures the initial weights (1000, 1000) and the tuned
+ones on held-out randomised disturbances of the scenario
+(``rwalk_drake.validation.validate``, seeds derived from 1000, never used by the
+tuning). Every evaluation is logged as it finishes under OUT/tuning/<scenario>/
+and OUT/validation/<scenario>-<initial|tuned>/, and a rerun resumes what is
+there. At the end it writes OUT/results.md (tables beside the paper's numbers)
+and the convergence figures OUT/convergence_<scenario>.png.
+
+    python examples/reproduce_paper.py --out docs             # the full run
+    python examples/reproduce_paper.py --calls 3 --trials 1 --duration 1 --out /tmp/r  # tiny
+"""
+
+import argparse
+import json
+import pathlib
+import shutil
+import time
+
+from rwalk_drake.scenarios import SCENARIOS
+from rwalk_drake.tuning import TuningConfig, tune
+from rwalk_drake.validation import validate
+
+#: The paper's reported optima and calls to settle (shared/paper/formulation.md).
+PAPER = {
+    "none": {"beta": 0.0, "gamma": 0.0, "settle": "about 25"},
+    "push": {"beta": 400.11, "gamma": 1.71, "settle": "about 15"},
+    "friction": {"beta": 27.09, "gamma": 51.64, "settle": "about 15"},
+    "push_friction": {"beta": 778.5, "gamma": 188.0, "settle": "about 15"},
+}
+CASE = {"none": "(a)", "push": "(b)", "friction": "(c)", "push_friction": "(d)"}
+VALIDATION_SEED = 1000
+
+
+def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
+    summary_path = out / "validation.json"
+    if summary_path.is_file():
+        summary = json.loads(summary_path.read_text())
+        if summary.get("trials") == args.trials:
+            return summary
+    return validate(
+        {"alpha": 1.0, **weights},
+        scenario,
+        args.trials,
+        seed=VALIDATION_SEED,
+        workers=args.workers,
+        duration=args.duration,
+        out_dir=out,
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
+    parser.add_argument("--calls", type=int, default=30, help="tuning calls per scenario")
+    parser.add_argument("--trials", type=int, default=5, help="validation trials per setting")
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs"))
+    args = parser.parse_args()
+    scenarios = args.scenarios.split(",")
+    for s in scenarios:
+        if s not in SCENARIOS:
+            parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
+    if args.calls < 1 or args.trials < 1 or args.workers < 1 or args.duration <= 0:
+        parser.error("--calls, --trials, --workers must be >= 1 and --duration > 0")
+
+    start = time.perf_counter()
+    rows, validation_rows, timings = [], [], {}
+    for scenario in scenarios:
+        t0 = time.perf_counter()
+        folder = args.out / "tuning" / scenario
+        config = TuningConfig(
+            scenario=scenario,
+            calls=args.calls,
+            seed=args.seed,
+            workers=args.workers,
+            duration=args.duration,
+        )
+        print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
+        result = tune(config, folder, resume=(folder / "evaluations.jsonl").is_file())
+        shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}.png")
+        if (folder / "surrogate.png").is_file():
+            shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
+        first = result.history[0]
+        best = result.best_weights
+        rows.append(
+            {
+                "scenario": scenario,
+                "best": best,
+                "best_cost": result.best_cost,
+                "best_call": result.best_call,
+                "settle": result.calls_to_settle,
+                "initial_cost": first["cost"],
+                "initial_fell": first["fell"],
+                "falls": sum(1 for r in result.history if r["fell"]),
+            }
+        )
+        timings[f"tune_{scenario}"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        for label, weights in (
+            ("initial", {"beta": 1000.0, "gamma": 1000.0}),
+            ("tuned", {k: best[k] for k in ("beta", "gamma")}),
+        ):
+            print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
+            summary = _validate(
+                weights, scenario, args, args.out / "validation" / f"{scenario}-{label}"
+            )
+            validation_rows.append((scenario, label, weights, summary))
+        timings[f"validate_{scenario}"] = time.perf_counter() - t0
+    total = time.perf_counter() - start
+    _write_results(args, rows, validation_rows, timings, total)
+    print(f"wrote {args.out / 'results.md'} after {total / 60:.1f} min")
+
+
+def _write_results(args, rows, validation_rows, timings, total) -> None:
+    lines = [
+        "# The paper's four cases, reproduced",
+        "",
+        "Written by `examples/reproduce_paper.py "
+        f"--calls {args.calls} --trials {args.trials} --duration {args.duration:g} "
+        f"--workers {args.workers} --seed {args.seed}` on this project's 2-core "
+        f"machine; the whole run took {total / 60:.1f} min of wall time (this "
+        "invocation; a resumed run counts only what it evaluated).",
+        "",
+        "Each tuning call is one full-body rollout of a 5 s walk at 0.3 m/s under the "
+        "scenario's nominal disturbance (docs/scenarios.md); J is the paper's objective "
+        "(sum of squared CoM velocity errors every 0.01 s, plus 1000 times the height "
+        "penalty; a fall charges every remaining sample the error of standing still and "
+        "the largest penalty).",
+        "",
+        "## Tuned weights beside the paper's",
+        "",
+        "| case | paper beta, gamma | tuned beta, gamma | paper: calls to settle | "
+        "calls to settle | J at (1000, 1000) | J at the optimum (call) | falls among the calls |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        p = PAPER[r["scenario"]]
+        b = r["best"]
+        lines.append(
+            f"| {CASE[r['scenario']]} {r['scenario']} | {p['beta']:g}, {p['gamma']:g} | "
+            f"{b['beta']:.1f}, {b['gamma']:.1f} | {p['settle']} | {r['settle']} | "
+            f"{r['initial_cost']:.2f}{' (fell)' if r['initial_fell'] else ''} | "
+            f"{r['best_cost']:.2f} ({r['best_call']}) | {r['falls']} of {args.calls} |"
+        )
+    lines += [
+        "",
+        "## Validation on held-out randomised disturbances",
+        "",
+        f"{args.trials} trials per setting, disturbances drawn with seeds derived from "
+        f"{VALIDATION_SEED} (the tuning used the nominal disturbance): push times "
+        "jittered by +-0.3 s, directions uniform, magnitudes in [60, 100] N; friction "
+        "in [0.2, 0.4].",
+        "",
+        "| case | weights | beta, gamma | falls / trials | fall rate | mean J | std J |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for scenario, label, w, s in validation_rows:
+        lines.append(
+            f"| {CASE[scenario]} {scenario} | {label} | {w['beta']:.1f}, {w['gamma']:.1f} | "
+            f"{s['falls']} / {s['trials']} | {s['fall_rate']:.2f} | {s['cost_mean']:.2f} | "
+            f"{s['cost_std']:.2f} |"
+        )
+    lines += ["", "## Convergence", ""]
+    for r in rows:
+        lines.append(f"![{r['scenario']}](convergence_{r['scenario']}.png)")
+    lines += ["", "## Wall time", "", "| step | minutes |", "|---|---|"]
+    lines += [f"| {name} | {seconds / 60:.1f} |" for name, seconds in timings.items()]
+    (args.out / "results.md").write_text("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
