@@ -157,7 +157,7 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         f"{args.trials} trials per setting, disturbances drawn with seeds derived from "
         f"{VALIDATION_SEED} (the tuning used the nominal disturbance): push times "
         "jittered by +-0.3 s, directions uniform, magnitudes in [60, 100] N; friction "
-        "in [0.2, 0.4].",
+        "in [0.08, 0.15].",
         "",
         "| case | weights | beta, gamma | falls / trials | fall rate | mean J | std J |",
         "|---|---|---|---|---|---|---|",

@@ -4,15 +4,17 @@
 (they pickle, so process pools and Dask workers can run them). Each builds the
 walking diagram for the weights and the scenario, simulates it and returns a
 JSON-friendly dict with at least ``cost`` (J), ``fell``, ``fall_reason`` and
-``wall_time_s``. A failed rollout is a fall with its reason, never an
-exception; a bad argument is a :class:`~rwalk_drake.errors.ConfigError`.
+``wall_time_s`` (a metric that is not defined, such as the velocity RMSE of a
+rollout that ends before its first step, is None). A failed rollout is a fall
+with its reason, never an exception; a bad argument is a
+:class:`~rwalk_drake.errors.ConfigError`.
 """
 
 from __future__ import annotations
 
 import pathlib
 
-from rwalk_drake.rollout import run_rollout
+from rwalk_drake.rollout import json_safe, run_rollout
 from rwalk_drake.scenarios import load_experiment, make_walk_config
 
 #: Metrics copied from the rollout into an evaluation record.
@@ -86,7 +88,7 @@ def evaluate(
             {"start": p.start, "duration": p.duration, "force": p.force} for p in config.pushes
         ],
     }
-    return record
+    return json_safe(record)
 
 
 def evaluate_randomised(

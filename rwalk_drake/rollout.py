@@ -78,8 +78,25 @@ class Rollout:
         """Write ``out/metrics.json`` and ``out/rollout.npz``."""
         out = pathlib.Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "metrics.json").write_text(json.dumps(self.metrics, indent=2) + "\n")
+        (out / "metrics.json").write_text(
+            json.dumps(json_safe(self.metrics), indent=2, allow_nan=False) + "\n"
+        )
         np.savez(out / "rollout.npz", **self.arrays)
+
+
+def json_safe(value):
+    """``value`` with every non-finite float replaced by None (strict JSON)."""
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if isinstance(value, float | np.floating):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
 
 
 class _FallMonitor:
@@ -387,4 +404,4 @@ def compute_metrics(arrays: dict[str, np.ndarray], first_step_end: float) -> dic
     }
 
 
-__all__ = ["ROLLOUT_ARRAYS", "Rollout", "RwalkError", "compute_metrics", "run_rollout"]
+__all__ = ["ROLLOUT_ARRAYS", "Rollout", "RwalkError", "compute_metrics", "json_safe", "run_rollout"]

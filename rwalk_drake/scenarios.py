@@ -118,8 +118,8 @@ class ScenarioConfig:
     push: bool = False
     pushes: PushSchedule = dataclasses.field(default_factory=PushSchedule)
     friction_drop: bool = False
-    low_friction: float = 0.3
-    friction_range: list[float] = dataclasses.field(default_factory=lambda: [0.2, 0.4])
+    low_friction: float = 0.1
+    friction_range: list[float] = dataclasses.field(default_factory=lambda: [0.08, 0.15])
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""

@@ -35,7 +35,7 @@ def test_planner_and_controller_keep_assuming_the_nominal_friction():
     walking = build_walking_diagram(config)
     assert walking.pattern_generator.config.friction_coefficient == config.nominal_friction
     assert walking.controller.model.config.friction == config.nominal_friction
-    assert config.plant.friction == pytest.approx(0.3)
+    assert config.plant.friction == pytest.approx(0.1)
 
 
 def test_same_seed_same_disturbance_different_seed_different():
@@ -47,7 +47,7 @@ def test_same_seed_same_disturbance_different_seed_different():
     assert [p.start for p in a.pushes] == [p.start for p in b.pushes]
     assert a.plant.friction != c.plant.friction
     assert [p.force for p in a.pushes] != [p.force for p in c.pushes]
-    assert 0.2 <= a.plant.friction <= 0.4
+    assert 0.08 <= a.plant.friction <= 0.15
     for push in a.pushes:
         assert 60.0 <= np.linalg.norm(push.force) <= 100.0
 
