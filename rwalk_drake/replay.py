@@ -9,17 +9,24 @@ that contains a :class:`~pydrake.geometry.SceneGraph`.
 
 from __future__ import annotations
 
+import math
 import pathlib
 import re
+from collections.abc import Callable
 
+import numpy as np
 from pydrake.geometry import (
+    Cylinder,
     Meshcat,
     MeshcatParams,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
+    Rgba,
     Role,
     SceneGraph,
+    Sphere,
 )
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
 from rwalk_drake.errors import RwalkError
@@ -57,6 +64,43 @@ class ReplayRecorder:
     def start(self) -> None:
         """Start recording; call before ``Simulator.AdvanceTo``."""
         self.visualizer.StartRecording(set_transforms_while_recording=False)
+
+    def add_arrow(
+        self,
+        name: str,
+        start: float,
+        end: float,
+        tip: Callable[[float], np.ndarray],
+        direction: np.ndarray,
+        length: float,
+    ) -> None:
+        """Show a red arrow in the recording from ``start`` to ``end`` (s).
+
+        The arrow points along ``direction`` (world frame) and ends at
+        ``tip(t)`` (world position, m); ``length`` in m. Call after the
+        simulation, before :meth:`save`.
+        """
+        d = np.asarray(direction, dtype=float)
+        norm = float(np.linalg.norm(d))
+        if norm == 0.0:
+            return
+        d = d / norm
+        path = f"/disturbances/{name}"
+        red = Rgba(0.9, 0.1, 0.1, 1.0)
+        self.meshcat.SetObject(f"{path}/shaft", Cylinder(0.012, length), red)
+        self.meshcat.SetObject(f"{path}/tip", Sphere(0.03), red)
+        self.meshcat.SetTransform(f"{path}/tip", RigidTransform([0.0, 0.0, 0.5 * length]))
+        animation = self.visualizer.get_mutable_recording()
+        fps = animation.frames_per_second()
+        first, last = math.floor(start * fps), math.ceil(end * fps)
+        R = RotationMatrix.MakeFromOneVector(d, 2)  # z along the force
+        animation.SetProperty(0, path, "visible", False)
+        for frame in range(first, last + 1):
+            t = frame / fps
+            centre = np.asarray(tip(t), dtype=float) - 0.5 * length * d
+            animation.SetTransform(frame, path, RigidTransform(R, centre))
+        animation.SetProperty(first, path, "visible", True)
+        animation.SetProperty(last, path, "visible", False)
 
     def save(self, path: str | pathlib.Path) -> pathlib.Path:
         """Stop recording, publish the animation and write the HTML file.

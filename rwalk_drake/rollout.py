@@ -210,10 +210,45 @@ def run_rollout(
         first = _first_fall(walking, root, monitor)
         if first:
             fell, reason = True, first
-    written = walking.recorder.save(html) if walking.recorder is not None else None
+    written = None
+    if walking.recorder is not None:
+        _draw_pushes(walking, root)
+        written = walking.recorder.save(html)
     rollout = _score(walking, root, fell, reason, time.perf_counter() - start, monitor)
     rollout.html = written
     return rollout
+
+
+def _draw_pushes(walking: WalkingDiagram, root) -> None:
+    """Arrows in the replay at each push's application point while it acts."""
+    log = walking.state_log.FindLog(root)
+    times, states = log.sample_times(), log.data().T
+    if times.size == 0:
+        return
+    plant = walking.plant
+    context = plant.CreateDefaultContext()
+    def tracker(body, point: np.ndarray):
+        def tip(t: float) -> np.ndarray:
+            k = min(int(np.searchsorted(times, t)), times.size - 1)
+            plant.SetPositionsAndVelocities(context, states[k])
+            return plant.EvalBodyPoseInWorld(context, body).multiply(point)
+
+        return tip
+
+    for i, push in enumerate(walking.config.pushes):
+        body = plant.GetBodyByName(push.body, walking.humanoid.model_instance)
+        end = min(push.start + push.duration, float(times[-1]))
+        if push.start > end:
+            continue
+        magnitude = float(np.linalg.norm(push.force))
+        walking.recorder.add_arrow(
+            f"push_{i}",
+            push.start,
+            end,
+            tracker(body, np.asarray(push.point, dtype=float)),
+            np.asarray(push.force),
+            0.004 * magnitude,
+        )
 
 
 def _first_fall(walking: WalkingDiagram, root, monitor: _FallMonitor) -> str:
