@@ -26,4 +26,4 @@ def test_arrow_is_in_the_scene_and_the_page_is_self_contained(tmp_path):
     assert recorder.meshcat.HasPath("/disturbances/push_0/tip")
     html = path.read_text()
     assert "embedded-json" in html
-    assert not re.search(r"<script[^>]*src\\s*=\\s*[\"']?https?://", html)
+    assert not re.search(r"<script[^>]*src\s*=\s*[\"']?https?://", html)
