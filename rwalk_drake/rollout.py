@@ -100,10 +100,11 @@ def json_safe(value):
 
 
 class _FallMonitor:
-    """Simulator monitor: stops the simulation when the robot falls."""
+    """Simulator monitor: notes the first fall and, if ``terminate``, stops there."""
 
-    def __init__(self, walking: WalkingDiagram) -> None:
+    def __init__(self, walking: WalkingDiagram, terminate: bool = True) -> None:
         self._walking = walking
+        self._terminate = terminate
         self._config = walking.config.fall
         self._next_check = 0.0
         humanoid = walking.humanoid
@@ -115,14 +116,15 @@ class _FallMonitor:
 
     def __call__(self, root_context) -> EventStatus:
         t = root_context.get_time()
-        if t < self._next_check:
+        if self.reason or t < self._next_check:
             return EventStatus.DidNothing()
         self._next_check = t + self._config.check_period
         reason = self.check(root_context)
         if reason:
             self.reason = reason
             self.time = t
-            return EventStatus.ReachedTermination(None, f"fall: {reason}")
+            if self._terminate:
+                return EventStatus.ReachedTermination(None, f"fall: {reason}")
         return EventStatus.DidNothing()
 
     def check(self, root_context) -> str:
@@ -165,7 +167,9 @@ def run_rollout(
     Args:
         config: The rollout (validated here).
         html: Write a Meshcat replay of the rollout to this file.
-        stop_on_fall: End the simulation at a fall (J is the same either way).
+        stop_on_fall: End the simulation at a fall. If False it goes on to the
+            end; the fall (its first time and reason) still counts, and J is
+            the same either way.
         progress: Called as ``progress(sim_time, wall_time)`` every
             ``progress_period`` simulated seconds.
         progress_period: s.
@@ -183,9 +187,8 @@ def run_rollout(
     plant.SetPositions(
         plant.GetMyMutableContextFromRoot(root), walking.humanoid.standing_positions()
     )
-    monitor = _FallMonitor(walking)
-    if stop_on_fall:
-        simulator.set_monitor(monitor)
+    monitor = _FallMonitor(walking, terminate=stop_on_fall)
+    simulator.set_monitor(monitor)
     if walking.recorder is not None:
         walking.recorder.start()
 
@@ -205,11 +208,9 @@ def run_rollout(
         fell = True
         message = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         reason = f"simulation_error: {message[:200]}"
-    if not fell:
-        # A fall that the monitor did not stop (stop_on_fall=False) still counts.
-        first = _first_fall(walking, root, monitor)
-        if first:
-            fell, reason = True, first
+    if not fell and monitor.reason:
+        # A fall that the monitor noted without stopping (stop_on_fall=False).
+        fell, reason = True, monitor.reason
     written = None
     if walking.recorder is not None:
         _draw_pushes(walking, root)
@@ -249,15 +250,6 @@ def _draw_pushes(walking: WalkingDiagram, root) -> None:
             np.asarray(push.force),
             0.004 * magnitude,
         )
-
-
-def _first_fall(walking: WalkingDiagram, root, monitor: _FallMonitor) -> str:
-    """Fall reason at the end state of an unmonitored run, or ""."""
-    reason = monitor.check(root)
-    if reason:
-        monitor.reason = reason
-        monitor.time = root.get_time()
-    return reason
 
 
 def _score(

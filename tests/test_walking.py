@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from rwalk_drake.objective import objective, samples_in
+from rwalk_drake.push_disturbance import Push
 from rwalk_drake.rollout import ROLLOUT_ARRAYS, compute_metrics, run_rollout
 from rwalk_drake.walking_diagram import WalkConfig, build_walking_diagram
 
@@ -110,3 +111,16 @@ def test_metrics_json_agrees_with_the_arrays(short_walk):
     assert objective(v, arrays["desired_velocity"], com[-1, 2], False, n, config.objective, 0.78)[
         "cost"
     ] == pytest.approx(by_hand)
+
+
+@pytest.mark.slow
+def test_stopping_at_a_fall_gives_the_same_j_as_simulating_on():
+    pushes = [Push(body="torso", start=0.1, duration=0.2, force=[0.0, 800.0, 0.0])]
+    config = WalkConfig(duration=0.8, pushes=pushes)
+    stopped = run_rollout(config, stop_on_fall=True)
+    went_on = run_rollout(config, stop_on_fall=False)
+    assert stopped.fell and went_on.fell
+    assert stopped.metrics["sim_time_s"] < went_on.metrics["sim_time_s"] == pytest.approx(0.8)
+    assert stopped.fall_reason == went_on.fall_reason
+    assert stopped.cost == pytest.approx(went_on.cost, rel=1e-9)
+    assert stopped.metrics["cost_penalty"] == pytest.approx(1000.0 * (0.78 - 0.1), rel=1e-3)
