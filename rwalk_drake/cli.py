@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from rwalk_drake.errors import RwalkError
+from rwalk_drake.tuning import SCENARIOS
 
 EXIT_BAD_INPUT = 2
 
@@ -180,7 +181,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     walk.add_argument(
         "--scenario",
-        choices=["none", "push", "friction", "push_friction"],
+        choices=SCENARIOS,
         default="none",
         help="disturbance case (default: none)",
     )
@@ -231,6 +232,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return run(args)
     except RwalkError as err:
+        print(f"rwalk {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:  # An output folder that cannot be written, a full disk.
         print(f"rwalk {args.command}: error: {err}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

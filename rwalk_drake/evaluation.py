@@ -33,17 +33,14 @@ RECORDED_METRICS = (
 )
 
 
-def _split_weights(weights: dict[str, float]) -> tuple[float, float, dict[str, float]]:
+def _split_weights(
+    weights: dict[str, float], base_beta: float, base_gamma: float
+) -> tuple[float, float, dict[str, float]]:
+    """(beta, gamma, other weights by field name); names not given keep the base's."""
     weights = dict(weights)
-    beta = weights.pop("beta", None)
-    gamma = weights.pop("gamma", None)
-    # Split weights (beta_x, beta_y, ...) configure the pattern generator
-    # directly; the scalar beta and gamma then only need to be valid numbers.
-    if beta is None:
-        beta = max((v for k, v in weights.items() if k.startswith("beta")), default=0.0)
-    if gamma is None:
-        gamma = max((v for k, v in weights.items() if k.startswith("gamma")), default=0.0)
-    return float(beta), float(gamma), weights
+    beta = float(weights.pop("beta", base_beta))
+    gamma = float(weights.pop("gamma", base_gamma))
+    return beta, gamma, weights
 
 
 def evaluate(
@@ -68,7 +65,8 @@ def evaluate(
         html: Also write a replay of the rollout.
     """
     experiment = load_experiment(config_file)
-    beta, gamma, extra = _split_weights(weights)
+    pg = experiment.walk.pattern_generator
+    beta, gamma, extra = _split_weights(weights, pg.beta, pg.gamma)
     config = make_walk_config(
         scenario,
         beta,

@@ -93,7 +93,8 @@ class ControllerMemory:
         regularisation: Regularisation at the end of the last solve.
         solves: Number of solves so far.
         failures: Solves that did not produce a usable policy (NaN dynamics or
-            derivatives); the previous policy, shifted, is kept then.
+            derivatives, or the regularisation cap); the previous policy,
+            shifted, is kept then.
         last_status: Status of the last solve.
         solve_seconds: Wall time of each solve, s.
     """
@@ -119,7 +120,15 @@ class ControllerMemory:
         return self.copy()
 
 
-_BAD_STATUSES = {IlqgStatus.NAN_DYNAMICS, IlqgStatus.NAN_COST, IlqgStatus.NAN_DERIVATIVES}
+#: Solves whose policy is not used (the previous one, shifted, is kept): NaN
+#: anywhere, or no backward pass succeeded under the regularisation cap (the
+#: gains would be zero, an open-loop policy).
+_BAD_STATUSES = {
+    IlqgStatus.NAN_DYNAMICS,
+    IlqgStatus.NAN_COST,
+    IlqgStatus.NAN_DERIVATIVES,
+    IlqgStatus.REGULARISATION_CAP,
+}
 
 
 class IlqgController(LeafSystem):
@@ -245,7 +254,7 @@ class IlqgController(LeafSystem):
                 new_memory.policy = memory.policy.shifted(shift)
         else:
             new_memory.policy = result.policy
-            new_memory.regularisation = float(getattr(result, "regularisation", 1e-3))
+            new_memory.regularisation = float(result.regularisation)
             new_memory.last_status = str(result.status)
         state.get_mutable_abstract_state(self._memory_index).set_value(new_memory)
 

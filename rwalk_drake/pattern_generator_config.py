@@ -18,6 +18,8 @@ SIDES = ("left", "right")
 
 #: Beyond this weight the QP is badly conditioned; the tuning searches [0, 1000].
 MAX_WEIGHT = 1.0e6
+#: The search range of the tuned weights (the paper's): [0, WEIGHT_BOUND].
+WEIGHT_BOUND = 1000.0
 
 
 def _default_reach_polygon() -> list[list[float]]:

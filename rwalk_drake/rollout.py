@@ -20,7 +20,7 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from rwalk_drake.errors import RwalkError
+from rwalk_drake.errors import ConfigError, RwalkError
 from rwalk_drake.ilqg_controller import solve_time_statistics
 from rwalk_drake.model import SIDES
 from rwalk_drake.objective import objective, samples_in
@@ -204,7 +204,9 @@ def run_rollout(
             if status.reason() == status.ReturnReason.kReachedTerminationCondition:
                 fell, reason = True, monitor.reason
                 break
-    except (RuntimeError, ValueError, FloatingPointError) as err:
+    except ConfigError:
+        raise
+    except Exception as err:  # A solver or simulation failure is a fall, not a crash.
         fell = True
         message = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         reason = f"simulation_error: {message[:200]}"
@@ -228,6 +230,7 @@ def _draw_pushes(walking: WalkingDiagram, root) -> None:
         return
     plant = walking.plant
     context = plant.CreateDefaultContext()
+
     def tracker(body, point: np.ndarray):
         def tip(t: float) -> np.ndarray:
             k = min(int(np.searchsorted(times, t)), times.size - 1)
@@ -276,7 +279,8 @@ def _score(
     context = plant.CreateDefaultContext()
     com = np.zeros((n, 3))
     com_velocity = np.zeros((n, 3))
-    pelvis_height = states[:, 6].copy() if n else np.zeros(0)
+    pelvis_z = humanoid.pelvis.floating_positions_start() + 6  # [quaternion, xyz]
+    pelvis_height = states[:, pelvis_z].copy() if n else np.zeros(0)
     for i in range(n):
         if not np.all(np.isfinite(states[i])):
             com[i:] = np.nan

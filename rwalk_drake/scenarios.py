@@ -25,13 +25,17 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
 from rwalk_drake.errors import ConfigError
+from rwalk_drake.pattern_generator_config import WEIGHT_BOUND
 from rwalk_drake.push_disturbance import Push
 from rwalk_drake.walking_diagram import WalkConfig
 
 SCENARIOS: tuple[str, ...] = ("none", "push", "friction", "push_friction")
 
-#: The search bound of the weights beta and gamma (the paper's range).
-WEIGHT_BOUND = 1000.0
+#: Pattern-generator weights a caller may set by name (alpha is fixed at 1 by
+#: the tuning but accepted; the split weights are the paper's future work).
+TUNABLE_WEIGHTS: tuple[str, ...] = (
+    "alpha", "beta", "gamma", "beta_x", "beta_y", "gamma_x", "gamma_y"
+)  # fmt: skip
 
 
 @dataclasses.dataclass
@@ -254,8 +258,12 @@ def make_walk_config(
     config.nominal_friction = scenarios.nominal_friction
     pg = dataclasses.replace(config.pattern_generator, beta=float(beta), gamma=float(gamma))
     for name, value in (extra_weights or {}).items():
-        if not hasattr(pg, name):
-            raise ConfigError(f"unknown pattern generator weight '{name}'")
+        if name not in TUNABLE_WEIGHTS:
+            raise ConfigError(
+                f"unknown pattern generator weight '{name}'; valid names: {list(TUNABLE_WEIGHTS)}"
+            )
+        if name != "alpha":
+            check_weight(name, value)
         setattr(pg, name, float(value))
     config.pattern_generator = pg
     rng = np.random.default_rng(seed) if randomised else None

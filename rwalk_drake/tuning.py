@@ -57,7 +57,7 @@ from rwalk_drake.executors import (
     make_executor,
     stop_executor,
 )
-from rwalk_drake.pattern_generator_config import MAX_WEIGHT
+from rwalk_drake.pattern_generator_config import MAX_WEIGHT, WEIGHT_BOUND
 
 SCENARIOS = ("none", "push", "friction", "push_friction")
 
@@ -226,9 +226,9 @@ class TuningConfig:
                     f"bounds of '{dim.name}' are reversed or empty: low {dim.low:g} >= "
                     f"high {dim.high:g}."
                 )
-            if dim.low < 0.0 or dim.high > MAX_WEIGHT:
+            if dim.low < 0.0 or dim.high > WEIGHT_BOUND:
                 raise ConfigError(
-                    f"bounds of '{dim.name}' must lie in [0, {MAX_WEIGHT:g}]; got "
+                    f"bounds of '{dim.name}' must lie in [0, {WEIGHT_BOUND:g}]; got "
                     f"[{dim.low:g}, {dim.high:g}]."
                 )
 

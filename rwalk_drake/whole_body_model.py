@@ -10,7 +10,7 @@ the nominal ground friction), not on the simulated one. This module gives it:
   pelvis translation and the joint angles as themselves;
 * :meth:`WholeBodyModel.step`: one discrete step ``x[k+1] = f(x[k], u[k])``;
 * :meth:`WholeBodyModel.step_derivatives`: the tangent Jacobians of that step,
-  from AutoDiffXd on the same plant (76 derivatives: 27 + 27 + 21);
+  from AutoDiffXd on the same plant (75 derivatives: 27 + 27 + 21);
 * kinematics with velocity-coordinate Jacobians (CoM, sole poses, torso
   orientation) for the tracking cost.
 
@@ -28,7 +28,7 @@ from numpy.typing import NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.geometry import CollisionFilterDeclaration, CollisionFilterManager, GeometrySet
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
@@ -212,14 +212,18 @@ class WholeBodyModel:
     def step(self, x: FloatArray, u: FloatArray) -> FloatArray:
         """One discrete step of the internal plant: ``x[k+1]`` (55) from ``x``, ``u``.
 
-        The returned quaternion is normalised. NaN in, NaN out: the caller checks.
+        The returned quaternion is normalised. NaN in, NaN out (also when SAP
+        fails to converge): the caller checks.
         """
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
             return np.full(self.nq + self.nv, np.nan)
         self.plant.SetPositionsAndVelocities(self._plant_context, x)
         self._actuation_port.FixValue(self._plant_context, u)
-        x_next = self.plant.EvalUniquePeriodicDiscreteUpdate(self._plant_context).value().copy()
-        x_next = x_next.reshape(-1)
+        try:
+            update = self.plant.EvalUniquePeriodicDiscreteUpdate(self._plant_context)
+        except RuntimeError:  # SAP did not converge: a trial the solver rejects.
+            return np.full(self.nq + self.nv, np.nan)
+        x_next = update.value().copy().reshape(-1)
         norm = np.linalg.norm(x_next[:4])
         if norm > 0:
             x_next[:4] /= norm
@@ -254,7 +258,10 @@ class WholeBodyModel:
             self._plant_context_ad, np.concatenate([q_ad, v_ad]).reshape(-1)
         )
         self._actuation_port_ad.FixValue(self._plant_context_ad, u_ad.reshape(-1))
-        result = self._plant_ad.EvalUniquePeriodicDiscreteUpdate(self._plant_context_ad)
+        try:
+            result = self._plant_ad.EvalUniquePeriodicDiscreteUpdate(self._plant_context_ad)
+        except RuntimeError:  # SAP did not converge.
+            return self.step_derivatives(np.full_like(x, np.nan), u)
         x_next_ad = result.value().reshape(-1)
         x_next = ExtractValue(x_next_ad).reshape(-1)
         gradient = ExtractGradient(x_next_ad)
@@ -302,14 +309,6 @@ class WholeBodyModel:
     ) -> tuple[RigidTransform, FloatArray | None]:
         """World pose of the sole frame ``side`` and its spatial Jacobian (or None)."""
         return self.frame_pose(self.humanoid.sole_frames[side], jacobian)
-
-    def torso_pose(self, jacobian: bool = True) -> tuple[RigidTransform, FloatArray | None]:
-        """World pose of the torso and its spatial Jacobian (or None)."""
-        return self.frame_pose(self.humanoid.torso.body_frame(), jacobian)
-
-    def yaw_of(self, X: RigidTransform) -> float:
-        """Heading of a pose, rad."""
-        return float(RollPitchYaw(X.rotation()).yaw_angle())
 
 
 __all__ = ["SIDES", "WholeBodyModel", "WholeBodyModelConfig", "rotation_exp", "rotation_log"]
