@@ -14,7 +14,8 @@ from __future__ import annotations
 
 import pathlib
 
-from rwalk_drake.rollout import json_safe, run_rollout
+from rwalk_drake.json_safe import json_safe
+from rwalk_drake.rollout import run_rollout
 from rwalk_drake.scenarios import load_experiment, make_walk_config
 
 #: Metrics copied from the rollout into an evaluation record.

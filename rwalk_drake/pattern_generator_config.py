@@ -20,6 +20,11 @@ SIDES = ("left", "right")
 MAX_WEIGHT = 1.0e6
 #: The search range of the tuned weights (the paper's): [0, WEIGHT_BOUND].
 WEIGHT_BOUND = 1000.0
+#: Weights a caller may set by name (alpha is fixed at 1 by the tuning but
+#: accepted; the split weights are the paper's future work).
+TUNABLE_WEIGHTS: tuple[str, ...] = (
+    "alpha", "beta", "gamma", "beta_x", "beta_y", "gamma_x", "gamma_y"
+)  # fmt: skip
 
 
 def _default_reach_polygon() -> list[list[float]]:

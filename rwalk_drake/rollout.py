@@ -22,6 +22,7 @@ from pydrake.systems.framework import EventStatus
 
 from rwalk_drake.errors import ConfigError, RwalkError
 from rwalk_drake.ilqg_controller import solve_time_statistics
+from rwalk_drake.json_safe import json_safe
 from rwalk_drake.model import SIDES
 from rwalk_drake.objective import objective, samples_in
 from rwalk_drake.plan_sampler import PLAN_SAMPLE_FIELDS
@@ -82,21 +83,6 @@ class Rollout:
             json.dumps(json_safe(self.metrics), indent=2, allow_nan=False) + "\n"
         )
         np.savez(out / "rollout.npz", **self.arrays)
-
-
-def json_safe(value):
-    """``value`` with every non-finite float replaced by None (strict JSON)."""
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    if isinstance(value, float | np.floating):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, np.bool_):
-        return bool(value)
-    return value
 
 
 class _FallMonitor:

@@ -25,17 +25,11 @@ import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
 from rwalk_drake.errors import ConfigError
-from rwalk_drake.pattern_generator_config import WEIGHT_BOUND
+from rwalk_drake.pattern_generator_config import TUNABLE_WEIGHTS, WEIGHT_BOUND
 from rwalk_drake.push_disturbance import Push
 from rwalk_drake.walking_diagram import WalkConfig
 
 SCENARIOS: tuple[str, ...] = ("none", "push", "friction", "push_friction")
-
-#: Pattern-generator weights a caller may set by name (alpha is fixed at 1 by
-#: the tuning but accepted; the split weights are the paper's future work).
-TUNABLE_WEIGHTS: tuple[str, ...] = (
-    "alpha", "beta", "gamma", "beta_x", "beta_y", "gamma_x", "gamma_y"
-)  # fmt: skip
 
 
 @dataclasses.dataclass

@@ -57,6 +57,7 @@ from rwalk_drake.executors import (
     make_executor,
     stop_executor,
 )
+from rwalk_drake.json_safe import json_safe
 from rwalk_drake.pattern_generator_config import MAX_WEIGHT, WEIGHT_BOUND
 
 SCENARIOS = ("none", "push", "friction", "push_friction")
@@ -427,7 +428,7 @@ def _check_record(record: Any, names: Sequence[str]) -> None:
 
 def append_record(path: Path, record: dict) -> None:
     """Appends one JSON line and forces it to disk before returning."""
-    line = json.dumps(record, allow_nan=False) + "\n"
+    line = json.dumps(json_safe(record), allow_nan=False) + "\n"
     with path.open("a", encoding="utf-8") as file:
         file.write(line)
         file.flush()
@@ -436,7 +437,7 @@ def append_record(path: Path, record: dict) -> None:
 
 def _write_json(path: Path, data: dict) -> None:
     temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(data, indent=2) + "\n")
+    temporary.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
     os.replace(temporary, path)
 
 

@@ -20,6 +20,7 @@ import json
 import math
 import os
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -32,6 +33,8 @@ from rwalk_drake.executors import (
     make_executor,
     stop_executor,
 )
+from rwalk_drake.json_safe import json_safe
+from rwalk_drake.pattern_generator_config import MAX_WEIGHT, TUNABLE_WEIGHTS, WEIGHT_BOUND
 from rwalk_drake.tuning import SCENARIOS, Objective, call_objective
 
 VALIDATION_NAME = "validation.json"
@@ -58,7 +61,14 @@ def trial_seeds(seed: int, trials: int) -> list[int]:
     return [int(np.random.SeedSequence([seed, i]).generate_state(1)[0]) for i in range(trials)]
 
 
-def _check(weights: dict[str, float], scenario: str, trials: int, seed: int, workers: int):
+def _check(
+    weights: dict[str, float],
+    scenario: str,
+    trials: int,
+    seed: int,
+    workers: int,
+    duration: float | None = None,
+) -> None:
     if scenario not in SCENARIOS:
         raise ConfigError(f"Scenario '{scenario}' not known. Valid names are: {list(SCENARIOS)}")
     for name, value, minimum in (("trials", trials, 1), ("seed", seed, 0), ("workers", workers, 1)):
@@ -66,9 +76,19 @@ def _check(weights: dict[str, float], scenario: str, trials: int, seed: int, wor
             raise ConfigError(f"{name} must be an integer >= {minimum}; got {value!r}.")
     if not weights:
         raise ConfigError("validate needs the weights to check (e.g. beta and gamma).")
+    if scenario == "none":
+        warnings.warn(
+            "scenario 'none' has no disturbance to randomise: every trial is the same rollout",
+            stacklevel=3,
+        )
     for name, value in weights.items():
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-            raise ConfigError(f"weight {name} must be a number >= 0; got {value!r}.")
+        if name not in TUNABLE_WEIGHTS:
+            raise ConfigError(f"unknown weight '{name}'; valid names: {list(TUNABLE_WEIGHTS)}")
+        bound = MAX_WEIGHT if name == "alpha" else WEIGHT_BOUND
+        if not (isinstance(value, int | float) and math.isfinite(value) and 0 <= value <= bound):
+            raise ConfigError(f"weight {name} must be a number in [0, {bound:g}]; got {value!r}.")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ConfigError(f"duration must be > 0 s; got {duration!r}.")
 
 
 def validate(
@@ -109,7 +129,7 @@ def validate(
         ConfigError: bad arguments or an unusable executor.
         ValidationError: a trial's objective raised or returned no cost.
     """
-    _check(weights, scenario, trials, seed, workers)
+    _check(weights, scenario, trials, seed, workers, duration)
     if objective is None:
         objective = default_validation_objective()
     seeds = trial_seeds(seed, trials)
@@ -168,5 +188,7 @@ def validate(
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        (out / VALIDATION_NAME).write_text(json.dumps(summary, indent=2) + "\n")
+        (out / VALIDATION_NAME).write_text(
+            json.dumps(json_safe(summary), indent=2, allow_nan=False) + "\n"
+        )
     return summary

@@ -69,7 +69,9 @@ def test_one_trial_has_zero_spread():
         ({"seed": -2}, r"seed must be an integer >= 0"),
         ({"workers": 0}, r"workers must be an integer >= 1"),
         ({"scenario": "ice"}, r"Scenario 'ice' not known"),
-        ({"weights": {"beta": -1.0}}, r"weight beta must be a number >= 0"),
+        ({"weights": {"beta": -1.0}}, r"weight beta must be a number in \[0, 1000\]"),
+        ({"weights": {"beta": 2000.0}}, r"weight beta must be a number in \[0, 1000\]"),
+        ({"weights": {"knee": 1.0}}, r"unknown weight .knee."),
     ],
 )
 def test_bad_input(kwargs, match):
