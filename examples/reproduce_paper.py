@@ -39,7 +39,12 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     summary_path = out / "validation.json"
     if summary_path.is_file():
         summary = json.loads(summary_path.read_text())
-        if summary.get("trials") == args.trials:
+        same = (
+            summary.get("trials") == args.trials
+            and summary.get("duration") == args.duration
+            and all(summary.get("weights", {}).get(k) == v for k, v in weights.items())
+        )
+        if same:
             return summary
     return validate(
         {"alpha": 1.0, **weights},
@@ -129,7 +134,8 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         f"machine; the whole run took {total / 60:.1f} min of wall time (this "
         "invocation; a resumed run counts only what it evaluated).",
         "",
-        "Each tuning call is one full-body rollout of a 5 s walk at 0.3 m/s under the "
+        f"Each tuning call is one full-body rollout of a {args.duration:g} s walk at 0.3 m/s "
+        "under the "
         "scenario's nominal disturbance (docs/scenarios.md); J is the paper's objective "
         "(sum of squared CoM velocity errors every 0.01 s, plus 1000 times the height "
         "penalty; a fall charges every remaining sample the error of standing still and "

@@ -30,7 +30,7 @@ from rwalk_drake.scenarios import SCENARIOS, load_experiment
 DEFAULT_GRID = "0,10,100,400,1000"
 
 
-def _read(path: pathlib.Path) -> dict[tuple, dict]:
+def _read(path: pathlib.Path, duration: float, config: str | None) -> dict[tuple, dict]:
     done = {}
     if path.is_file():
         for line in path.read_text().splitlines():
@@ -38,7 +38,8 @@ def _read(path: pathlib.Path) -> dict[tuple, dict]:
                 record = json.loads(line)
             except json.JSONDecodeError:
                 continue  # A line cut by an interruption: evaluated again.
-            done[(record["scenario"], record["beta"], record["gamma"])] = record
+            if record.get("duration") == duration and record.get("config") == config:
+                done[(record["scenario"], record["beta"], record["gamma"])] = record
     return done
 
 
@@ -116,7 +117,7 @@ def main() -> None:
         parser.error("grid values must be in [0, 1000], --duration > 0, --workers >= 1")
     args.out.mkdir(parents=True, exist_ok=True)
     log = args.out / "scenario_maps.jsonl"
-    done = _read(log)
+    done = _read(log, args.duration, args.config)
     todo = [(s, b, g) for s in scenarios for g in grid for b in grid if (s, b, g) not in done]
     print(f"{len(done)} points logged, {len(todo)} to evaluate", flush=True)
     start = time.perf_counter()
@@ -156,7 +157,7 @@ def main() -> None:
     executor.shutdown()
     lines = ["| scenario | beta | gamma | J | fell |", "|---|---|---|---|---|"]
     for s in scenarios:
-        records = [r for (sc, _, _), r in done.items() if sc == s]
+        records = [r for (sc, b, g), r in done.items() if sc == s and b in grid and g in grid]
         _plot(records, s, grid, args.out / f"scenario_map_{s}.png", _describe(s, args.config))
         for r in sorted(records, key=lambda r: (r["gamma"], r["beta"])):
             lines.append(

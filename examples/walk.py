@@ -13,6 +13,7 @@ import argparse
 import json
 import pathlib
 
+from rwalk_drake.errors import RwalkError
 from rwalk_drake.plots_walk import plot_rollout
 from rwalk_drake.rollout import run_rollout
 from rwalk_drake.scenarios import SCENARIOS, make_walk_config
@@ -33,9 +34,12 @@ def main() -> None:
     if args.duration <= 0:
         parser.error("--duration must be > 0")
 
-    config = make_walk_config(
-        args.scenario, args.beta, args.gamma, seed=args.seed, duration=args.duration
-    )
+    try:
+        config = make_walk_config(
+            args.scenario, args.beta, args.gamma, seed=args.seed, duration=args.duration
+        )
+    except RwalkError as err:
+        parser.error(str(err))
     rollout = run_rollout(
         config,
         html=args.out / "replay.html" if args.html else None,

@@ -111,7 +111,8 @@ def objective(
     Returns:
         ``cost`` (J), ``velocity_error`` (the sum, simulated samples),
         ``unsimulated_error`` (the charge for samples not simulated),
-        ``penalty`` (lambda * phi).
+        ``penalty`` (lambda * phi), ``fell`` (1.0 if the rollout counts as a
+        fall, including a non-finite velocity sample, else 0.0).
     """
     v = np.asarray(com_velocity_xy, dtype=float).reshape(-1, 2)
     v_des = np.asarray(desired_velocity_xy, dtype=float).reshape(2)
@@ -137,4 +138,5 @@ def objective(
         "velocity_error": velocity_error,
         "unsimulated_error": unsimulated,
         "penalty": penalty,
+        "fell": float(fell),
     }

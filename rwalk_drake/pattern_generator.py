@@ -11,7 +11,7 @@ Ports:
 State (in the Context):
     abstract state: the latest WalkingPlan (before the first update: a
         standing plan on the initial feet).
-    discrete state: [replans, failures], counts of QP solves and of failed
+    discrete state: [replans, failures, fallbacks], counts of QP solves, of failed
         ones (read them with :meth:`PatternGenerator.replan_count` and
         :meth:`PatternGenerator.failure_count`).
 

@@ -79,7 +79,7 @@ class PatternGeneratorConfig:
     Cost per sample i = 1..N (SI units, no hidden normalisation)::
 
         alpha*||Xdot_i - Xdot_ref||^2 + beta*||Z_i - Z_ref_i||^2 + gamma*||mu_i||^2
-        + jerk_weight*||jerk_i||^2   (+ footstep_weight*||f_k - f_k^nominal||^2)
+        + jerk_weight*||jerk_i||^2   (+ footstep_weight*||f_k - f_{k-1} - d_k||^2)
 
     Args:
         alpha: weight of the CoM velocity tracking ((m/s)^-2), in [0, 1e6].

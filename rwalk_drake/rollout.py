@@ -294,6 +294,8 @@ def _score(
     parts = objective(
         v_samples, desired, final_height, fell, total, config.objective, desired_height
     )
+    if parts["fell"] and not fell:  # A non-finite velocity sample the monitor missed.
+        fell, reason = True, "nan_state"
 
     # Footsteps completed: planned touch-downs before the end.
     gait = walking.pattern_generator.gait

@@ -125,8 +125,9 @@ class TuningConfig:
     Args:
         scenario: the disturbance scenario, one of SCENARIOS.
         calls: number of evaluations of the objective, >= 1 (the paper: 30).
-        seed: random state of the optimiser and seed of every evaluation's
-            scenario (the same disturbance for every call), >= 0.
+        seed: random state of the optimiser, and the seed handed to every
+            evaluation (the tuning's rollouts use the nominal disturbance, so
+            it only matters to a randomised objective), >= 0.
         workers: points evaluated at once (the batch size of ``ask``), >= 1;
             with the local executor also the number of processes. The default,
             2, fits the 2-core machines this project targets; it is a fixed

@@ -174,6 +174,11 @@ def build_walking_diagram(
         config.controller,
         model=dataclasses.replace(config.controller.model, friction=config.nominal_friction),
     )
+    if controller_model is not None and controller_model.config != controller_config.model:
+        raise ConfigError(
+            f"controller_model was built for {controller_model.config}, but this rollout's "
+            f"controller needs {controller_config.model}"
+        )
     controller = builder.AddNamedSystem(
         "ilqg_controller", IlqgController(controller_config, model=controller_model)
     )

@@ -3,9 +3,9 @@
 Jacobians cost about 12 ms per knot (AutoDiffXd of the SAP step), so
 :meth:`WholeBodyProblem.linearize` keeps those of earlier solves in a
 :class:`LinearizationCache` keyed by absolute knot time, and recomputes only
-the knots that need it: those never linearised, knot 0 (the measured state),
-and those whose nominal moved most since their Jacobians were computed, at most
-``max_jacobians`` per call.
+the knots that need it: those never linearised (always, so all of them at
+start-up), knot 0 (the measured state), and, up to ``max_jacobians`` per call
+in all, those whose nominal moved most since their Jacobians were computed.
 """
 
 import dataclasses

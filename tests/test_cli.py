@@ -93,3 +93,24 @@ def test_walk_yaml_with_unknown_key_is_named(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "duratoin" in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "pattern"),
+    [
+        (["tune", "--calls", "0"], "calls"),
+        (["tune", "--workers", "0"], "workers"),
+        (["tune", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9",
+          "--scheduler-timeout", "1"], "scheduler"),
+        (["validate", "--beta", "2000", "--gamma", "1", "--scenario", "push"],
+         r"\[0, 1000\]"),
+        (["validate", "--beta", "1", "--gamma", "1", "--trials", "0"], "trials"),
+    ],
+)  # fmt: skip
+def test_tune_and_validate_bad_input_is_one_line(tmp_path, args, pattern):
+    proc = _run_cli(*args, "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = [line for line in proc.stderr.strip().splitlines() if line]
+    assert len(lines) == 1, proc.stderr
+    assert re.search(pattern, lines[0]), lines[0]
+    assert "Traceback" not in proc.stderr

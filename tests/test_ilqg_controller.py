@@ -130,8 +130,8 @@ def test_startup_solve_from_standing_gives_finite_torques_within_limits(controll
 
 
 def test_one_periodic_update_from_standing():
-    # A controller of its own: contexts of one controller share solve_seconds
-    # (see test_contexts_do_not_share_the_controller_memory).
+    # A controller of its own, so that this test's solve count does not depend
+    # on the module fixture's.
     controller = IlqgController()
     simulator = simulator_with_inputs(controller, standing_state(controller))
     simulator.Initialize()
