@@ -129,6 +129,20 @@ class ScenarioConfig:
             raise ConfigError(f"friction_range must be [low, high] with 0 <= low <= high, got {r}")
 
 
+def _push_friction() -> ScenarioConfig:
+    # Both disturbances at full strength make every weight setting fall
+    # (measured: 30 of 30 tuning calls with 80 N pushes on friction 0.1), so
+    # the combined case uses milder ones, calibrated like the others
+    # (docs/scenarios.md).
+    return ScenarioConfig(
+        push=True,
+        pushes=PushSchedule(magnitude=50.0, magnitude_range=[40.0, 60.0]),
+        friction_drop=True,
+        low_friction=0.15,
+        friction_range=[0.12, 0.2],
+    )
+
+
 @dataclasses.dataclass
 class Scenarios:
     """The parameters of the four cases (a YAML file of this shape overrides them).
@@ -145,9 +159,7 @@ class Scenarios:
     friction: ScenarioConfig = dataclasses.field(
         default_factory=lambda: ScenarioConfig(friction_drop=True)
     )
-    push_friction: ScenarioConfig = dataclasses.field(
-        default_factory=lambda: ScenarioConfig(push=True, friction_drop=True)
-    )
+    push_friction: ScenarioConfig = dataclasses.field(default_factory=lambda: _push_friction())
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""

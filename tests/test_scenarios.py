@@ -47,8 +47,14 @@ def test_same_seed_same_disturbance_different_seed_different():
     assert [p.start for p in a.pushes] == [p.start for p in b.pushes]
     assert a.plant.friction != c.plant.friction
     assert [p.force for p in a.pushes] != [p.force for p in c.pushes]
-    assert 0.08 <= a.plant.friction <= 0.15
+    assert 0.12 <= a.plant.friction <= 0.2
     for push in a.pushes:
+        assert 40.0 <= np.linalg.norm(push.force) <= 60.0
+    pushed = make_walk_config("push", 1.0, 1.0, seed=7, randomised=True)
+    assert (
+        0.08 <= make_walk_config("friction", 1, 1, seed=7, randomised=True).plant.friction <= 0.15
+    )
+    for push in pushed.pushes:
         assert 60.0 <= np.linalg.norm(push.force) <= 100.0
 
 
