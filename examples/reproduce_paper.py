@@ -8,7 +8,8 @@ ones on held-out randomised disturbances of the scenario
 tuning). Every evaluation is logged as it finishes under OUT/tuning/<scenario>/
 and OUT/validation/<scenario>-<initial|tuned>/, and a rerun resumes what is
 there. At the end it writes OUT/results.md (tables beside the paper's numbers)
-and the convergence figures OUT/convergence_<scenario>.png.
+and the convergence figures OUT/convergence_<scenario>.png; the text of
+OUT/results_discussion.md, if present, is appended to results.md.
 
     python examples/reproduce_paper.py --out docs             # the full run
     python examples/reproduce_paper.py --calls 3 --trials 1 --duration 1 --out /tmp/r  # tiny
@@ -20,7 +21,7 @@ import pathlib
 import shutil
 import time
 
-from rwalk_drake.scenarios import SCENARIOS
+from rwalk_drake.scenarios import SCENARIOS, Scenarios
 from rwalk_drake.tuning import TuningConfig, tune
 from rwalk_drake.validation import validate
 
@@ -33,6 +34,35 @@ PAPER = {
 }
 CASE = {"none": "(a)", "push": "(b)", "friction": "(c)", "push_friction": "(d)"}
 VALIDATION_SEED = 1000
+
+
+def _record_time(folder: pathlib.Path, start: float, did_work: bool) -> None:
+    """Keep the wall time of the run that did the work (a resumed run that
+    evaluated nothing new leaves the earlier figure)."""
+    if did_work:
+        (folder / "wall_time.json").write_text(
+            json.dumps({"wall_time_s": time.perf_counter() - start}) + "\n"
+        )
+
+
+def _recorded_time(folder: pathlib.Path) -> float:
+    path = folder / "wall_time.json"
+    return json.loads(path.read_text())["wall_time_s"] if path.is_file() else float("nan")
+
+
+def _describe(scenario: str) -> str:
+    case = Scenarios().get(scenario)
+    parts = []
+    if case.push:
+        p = case.pushes
+        parts.append(
+            f"pushes at {', '.join(f'{t:g}' for t in p.times)} s +-{p.time_jitter:g} s, "
+            f"{p.magnitude_range[0]:g}-{p.magnitude_range[1]:g} N for {p.duration:g} s, "
+            "directions uniform"
+        )
+    if case.friction_drop:
+        parts.append(f"friction {case.friction_range[0]:g}-{case.friction_range[1]:g}")
+    return "; ".join(parts) or "nothing to randomise"
 
 
 def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
@@ -89,7 +119,10 @@ def main() -> None:
             duration=args.duration,
         )
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
-        result = tune(config, folder, resume=(folder / "evaluations.jsonl").is_file())
+        log = folder / "evaluations.jsonl"
+        before = len(log.read_text().splitlines()) if log.is_file() else 0
+        result = tune(config, folder, resume=log.is_file())
+        _record_time(folder, t0, did_work=len(log.read_text().splitlines()) > before)
         shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}.png")
         if (folder / "surrogate.png").is_file():
             shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
@@ -107,18 +140,26 @@ def main() -> None:
                 "falls": sum(1 for r in result.history if r["fell"]),
             }
         )
-        timings[f"tune_{scenario}"] = time.perf_counter() - t0
+        timings[f"tune_{scenario}"] = _recorded_time(folder)
         t0 = time.perf_counter()
         for label, weights in (
             ("initial", {"beta": 1000.0, "gamma": 1000.0}),
             ("tuned", {k: best[k] for k in ("beta", "gamma")}),
         ):
             print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
-            summary = _validate(
-                weights, scenario, args, args.out / "validation" / f"{scenario}-{label}"
+            folder = args.out / "validation" / f"{scenario}-{label}"
+            existed = (folder / "validation.json").is_file()
+            t1 = time.perf_counter()
+            summary = _validate(weights, scenario, args, folder)
+            fresh = not existed or (folder / "validation.json").stat().st_mtime > time.time() - (
+                time.perf_counter() - t1 + 1.0
             )
+            _record_time(folder, t1, did_work=fresh)
             validation_rows.append((scenario, label, weights, summary))
-        timings[f"validate_{scenario}"] = time.perf_counter() - t0
+        timings[f"validate_{scenario}"] = sum(
+            _recorded_time(args.out / "validation" / f"{scenario}-{label}")
+            for label in ("initial", "tuned")
+        )
     total = time.perf_counter() - start
     _write_results(args, rows, validation_rows, timings, total)
     print(f"wrote {args.out / 'results.md'} after {total / 60:.1f} min")
@@ -131,8 +172,8 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         "Written by `examples/reproduce_paper.py "
         f"--calls {args.calls} --trials {args.trials} --duration {args.duration:g} "
         f"--workers {args.workers} --seed {args.seed}` on this project's 2-core "
-        f"machine; the whole run took {total / 60:.1f} min of wall time (this "
-        "invocation; a resumed run counts only what it evaluated).",
+        f"machine; the steps' wall times are at the end (this invocation took "
+        f"{total / 60:.1f} min, resuming what was there).",
         "",
         f"Each tuning call is one full-body rollout of a {args.duration:g} s walk at 0.3 m/s "
         "under the "
@@ -161,9 +202,9 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         "## Validation on held-out randomised disturbances",
         "",
         f"{args.trials} trials per setting, disturbances drawn with seeds derived from "
-        f"{VALIDATION_SEED} (the tuning used the nominal disturbance): push times "
-        "jittered by +-0.3 s, directions uniform, magnitudes in [60, 100] N; friction "
-        "in [0.08, 0.15].",
+        f"{VALIDATION_SEED} (the tuning used the nominal disturbance). Ranges:",
+        "",
+        *[f"- {CASE[s]} {s}: {_describe(s)}" for s in dict.fromkeys(r[0] for r in validation_rows)],
         "",
         "| case | weights | beta, gamma | falls / trials | fall rate | mean J | std J |",
         "|---|---|---|---|---|---|---|",
@@ -177,8 +218,19 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
     lines += ["", "## Convergence", ""]
     for r in rows:
         lines.append(f"![{r['scenario']}](convergence_{r['scenario']}.png)")
-    lines += ["", "## Wall time", "", "| step | minutes |", "|---|---|"]
+    lines += [
+        "",
+        "## Wall time",
+        "",
+        "Of the run that did each step's evaluations (2 workers on this 2-core machine).",
+        "",
+        "| step | minutes |",
+        "|---|---|",
+    ]
     lines += [f"| {name} | {seconds / 60:.1f} |" for name, seconds in timings.items()]
+    discussion = args.out / "results_discussion.md"
+    if discussion.is_file():  # The reading of these numbers, written by a person.
+        lines += ["", discussion.read_text().rstrip()]
     (args.out / "results.md").write_text("\n".join(lines) + "\n")
 
 
