@@ -48,6 +48,13 @@ ROLLOUT_ARRAYS: dict[str, str] = {
     "desired_velocity": "(2,) desired CoM velocity [m/s]",
 }
 
+#: The keys of ``metrics.json`` that other tools rely on (shared/DESIGN.md).
+METRICS_KEYS: tuple[str, ...] = (
+    "cost", "fell", "sim_time_s", "wall_time_s", "distance_m", "steps",
+    "com_height_final_m", "velocity_rmse_mps", "controller_step_ms_median",
+    "qp_solve_ms_median",
+)  # fmt: skip
+
 #: Time after a planned touch-down at which the realised footstep is measured, s.
 FOOTSTEP_SETTLE_TIME = 0.05
 
@@ -423,4 +430,12 @@ def compute_metrics(arrays: dict[str, np.ndarray], first_step_end: float) -> dic
     }
 
 
-__all__ = ["ROLLOUT_ARRAYS", "Rollout", "RwalkError", "compute_metrics", "json_safe", "run_rollout"]
+__all__ = [
+    "METRICS_KEYS",
+    "ROLLOUT_ARRAYS",
+    "Rollout",
+    "RwalkError",
+    "compute_metrics",
+    "json_safe",
+    "run_rollout",
+]

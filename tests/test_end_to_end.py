@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from rwalk_drake.evaluation import evaluate
+from rwalk_drake.rollout import METRICS_KEYS
 from rwalk_drake.tuning import TuningConfig, tune
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,18 +52,7 @@ def test_walk_command_writes_its_files(tmp_path):
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((tmp_path / "metrics.json").read_text())
-    for key in (
-        "cost",
-        "fell",
-        "sim_time_s",
-        "wall_time_s",
-        "distance_m",
-        "steps",
-        "com_height_final_m",
-        "velocity_rmse_mps",
-        "controller_step_ms_median",
-        "qp_solve_ms_median",
-    ):
+    for key in METRICS_KEYS:
         assert key in metrics  # fmt: skip
     assert metrics["sim_time_s"] == pytest.approx(0.5)
     for name in ("rollout.npz", "rollout.png", "replay.html"):

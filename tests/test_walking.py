@@ -7,7 +7,7 @@ import pytest
 
 from rwalk_drake.objective import objective, samples_in
 from rwalk_drake.push_disturbance import Push
-from rwalk_drake.rollout import ROLLOUT_ARRAYS, compute_metrics, run_rollout
+from rwalk_drake.rollout import METRICS_KEYS, ROLLOUT_ARRAYS, compute_metrics, run_rollout
 from rwalk_drake.walking_diagram import WalkConfig, build_walking_diagram
 
 
@@ -75,18 +75,7 @@ def test_metrics_json_agrees_with_the_arrays(short_walk):
     metrics = json.loads((out / "metrics.json").read_text())
     arrays = dict(np.load(out / "rollout.npz"))
     assert set(ROLLOUT_ARRAYS) == set(arrays)
-    for key in (
-        "cost",
-        "fell",
-        "sim_time_s",
-        "wall_time_s",
-        "distance_m",
-        "steps",
-        "com_height_final_m",
-        "velocity_rmse_mps",
-        "controller_step_ms_median",
-        "qp_solve_ms_median",
-    ):
+    for key in METRICS_KEYS:
         assert key in metrics, key
     # Distance, steps and RMSE recomputed from the arrays.
     com = arrays["com_position"]
