@@ -20,24 +20,24 @@ from rwalk_drake.tuning import SCENARIOS
 EXIT_BAD_INPUT = 2
 
 
-def _positive_float(text: str) -> float:
+def _parse_float(text: str, *, positive: bool) -> float:
+    """A finite number, > 0 if ``positive`` else >= 0, or an argparse error."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got '{text}'")
+    if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+        wanted = "a positive number" if positive else "a number >= 0"
+        raise argparse.ArgumentTypeError(f"expected {wanted}, got '{text}'")
     return value
+
+
+def _positive_float(text: str) -> float:
+    return _parse_float(text, positive=True)
 
 
 def _nonnegative_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got '{text}'")
-    return value
+    return _parse_float(text, positive=False)
 
 
 def _nonnegative_int(text: str) -> int:
