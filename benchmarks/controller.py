@@ -39,9 +39,9 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantValueSource
 from threadpoolctl import threadpool_limits
 
-from rwalk_drake.ilqg_controller import IlqgController
-from rwalk_drake.model import Humanoid, PlantConfig, add_humanoid_plant
-from rwalk_drake.walking_diagram import WalkConfig, build_walking_diagram
+from rwalk_drake.control.ilqg_controller import IlqgController
+from rwalk_drake.robot.humanoid import Humanoid, PlantConfig, add_humanoid_plant
+from rwalk_drake.sim.diagram import WalkConfig, build_walking_diagram
 
 PLANT_DT = 0.002
 

@@ -12,8 +12,8 @@ import platform
 
 import numpy as np
 
-from rwalk_drake.pattern_generator import PatternGenerator
-from rwalk_drake.pattern_generator_config import PatternGeneratorConfig
+from rwalk_drake.planning.config import PatternGeneratorConfig
+from rwalk_drake.planning.pattern_generator import PatternGenerator
 
 
 def main() -> None:

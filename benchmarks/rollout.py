@@ -15,8 +15,8 @@ import os
 import platform
 import statistics
 
-from rwalk_drake.rollout import run_rollout
-from rwalk_drake.walking_diagram import WalkConfig
+from rwalk_drake.sim.diagram import WalkConfig
+from rwalk_drake.sim.rollout import run_rollout
 
 
 def main() -> None:

@@ -16,8 +16,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Rectangle
 
-from rwalk_drake.pattern_generator import PatternGenerator
-from rwalk_drake.pattern_generator_config import PatternGeneratorConfig
+from rwalk_drake.planning.config import PatternGeneratorConfig
+from rwalk_drake.planning.pattern_generator import PatternGenerator
 
 
 def main() -> None:

@@ -1,10 +1,10 @@
 """Reproduces the paper's four cases: tune (beta, gamma) per scenario, then validate.
 
 For each scenario (none, push, friction, push_friction) this runs the Bayesian
-optimisation (``rwalk_drake.tuning.tune``: 30 calls from (1000, 1000), 5 s
+optimisation (``rwalk_drake.tuning.tuner.tune``: 30 calls from (1000, 1000), 5 s
 walks, seed 0), then measures the initial weights (1000, 1000) and the tuned
 ones on held-out randomised disturbances of the scenario
-(``rwalk_drake.validation.validate``, seeds derived from 1000, never used by the
+(``rwalk_drake.tuning.robustness.validate``, seeds derived from 1000, never used by the
 tuning). Every evaluation is logged as it finishes under OUT/tuning/<scenario>/
 and OUT/validation/<scenario>-<initial|tuned>/, and a rerun resumes what is
 there. At the end it writes OUT/results.md (tables beside the paper's numbers)
@@ -21,9 +21,9 @@ import pathlib
 import shutil
 import time
 
-from rwalk_drake.scenarios import SCENARIOS, Scenarios
-from rwalk_drake.tuning import TuningConfig, tune
-from rwalk_drake.validation import validate
+from rwalk_drake.experiment.scenarios import SCENARIOS, Scenarios
+from rwalk_drake.tuning.robustness import validate
+from rwalk_drake.tuning.tuner import TuningConfig, tune
 
 #: The paper's reported optima and calls to settle (shared/paper/formulation.md).
 PAPER = {

@@ -1,6 +1,6 @@
 """Maps the objective J over a grid of (beta, gamma) for each disturbance scenario.
 
-Each grid point is one rollout of ``rwalk_drake.evaluation.evaluate`` (the
+Each grid point is one rollout of ``rwalk_drake.experiment.evaluation.evaluate`` (the
 nominal disturbance of the scenario, seed 0). Results are appended to
 OUT/scenario_maps.jsonl as they finish, so an interrupted run continues where
 it stopped; then OUT/scenario_map_<scenario>.png shows J as a heat map with
@@ -23,9 +23,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from rwalk_drake.evaluation import evaluate
-from rwalk_drake.executors import make_executor, stop_executor
-from rwalk_drake.scenarios import SCENARIOS, load_experiment
+from rwalk_drake.experiment.evaluation import evaluate
+from rwalk_drake.experiment.scenarios import SCENARIOS, load_experiment
+from rwalk_drake.tuning.executors import make_executor, stop_executor
 
 DEFAULT_GRID = "0,10,100,400,1000"
 

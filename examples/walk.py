@@ -13,10 +13,10 @@ import argparse
 import json
 import pathlib
 
-from rwalk_drake.errors import RwalkError
-from rwalk_drake.plots_walk import plot_rollout
-from rwalk_drake.rollout import run_rollout
-from rwalk_drake.scenarios import SCENARIOS, make_walk_config
+from rwalk_drake.common.errors import RwalkError
+from rwalk_drake.experiment.scenarios import SCENARIOS, make_walk_config
+from rwalk_drake.plotting.walk import plot_rollout
+from rwalk_drake.sim.rollout import run_rollout
 
 
 def main() -> None:

@@ -5,7 +5,7 @@ import numpy
 import scipy.linalg
 from threadpoolctl import threadpool_limits
 
-from rwalk_drake.errors import ConfigError, ModelError, PlannerError, RwalkError, SolverError
+from rwalk_drake.common.errors import ConfigError, ModelError, PlannerError, RwalkError, SolverError
 
 __all__ = ["ConfigError", "ModelError", "PlannerError", "RwalkError", "SolverError"]
 __version__ = "0.1.0"

@@ -27,9 +27,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, VectorLogSink
 
-from rwalk_drake.ilqg_controller import IlqgController, solve_time_statistics
-from rwalk_drake.model import SIDES, PlantConfig, add_humanoid_plant
-from rwalk_drake.push_disturbance import Push, PushDisturbance
+from rwalk_drake.control.ilqg_controller import IlqgController, solve_time_statistics
+from rwalk_drake.robot.humanoid import SIDES, PlantConfig, add_humanoid_plant
+from rwalk_drake.sim.push_disturbance import Push, PushDisturbance
 
 pytestmark = pytest.mark.slow
 

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from rwalk_drake.cli import build_parser, main
+from rwalk_drake.cli.main import build_parser, main
 
 
 def test_every_command_has_help(capsys):
@@ -34,7 +34,7 @@ def test_stand_writes_metrics_and_replay(tmp_path):
 
 def test_bad_value_is_one_line_and_nonzero(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "rwalk_drake.cli", "stand", "--time-step", "-1"],
+        [sys.executable, "-m", "rwalk_drake.cli.main", "stand", "--time-step", "-1"],
         capture_output=True,
         text=True,
         check=False,
@@ -45,8 +45,8 @@ def test_bad_value_is_one_line_and_nonzero(tmp_path):
 
 
 def test_package_error_is_one_line_and_nonzero(tmp_path, monkeypatch, capsys):
-    from rwalk_drake import standing
-    from rwalk_drake.errors import ModelError
+    from rwalk_drake.common.errors import ModelError
+    from rwalk_drake.sim import standing
 
     def fail(*args, **kwargs):
         raise ModelError("robot model file not found: 'x.sdf'")
@@ -60,7 +60,7 @@ def test_package_error_is_one_line_and_nonzero(tmp_path, monkeypatch, capsys):
 
 def _run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(
-        [sys.executable, "-m", "rwalk_drake.cli", *args],
+        [sys.executable, "-m", "rwalk_drake.cli.main", *args],
         capture_output=True,
         text=True,
         check=False,

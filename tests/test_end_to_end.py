@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from rwalk_drake.evaluation import evaluate
-from rwalk_drake.rollout import METRICS_KEYS
-from rwalk_drake.tuning import TuningConfig, tune
+from rwalk_drake.experiment.evaluation import evaluate
+from rwalk_drake.sim.rollout import METRICS_KEYS
+from rwalk_drake.tuning.tuner import TuningConfig, tune
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -46,7 +46,7 @@ def test_same_seed_same_disturbance_same_cost():
 @pytest.mark.slow
 def test_walk_command_writes_its_files(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "rwalk_drake.cli", "walk", "--duration", "0.5",
+        [sys.executable, "-m", "rwalk_drake.cli.main", "walk", "--duration", "0.5",
          "--out", str(tmp_path), "--html"],
         capture_output=True, text=True, check=False,
     )  # fmt: skip

@@ -11,9 +11,9 @@ import pytest
 import tuning_objectives as objectives
 from distributed import Client, LocalCluster
 
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.executors import DaskExecutor, InlineExecutor, make_executor
-from rwalk_drake.tuning import TuningConfig, tune
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.tuning.executors import DaskExecutor, InlineExecutor, make_executor
+from rwalk_drake.tuning.tuner import TuningConfig, tune
 
 CONFIG = TuningConfig(calls=6, workers=2, seed=5, acq_func="EI", acq_optimizer="sampling")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from ilqg_reference import brute_force_box_qp
 
-from rwalk_drake.errors import SolverError
+from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg import BoxQpSettings, BoxQpStatus, solve_box_qp
 
 

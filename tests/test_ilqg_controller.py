@@ -18,16 +18,16 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import PortDataType
 
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.ilqg_controller import (
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.control.ilqg_controller import (
     ControllerMemory,
     IlqgController,
     IlqgControllerConfig,
     solve_time_statistics,
 )
-from rwalk_drake.walking_plan import WalkingPlan
-from rwalk_drake.whole_body_cost import WholeBodyCostConfig
-from rwalk_drake.whole_body_problem import RelinearizationConfig
+from rwalk_drake.control.standing_reference import StandingReference
+from rwalk_drake.control.tracking_cost import WholeBodyCostConfig
+from rwalk_drake.control.whole_body_problem import RelinearizationConfig
 
 GOOD_STATUSES = {"converged", "max_iterations"}
 
@@ -94,8 +94,8 @@ def test_ports(controller):
     assert controller.GetInputPort("walking_plan").get_index() == plan.get_index()
     assert controller.GetOutputPort("actuation").get_index() == out.get_index()
     assert controller.control_period == pytest.approx(0.01)
-    # The plan port's model value is a standing WalkingPlan.
-    assert isinstance(plan.Allocate().get_value(), WalkingPlan)
+    # The plan port's model value is the standing reference.
+    assert isinstance(plan.Allocate().get_value(), StandingReference)
 
 
 def test_no_policy_before_initialisation_gives_zero_torques(controller):

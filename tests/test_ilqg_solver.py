@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from ilqg_reference import condensed_lqr, reference_backward_pass, reference_ilqr, riccati_lqr
 
-from rwalk_drake.errors import ConfigError, SolverError
+from rwalk_drake.common.errors import ConfigError, SolverError
 from rwalk_drake.ilqg import (
     BoxQpSettings,
     CostTerms,

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.lipm import discrete_dynamics, integrate, prediction_matrices, simulate
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.planning.lipm import discrete_dynamics, integrate, prediction_matrices, simulate
 
 
 def test_discrete_dynamics_match_exact_integration():

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
 
-from rwalk_drake.errors import ConfigError, ModelError
-from rwalk_drake.model import SIDES, SOLE_CORNERS, PlantConfig, add_humanoid_plant
+from rwalk_drake.common.errors import ConfigError, ModelError
+from rwalk_drake.robot.humanoid import SIDES, SOLE_CORNERS, PlantConfig, add_humanoid_plant
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.objective import ObjectiveConfig, falling_penalty, objective, samples_in
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.sim.objective import ObjectiveConfig, falling_penalty, objective, samples_in
 
 V_DES = np.array([0.3, 0.0])
 

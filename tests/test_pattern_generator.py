@@ -9,10 +9,10 @@ import pytest
 from pydrake.common.yaml import yaml_load_typed
 from pydrake.systems.analysis import Simulator
 
-from rwalk_drake.errors import ConfigError, PlannerError
-from rwalk_drake.pattern_generator import PatternGenerator
-from rwalk_drake.pattern_generator_config import PatternGeneratorConfig
-from rwalk_drake.walking_plan import WalkingPlan
+from rwalk_drake.common.errors import ConfigError, PlannerError
+from rwalk_drake.planning.config import PatternGeneratorConfig
+from rwalk_drake.planning.pattern_generator import PatternGenerator
+from rwalk_drake.planning.walking_plan import WalkingPlan
 
 
 def test_config_loads_from_yaml_and_rejects_unknown_keys():

@@ -5,9 +5,9 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rwalk_drake.errors import ConfigError, ModelError
-from rwalk_drake.model import PlantConfig, add_humanoid_plant
-from rwalk_drake.push_disturbance import Push, PushDisturbance
+from rwalk_drake.common.errors import ConfigError, ModelError
+from rwalk_drake.robot.humanoid import PlantConfig, add_humanoid_plant
+from rwalk_drake.sim.push_disturbance import Push, PushDisturbance
 
 
 @pytest.fixture(scope="module")

@@ -6,8 +6,8 @@ import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rwalk_drake.model import PlantConfig, add_humanoid_plant
-from rwalk_drake.replay import ReplayRecorder
+from rwalk_drake.robot.humanoid import PlantConfig, add_humanoid_plant
+from rwalk_drake.sim.replay import ReplayRecorder
 
 
 def test_arrow_is_in_the_scene_and_the_page_is_self_contained(tmp_path):

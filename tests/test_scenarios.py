@@ -6,15 +6,15 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
-from rwalk_drake.errors import ConfigError, ModelError
-from rwalk_drake.push_disturbance import Push
-from rwalk_drake.scenarios import (
+from rwalk_drake.common.errors import ConfigError, ModelError
+from rwalk_drake.experiment.scenarios import (
     SCENARIOS,
     ExperimentConfig,
     load_experiment,
     make_walk_config,
 )
-from rwalk_drake.walking_diagram import WalkConfig, build_walking_diagram
+from rwalk_drake.sim.diagram import WalkConfig, build_walking_diagram
+from rwalk_drake.sim.push_disturbance import Push
 
 
 def test_the_four_cases():

@@ -6,8 +6,8 @@ import re
 
 import pytest
 
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.standing import StandingConfig, simulate_standing
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.sim.standing import StandingConfig, simulate_standing
 
 
 def test_pd_holds_the_standing_pose_for_two_seconds():

@@ -16,10 +16,11 @@ import pytest
 import tuning_objectives as objectives
 from pydrake.common.yaml import yaml_load_typed
 
-from rwalk_drake import cli_tuning, tuning
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.executors import InlineExecutor
-from rwalk_drake.tuning import (
+from rwalk_drake.cli import tuning as cli_tuning
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.tuning import tuner as tuning
+from rwalk_drake.tuning.executors import InlineExecutor
+from rwalk_drake.tuning.tuner import (
     LOG_NAME,
     SPLIT_DIMENSIONS,
     TuningConfig,
@@ -92,7 +93,7 @@ def test_config_loads_from_yaml_with_split_dimensions():
 
 
 def test_scenarios_and_the_default_objective_are_the_walking_ones():
-    from rwalk_drake import evaluation, scenarios
+    from rwalk_drake.experiment import evaluation, scenarios
 
     assert scenarios.SCENARIOS == tuning.SCENARIOS
     assert tuning.default_objective() is evaluation.evaluate
@@ -226,7 +227,7 @@ def test_kill_then_resume(tmp_path):
     """SIGKILL a real tuning process mid-run; the resumed log has N distinct calls."""
     script = (
         "import sys, dataclasses; sys.path.insert(0, sys.argv[2]);"
-        "import tuning_objectives as o; from rwalk_drake.tuning import TuningConfig, tune;"
+        "import tuning_objectives as o; from rwalk_drake.tuning.tuner import TuningConfig, tune;"
         "tune(TuningConfig(calls=12, duration=0.25, acq_func='EI', acq_optimizer='sampling',"
         " initial_points=4), sys.argv[1], o.slow_bowl, progress=None, plots=False)"
     )

@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 import tuning_objectives as objectives
 
-from rwalk_drake import cli_tuning, validation
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.executors import InlineExecutor
-from rwalk_drake.validation import ValidationError, trial_seeds, validate
+from rwalk_drake.cli import tuning as cli_tuning
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.tuning import robustness as validation
+from rwalk_drake.tuning.executors import InlineExecutor
+from rwalk_drake.tuning.robustness import ValidationError, trial_seeds, validate
 
 
 def test_trial_seeds_are_deterministic_and_extend():

@@ -5,10 +5,10 @@ import json
 import numpy as np
 import pytest
 
-from rwalk_drake.objective import objective, samples_in
-from rwalk_drake.push_disturbance import Push
-from rwalk_drake.rollout import METRICS_KEYS, ROLLOUT_ARRAYS, compute_metrics, run_rollout
-from rwalk_drake.walking_diagram import WalkConfig, build_walking_diagram
+from rwalk_drake.sim.diagram import WalkConfig, build_walking_diagram
+from rwalk_drake.sim.objective import objective, samples_in
+from rwalk_drake.sim.push_disturbance import Push
+from rwalk_drake.sim.rollout import METRICS_KEYS, ROLLOUT_ARRAYS, compute_metrics, run_rollout
 
 
 def test_diagram_structure():

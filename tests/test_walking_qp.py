@@ -8,12 +8,12 @@ import math
 import numpy as np
 import pytest
 
-from rwalk_drake.errors import ConfigError
-from rwalk_drake.gait import Footstep, GaitSchedule
-from rwalk_drake.lipm import prediction_matrices
-from rwalk_drake.pattern_generator import PatternGenerator
-from rwalk_drake.pattern_generator_config import PatternGeneratorConfig, reach_halfspaces
-from rwalk_drake.walking_qp import WalkingQp
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.planning.config import PatternGeneratorConfig, reach_halfspaces
+from rwalk_drake.planning.gait import Footstep, GaitSchedule
+from rwalk_drake.planning.lipm import prediction_matrices
+from rwalk_drake.planning.pattern_generator import PatternGenerator
+from rwalk_drake.planning.walking_qp import WalkingQp
 
 TOL = 2e-3  # constraint tolerance (m or RCoF) for OSQP at eps 1e-4
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rwalk_drake.whole_body_model import WholeBodyModel, rotation_exp, rotation_log
+from rwalk_drake.control.internal_model import WholeBodyModel, rotation_exp, rotation_log
 
 FD_STEP = 1e-5
 FX_TOLERANCE = 2e-5  # absolute, on entries up to about 30

@@ -1,6 +1,6 @@
 """Cheap analytic objectives for the tuning tests (module level, so they pickle).
 
-Each has the signature of ``rwalk_drake.evaluation.evaluate``:
+Each has the signature of ``rwalk_drake.experiment.evaluation.evaluate``:
 ``(weights, scenario, duration, seed, config_file) -> dict``.
 """
 

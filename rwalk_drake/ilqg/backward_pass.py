@@ -35,7 +35,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from rwalk_drake.errors import SolverError
+from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg.box_qp import solve_box_qp
 from rwalk_drake.ilqg.problem import CostTerms, Linearization
 from rwalk_drake.ilqg.settings import BoxQpSettings, RegularisationType

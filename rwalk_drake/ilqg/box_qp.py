@@ -34,7 +34,7 @@ import numpy as np
 import scipy.linalg.lapack
 from numpy.typing import ArrayLike, NDArray
 
-from rwalk_drake.errors import SolverError
+from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg.settings import BoxQpSettings
 
 __all__ = ["BoxQpResult", "BoxQpStatus", "solve_box_qp"]

@@ -9,7 +9,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rwalk_drake.errors import SolverError
+from rwalk_drake.common.errors import SolverError
 
 __all__ = ["IlqgPolicy"]
 

@@ -33,7 +33,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rwalk_drake.errors import ConfigError, SolverError
+from rwalk_drake.common.errors import ConfigError, SolverError
 
 __all__ = ["CostTerms", "FunctionProblem", "IlqgProblem", "Linearization"]
 

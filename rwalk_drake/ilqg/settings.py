@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from rwalk_drake.errors import ConfigError
+from rwalk_drake.common.errors import ConfigError
 
 __all__ = ["BoxQpSettings", "IlqgSettings", "RegularisationType", "default_line_search_alphas"]
 

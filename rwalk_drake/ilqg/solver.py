@@ -34,7 +34,7 @@ import time
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rwalk_drake.errors import SolverError
+from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg.backward_pass import (
     BackwardPassResult,
     TrajectoryDerivatives,

@@ -1,0 +1,1 @@
+"""The ``rwalk`` command line, a thin layer over the Python API."""

@@ -1,0 +1,246 @@
+"""The ``rwalk`` command line: a thin layer over the Python API.
+
+Every sub-command checks its arguments up front and reports a bad input as one
+line on stderr with a non-zero exit status, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import pathlib
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+from rwalk_drake.common.errors import RwalkError
+from rwalk_drake.tuning.tuner import SCENARIOS
+
+EXIT_BAD_INPUT = 2
+
+
+def _parse_float(text: str, *, positive: bool) -> float:
+    """A finite number, > 0 if ``positive`` else >= 0, or an argparse error."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+    if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
+        wanted = "a positive number" if positive else "a number >= 0"
+        raise argparse.ArgumentTypeError(f"expected {wanted}, got '{text}'")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    return _parse_float(text, positive=True)
+
+
+def _nonnegative_float(text: str) -> float:
+    return _parse_float(text, positive=False)
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got '{text}'")
+    return value
+
+
+def _write_json(path: pathlib.Path, data: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(data, indent=2) + "\n")
+
+
+def _cmd_stand(args: argparse.Namespace) -> int:
+    from rwalk_drake.robot.humanoid import PlantConfig
+    from rwalk_drake.sim.standing import StandingConfig, simulate_standing
+
+    out = pathlib.Path(args.out)
+    config = StandingConfig(
+        duration=args.duration,
+        plant=PlantConfig(time_step=args.time_step, friction=args.friction),
+    )
+    start = time.perf_counter()
+    print(f"rwalk stand: simulating {args.duration:g} s of standing under a joint PD ...")
+    result = simulate_standing(config, html=out / "replay.html" if args.html else None)
+    wall = time.perf_counter() - start
+    metrics = {
+        "sim_time_s": float(result.time[-1]),
+        "wall_time_s": wall,
+        "pelvis_height_start_m": float(result.pelvis_height[0]),
+        "pelvis_height_final_m": float(result.pelvis_height[-1]),
+        "pelvis_height_min_m": float(result.pelvis_height.min()),
+    }
+    _write_json(out / "metrics.json", metrics)
+    print(f"rwalk stand: wrote {out / 'metrics.json'}")
+    if result.html is not None:
+        print(f"rwalk stand: wrote {result.html} (open it in a browser, works offline)")
+    return 0
+
+
+def _cmd_walk(args: argparse.Namespace) -> int:
+    from rwalk_drake.experiment.scenarios import load_experiment, make_walk_config
+    from rwalk_drake.plotting.walk import plot_rollout
+    from rwalk_drake.sim.rollout import run_rollout
+
+    experiment = load_experiment(args.config)
+    walk = experiment.walk
+    config = make_walk_config(
+        args.scenario,
+        walk.pattern_generator.beta if args.beta is None else args.beta,
+        walk.pattern_generator.gamma if args.gamma is None else args.gamma,
+        seed=walk.seed if args.seed is None else args.seed,
+        duration=args.duration,
+        randomised=args.randomised,
+        base=walk,
+        scenarios=experiment.scenarios,
+    )
+    out = pathlib.Path(args.out)
+    pg = config.pattern_generator
+    print(
+        f"rwalk walk: scenario {config.scenario}, beta {pg.beta:g}, gamma {pg.gamma:g}, "
+        f"{config.duration:g} s at {pg.desired_velocity[0]:g} m/s, seed {config.seed}",
+        flush=True,
+    )
+
+    def progress(sim_time: float, wall_time: float) -> None:
+        rate = sim_time / wall_time if wall_time > 0 else float("nan")
+        left = (config.duration - sim_time) / rate if rate > 0 else float("nan")
+        print(
+            f"  t = {sim_time:5.1f} / {config.duration:g} s   wall {wall_time:6.1f} s   "
+            f"(about {left:.0f} s left)",
+            flush=True,
+        )
+
+    rollout = run_rollout(
+        config, html=out / "replay.html" if args.html else None, progress=progress
+    )
+    rollout.save(out)
+    plot_rollout(
+        rollout.arrays,
+        out / "rollout.png",
+        title=f"{config.scenario}: beta {pg.beta:g}, gamma {pg.gamma:g}, J = {rollout.cost:.2f}",
+    )
+    m = rollout.metrics
+    state = (
+        f"FELL ({rollout.fall_reason}) at t = {m['sim_time_s']:.2f} s" if rollout.fell else "walked"
+    )
+    print(
+        f"rwalk walk: {state}; J = {m['cost']:.3f}, distance {m['distance_m']:.2f} m, "
+        f"{m['steps']} steps, velocity RMSE {m['velocity_rmse_mps']:.3f} m/s, "
+        f"wall {m['wall_time_s']:.1f} s"
+    )
+    written = ["metrics.json", "rollout.npz", "rollout.png"] + (
+        ["replay.html"] if args.html else []
+    )
+    print(f"rwalk walk: wrote {', '.join(str(out / name) for name in written)}")
+    return 0
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr (exit status 2)."""
+
+    def error(self, message: str):
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``rwalk`` with all its sub-commands."""
+    parser = _Parser(
+        prog="rwalk",
+        description="Robust humanoid walking in Drake: LIPM pattern generator, iLQG, "
+        "Bayesian optimisation of the planner weights.",
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    stand = commands.add_parser(
+        "stand",
+        help="simulate the humanoid standing under a joint PD",
+        description="Simulate the humanoid holding its standing pose under Drake's "
+        "actuator PD; write DIR/metrics.json and, with --html, DIR/replay.html.",
+    )
+    stand.add_argument("--duration", type=_positive_float, default=2.0, help="simulated time, s")
+    stand.add_argument("--time-step", type=_positive_float, default=0.002, help="plant step, s")
+    stand.add_argument(
+        "--friction", type=_nonnegative_float, default=1.0, help="ground friction coefficient"
+    )
+    stand.add_argument("--out", default="out/stand", help="output folder (default: out/stand)")
+    stand.add_argument("--html", action="store_true", help="write DIR/replay.html")
+    stand.set_defaults(run=_cmd_stand)
+
+    walk = commands.add_parser(
+        "walk",
+        help="simulate one walking rollout and score it",
+        description="Simulate one walk (pattern generator + iLQG + plant) under a "
+        "disturbance scenario; write DIR/metrics.json, DIR/rollout.npz, DIR/rollout.png "
+        "and, with --html, DIR/replay.html.",
+    )
+    walk.add_argument(
+        "--scenario",
+        choices=SCENARIOS,
+        default="none",
+        help="disturbance case (default: none)",
+    )
+    walk.add_argument("--beta", type=_nonnegative_float, help="ZMP weight, in [0, 1000]")
+    walk.add_argument("--gamma", type=_nonnegative_float, help="RCoF weight, in [0, 1000]")
+    walk.add_argument("--duration", type=_positive_float, help="simulated time, s (default 10)")
+    walk.add_argument("--seed", type=_nonnegative_int, help="seed of the rollout")
+    walk.add_argument(
+        "--randomised",
+        action="store_true",
+        help="draw the disturbance from the scenario's ranges with the seed",
+    )
+    walk.add_argument("--config", help="experiment YAML (walk: ..., scenarios: ...)")
+    walk.add_argument("--out", default="out/walk", help="output folder (default: out/walk)")
+    walk.add_argument("--html", action="store_true", help="write DIR/replay.html")
+    walk.set_defaults(run=_cmd_walk)
+
+    from rwalk_drake.cli import tuning as cli_tuning
+
+    tune = commands.add_parser(
+        "tune",
+        help="Bayesian optimisation of the pattern generator's weights",
+        description="Tune beta and gamma in [0, 1000] (alpha = 1) with a Gaussian-process "
+        "surrogate against full-body rollouts of a scenario, starting at (1000, 1000). "
+        "Writes DIR/evaluations.jsonl as it goes (--resume continues it), then "
+        "DIR/result.json, DIR/convergence.png, DIR/surrogate.png and DIR/best_replay.html.",
+    )
+    cli_tuning.add_tune_arguments(tune)
+    tune.set_defaults(run=cli_tuning.run_tune_command)
+
+    validate = commands.add_parser(
+        "validate",
+        help="robustness of given weights on randomised disturbances",
+        description="Run N rollouts of a scenario with disturbances drawn from its ranges "
+        "(seeded) and write DIR/validation.json (trials, falls, fall_rate, cost_mean, "
+        "cost_std).",
+    )
+    cli_tuning.add_validate_arguments(validate)
+    validate.set_defaults(run=cli_tuning.run_validate_command)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``rwalk`` console script; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    run: Callable[[argparse.Namespace], int] = args.run
+    try:
+        return run(args)
+    except RwalkError as err:
+        print(f"rwalk {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:  # An output folder that cannot be written, a full disk.
+        print(f"rwalk {args.command}: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f"rwalk {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Drake-free foundations: the package's exceptions and strict JSON output."""

@@ -1,0 +1,294 @@
+"""The whole-body iLQG controller as a Drake LeafSystem.
+
+Every ``control_period`` (0.01 s) a periodic unrestricted update solves iLQG
+over ``horizon`` knots (0.2 s) of the internal SAP model from the measured
+state, warm started from the previous solution shifted by the elapsed knots,
+and keeps the resulting policy in the Context. The ``actuation`` output
+evaluates that policy at the plant's rate::
+
+    u(t) = clip(u_bar_0 + K_0 (x(t) (-) x_ref(t)))
+
+with ``x_ref`` interpolated along the nominal between knots 0 and 1, so that
+the feedback acts on the deviation from where the plan expects the robot to be
+at ``t``, not where it was at the update. (A stiff feedback held constant for
+0.01 s is unstable on this robot; evaluated at the plant rate it is not.)
+
+Ports:
+    state (input): plant state [q (28), v (27)].
+    walking_plan (input, abstract): a :class:`TrackingReference`, normally the
+        pattern generator's :class:`WalkingPlan` (or a standing one).
+    actuation (output): joint torques (21), N m, within the torque limits.
+"""
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
+
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
+from rwalk_drake.control.standing_reference import StandingReference
+from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost, WholeBodyCostConfig
+from rwalk_drake.control.whole_body_problem import (
+    LinearizationCache,
+    RelinearizationConfig,
+    WholeBodyProblem,
+)
+from rwalk_drake.ilqg import IlqgPolicy, IlqgSettings, IlqgStatus, solve
+from rwalk_drake.robot.humanoid import SIDES
+
+
+def _default_mpc_settings() -> IlqgSettings:
+    return IlqgSettings(max_iterations=1, regularisation_initial=1e-3)
+
+
+def _default_startup_settings() -> IlqgSettings:
+    return IlqgSettings(max_iterations=8, regularisation_initial=1e-2)
+
+
+@dataclasses.dataclass
+class IlqgControllerConfig:
+    """The whole-body iLQG controller.
+
+    Args:
+        horizon: Knots of the iLQG problem (20 knots of 0.01 s = 0.2 s).
+        model: The internal model; its time step is the control period, s.
+        cost: Weights of the tracking cost.
+        relinearization: Which knots get fresh Jacobians at each update.
+        mpc_solver: Solver settings of each periodic update (typically one
+            iteration: a real-time iteration scheme).
+        startup_solver: Solver settings of the first solve, at initialisation.
+    """
+
+    horizon: int = 20
+    model: WholeBodyModelConfig = dataclasses.field(default_factory=WholeBodyModelConfig)
+    cost: WholeBodyCostConfig = dataclasses.field(default_factory=WholeBodyCostConfig)
+    relinearization: RelinearizationConfig = dataclasses.field(
+        default_factory=RelinearizationConfig
+    )
+    mpc_solver: IlqgSettings = dataclasses.field(default_factory=_default_mpc_settings)
+    startup_solver: IlqgSettings = dataclasses.field(default_factory=_default_startup_settings)
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` if a field is out of range."""
+        if not (isinstance(self.horizon, int) and self.horizon >= 1):
+            raise ConfigError(f"controller horizon must be an integer >= 1, got {self.horizon}")
+        self.model.validate()
+        self.cost.validate()
+        self.relinearization.validate()
+        self.mpc_solver.validate()
+        self.startup_solver.validate()
+
+
+@dataclasses.dataclass
+class ControllerMemory:
+    """What the controller keeps between updates (its abstract state).
+
+    Attributes:
+        policy: The latest iLQG policy (None before the first solve).
+        cache: Jacobians reused across updates.
+        regularisation: Regularisation at the end of the last solve.
+        solves: Number of solves so far.
+        failures: Solves that did not produce a usable policy (NaN dynamics or
+            derivatives, or the regularisation cap); the previous policy,
+            shifted, is kept then.
+        last_status: Status of the last solve.
+        solve_seconds: Wall time of each solve, s.
+    """
+
+    policy: IlqgPolicy | None = None
+    cache: LinearizationCache = dataclasses.field(default_factory=LinearizationCache)
+    regularisation: float = 1e-3
+    solves: int = 0
+    failures: int = 0
+    last_status: str = ""
+    solve_seconds: list[float] = dataclasses.field(default_factory=list)
+
+    def copy(self) -> "ControllerMemory":
+        """An independent copy; the policy (immutable) and the cached Jacobian
+        arrays (never written after they are computed) are shared."""
+        return dataclasses.replace(
+            self, cache=self.cache.copy(), solve_seconds=list(self.solve_seconds)
+        )
+
+    def __deepcopy__(self, memo) -> "ControllerMemory":
+        # Drake copies abstract state for each new context and around every
+        # unrestricted update; sharing the immutable parts keeps that cheap.
+        return self.copy()
+
+
+#: Solves whose policy is not used (the previous one, shifted, is kept): NaN
+#: anywhere, or no backward pass succeeded under the regularisation cap (the
+#: gains would be zero, an open-loop policy).
+_BAD_STATUSES = {
+    IlqgStatus.NAN_DYNAMICS,
+    IlqgStatus.NAN_COST,
+    IlqgStatus.NAN_DERIVATIVES,
+    IlqgStatus.REGULARISATION_CAP,
+}
+
+
+class IlqgController(LeafSystem):
+    """Box-constrained iLQG whole-body controller (see the module docstring).
+
+    Args:
+        config: Controller settings; :class:`IlqgControllerConfig` defaults.
+        model: An internal model to use (built from ``config.model`` if None).
+    """
+
+    def __init__(
+        self, config: IlqgControllerConfig | None = None, model: WholeBodyModel | None = None
+    ) -> None:
+        super().__init__()
+        self._config = config or IlqgControllerConfig()
+        self._config.validate()
+        self._model = model or WholeBodyModel(self._config.model)
+        humanoid = self._model.humanoid
+        self._cost = WholeBodyCost(
+            self._model,
+            self._config.cost,
+            humanoid.actuated_positions(humanoid.standing_positions()),
+        )
+        self.control_period = self._model.time_step
+        nx_point = self._model.nq + self._model.nv
+        self._state_port = self.DeclareVectorInputPort("state", nx_point)
+        self._plan_port = self.DeclareAbstractInputPort(
+            "walking_plan", AbstractValue.Make(self.standing_reference())
+        )
+        self._memory_index = self.DeclareAbstractState(AbstractValue.Make(ControllerMemory()))
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(
+            period_sec=self.control_period, offset_sec=self.control_period, update=self._update
+        )
+        self._actuation_port = self.DeclareVectorOutputPort(
+            "actuation", self._model.nu, self._calc_actuation
+        )
+
+    # -- ports ----------------------------------------------------------------
+    def get_state_input_port(self):
+        """Input port ``state``."""
+        return self._state_port
+
+    def get_walking_plan_input_port(self):
+        """Input port ``walking_plan``."""
+        return self._plan_port
+
+    def get_actuation_output_port(self):
+        """Output port ``actuation``."""
+        return self._actuation_port
+
+    @property
+    def model(self) -> WholeBodyModel:
+        """The internal model."""
+        return self._model
+
+    def standing_reference(self) -> StandingReference:
+        """A reference that holds the nominal standing pose (CoM over the feet)."""
+        humanoid = self._model.humanoid
+        x = np.concatenate([humanoid.standing_positions(), np.zeros(self._model.nv)])
+        self._model.set_state(x)
+        com, _, _ = self._model.com(jacobian=False)
+        feet = {}
+        for side in SIDES:
+            p = self._model.sole_pose(side, jacobian=False)[0].translation()
+            feet[side] = (float(p[0]), float(p[1]), 0.0)
+        return StandingReference(com=(float(com[0]), float(com[1]), float(com[2])), feet=feet)
+
+    def memory(self, context: Context) -> ControllerMemory:
+        """The controller's memory in ``context`` (policy, statistics)."""
+        return context.get_abstract_state(self._memory_index).get_value()
+
+    # -- events ---------------------------------------------------------------
+    def _initialize(self, context: Context, state: State) -> None:
+        self._solve(context, state, startup=True)
+
+    def _update(self, context: Context, state: State) -> None:
+        self._solve(context, state, startup=False)
+
+    def _solve(self, context: Context, state: State, startup: bool) -> None:
+        memory = self.memory(context)
+        x0 = np.array(self._state_port.Eval(context), dtype=float)
+        reference: TrackingReference = self._plan_port.Eval(context)
+        t0 = context.get_time()
+        config = self._config
+        new_memory = memory.copy()
+        problem = WholeBodyProblem(
+            self._model,
+            self._cost,
+            reference,
+            t0,
+            config.horizon,
+            new_memory.cache,
+            config.relinearization,
+            force_full=startup or memory.policy is None,
+        )
+        if memory.policy is None or startup:
+            warm = np.zeros((config.horizon, self._model.nu))
+            settings = config.startup_solver
+        else:
+            elapsed = round((t0 - memory.policy.t0) / self.control_period)
+            elapsed = min(max(elapsed, 0), config.horizon - 1)
+            warm = memory.policy.shifted(elapsed) if elapsed > 0 else memory.policy
+            settings = dataclasses.replace(
+                config.mpc_solver, regularisation_initial=max(memory.regularisation, 1e-6)
+            )
+        start = time.perf_counter()
+        finite_state = bool(np.all(np.isfinite(x0)))
+        result = solve(problem, x0, warm, settings, t0=t0) if finite_state else None
+        elapsed_s = time.perf_counter() - start
+        new_memory.solve_seconds.append(elapsed_s)
+        new_memory.solves += 1
+        if result is None or result.status in _BAD_STATUSES:
+            new_memory.failures += 1
+            new_memory.last_status = "nan_state" if result is None else str(result.status)
+            if memory.policy is not None:
+                shift = min(
+                    max(round((t0 - memory.policy.t0) / self.control_period), 0),
+                    config.horizon - 1,
+                )
+                new_memory.policy = memory.policy.shifted(shift)
+        else:
+            new_memory.policy = result.policy
+            new_memory.regularisation = float(result.regularisation)
+            new_memory.last_status = str(result.status)
+        state.get_mutable_abstract_state(self._memory_index).set_value(new_memory)
+
+    # -- output ---------------------------------------------------------------
+    def _calc_actuation(self, context: Context, output: BasicVector) -> None:
+        memory = self.memory(context)
+        policy = memory.policy
+        if policy is None:
+            output.SetFromVector(np.zeros(self._model.nu))
+            return
+        x = np.array(self._state_port.Eval(context), dtype=float)
+        t = context.get_time()
+        i = policy.knot_index(t)
+        s = min(max((t - policy.t0) / policy.dt - i, 0.0), 1.0)
+        if not np.all(np.isfinite(x)):
+            # No feedback on a broken measurement: hold the nominal torque.
+            output.SetFromVector(np.clip(policy.us[i], policy.u_min, policy.u_max))
+            return
+        x_ref = policy.xs[i]
+        if s > 0.0:
+            x_ref = self._model.integrate(
+                x_ref, s * self._model.difference(x_ref, policy.xs[i + 1])
+            )
+        dx = self._model.difference(x_ref, x)
+        u = policy.us[i] + policy.gains[i] @ dx
+        if not np.all(np.isfinite(u)):
+            u = policy.us[i]
+        output.SetFromVector(np.clip(u, policy.u_min, policy.u_max))
+
+
+def solve_time_statistics(memory: ControllerMemory) -> dict[str, float]:
+    """Median and 95th percentile of the controller's solve wall times, ms."""
+    times = np.asarray(memory.solve_seconds[1:] or memory.solve_seconds) * 1e3
+    if times.size == 0:
+        return {"controller_step_ms_median": math.nan, "controller_step_ms_p95": math.nan}
+    return {
+        "controller_step_ms_median": float(np.median(times)),
+        "controller_step_ms_p95": float(np.percentile(times, 95)),
+    }

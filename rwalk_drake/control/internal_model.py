@@ -1,0 +1,314 @@
+"""The controller's internal model of the humanoid: one SAP step and its Jacobians.
+
+The iLQG controller plans on its own discrete MultibodyPlant (SAP, 0.01 s step,
+the nominal ground friction), not on the simulated one. This module gives it:
+
+* points ``x = [q (28), v (27)]`` with a unit quaternion for the pelvis, and
+  tangent vectors ``dx = [dq (27), dv (27)]`` where ``dq`` uses the velocity
+  coordinates: the pelvis rotation as a rotation vector in the world frame
+  (Drake's floating-base angular velocity is expressed in the world frame), the
+  pelvis translation and the joint angles as themselves;
+* :meth:`WholeBodyModel.step`: one discrete step ``x[k+1] = f(x[k], u[k])``;
+* :meth:`WholeBodyModel.step_derivatives`: the tangent Jacobians of that step,
+  from AutoDiffXd on the same plant (75 derivatives: 27 + 27 + 21);
+* kinematics with velocity-coordinate Jacobians (CoM, sole poses, torso
+  orientation) for the tracking cost.
+
+A position perturbation ``dq`` acts through ``q(dq) = q + N(q) dq`` with Drake's
+velocity-to-qdot map ``N``, so a Jacobian with respect to ``v`` (Drake's
+``CalcJacobian*`` with ``JacobianWrtVariable.kV``) is also the Jacobian with
+respect to ``dq``.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.geometry import CollisionFilterDeclaration, CollisionFilterManager, GeometrySet
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import DiagramBuilder
+
+from rwalk_drake.robot.humanoid import SIDES, Humanoid, PlantConfig, Side, add_humanoid_plant
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclasses.dataclass
+class WholeBodyModelConfig:
+    """The controller's internal plant.
+
+    Args:
+        time_step: Model step, s; also the control period of iLQG (0.01 s).
+        friction: Friction coefficient the controller assumes, dimensionless.
+        discrete_contact_approximation: SAP variant, as in :class:`PlantConfig`.
+        penetration_allowance: Point-contact penetration allowance, m.
+    """
+
+    time_step: float = 0.01
+    friction: float = 1.0
+    discrete_contact_approximation: str = "sap"
+    penetration_allowance: float = 0.001
+
+    def plant_config(self) -> PlantConfig:
+        """The equivalent :class:`PlantConfig`."""
+        return PlantConfig(
+            time_step=self.time_step,
+            friction=self.friction,
+            discrete_contact_approximation=self.discrete_contact_approximation,
+            penetration_allowance=self.penetration_allowance,
+        )
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` if a field is out of range."""
+        self.plant_config().validate()
+
+
+def rotation_log(R: FloatArray) -> FloatArray:
+    """Rotation vector (rad) of a rotation matrix (the SO(3) logarithm)."""
+    angle_axis = RotationMatrix(R).ToAngleAxis()
+    return angle_axis.angle() * angle_axis.axis()
+
+
+def rotation_exp(w: FloatArray) -> FloatArray:
+    """Rotation matrix of a rotation vector ``w`` (rad) (the SO(3) exponential)."""
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        K = _skew(w)
+        return np.eye(3) + K
+    K = _skew(w / angle)
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
+def _skew(w: FloatArray) -> FloatArray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+def _quaternion_to_matrix(wxyz: FloatArray) -> FloatArray:
+    return RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz))).matrix()
+
+
+def _matrix_to_quaternion(R: FloatArray) -> FloatArray:
+    return RotationMatrix(R).ToQuaternion().wxyz()
+
+
+class WholeBodyModel:
+    """One discrete SAP step of the humanoid, with tangent-space Jacobians.
+
+    Args:
+        config: The internal plant; :class:`WholeBodyModelConfig` defaults.
+    """
+
+    def __init__(self, config: WholeBodyModelConfig | None = None) -> None:
+        self.config = config or WholeBodyModelConfig()
+        self.config.validate()
+        builder = DiagramBuilder()
+        parts = add_humanoid_plant(
+            builder, self.config.plant_config(), use_sampled_output_ports=False
+        )
+        self.plant = parts.plant
+        self.humanoid: Humanoid = parts.humanoid
+        self._diagram = builder.Build()
+        self._context = self._diagram.CreateDefaultContext()
+        self._plant_context = self.plant.GetMyMutableContextFromRoot(self._context)
+
+        self._diagram_ad = self._diagram.ToAutoDiffXd()
+        self._plant_ad = self._diagram_ad.GetSubsystemByName(self.plant.get_name())
+        self._context_ad = self._diagram_ad.CreateDefaultContext()
+        self._plant_context_ad = self._plant_ad.GetMyMutableContextFromRoot(self._context_ad)
+
+        self.nq = self.plant.num_positions()
+        self.nv = self.plant.num_velocities()
+        self.nu = self.plant.num_actuators()
+        self.nx = 2 * self.nv
+        self.time_step = self.config.time_step
+        self.u_min = -self.humanoid.effort_limit
+        self.u_max = self.humanoid.effort_limit
+        self._actuation_port = self.plant.get_actuation_input_port()
+        self._actuation_port_ad = self._plant_ad.get_actuation_input_port()
+        n_derivatives = self.nx + self.nu
+        self._seed_v = np.zeros((self.nv, n_derivatives))
+        self._seed_v[:, self.nv : 2 * self.nv] = np.eye(self.nv)
+        self._seed_u = np.zeros((self.nu, n_derivatives))
+        self._seed_u[:, self.nx :] = np.eye(self.nu)
+        self._world = self.plant.world_frame()
+
+        # Contact schedule: a foot planned in swing gets no contact with the
+        # ground in the model (see set_contact_mode).
+        scene_graph = parts.scene_graph
+        scene_graph_ad = self._diagram_ad.GetSubsystemByName(scene_graph.get_name())
+        self._filter_managers = [
+            scene_graph.collision_filter_manager(
+                scene_graph.GetMyMutableContextFromRoot(self._context)
+            ),
+            scene_graph_ad.collision_filter_manager(
+                scene_graph_ad.GetMyMutableContextFromRoot(self._context_ad)
+            ),
+        ]
+        ground = GeometrySet(self.plant.GetCollisionGeometriesForBody(self.plant.world_body()))
+        self._swing_filters = {
+            side: CollisionFilterDeclaration().ExcludeBetween(
+                GeometrySet(
+                    self.plant.GetCollisionGeometriesForBody(self.humanoid.foot_bodies[side])
+                ),
+                ground,
+            )
+            for side in SIDES
+        }
+        self._contact_mode = (True, True)
+        self._filter_ids: list[tuple[CollisionFilterManager, object]] = []
+
+    # -- contact schedule ---------------------------------------------------
+    def set_contact_mode(self, left: bool, right: bool) -> None:
+        """Let (True) or forbid (False) each sole to touch the ground in the model.
+
+        The controller plans over the pattern generator's contact schedule: a
+        foot in swing has no contact in the model, so lifting it is a free
+        motion in the Jacobians rather than a change of a stiff contact force.
+        """
+        mode = (bool(left), bool(right))
+        if mode == self._contact_mode:
+            return
+        for manager, declaration_id in self._filter_ids:
+            manager.RemoveDeclaration(declaration_id)
+        self._filter_ids = []
+        for side, enabled in zip(SIDES, mode, strict=True):
+            if not enabled:
+                for manager in self._filter_managers:
+                    self._filter_ids.append(
+                        (manager, manager.ApplyTransient(self._swing_filters[side]))
+                    )
+        self._contact_mode = mode
+
+    @property
+    def contact_mode(self) -> tuple[bool, bool]:
+        """Whether the (left, right) sole may touch the ground in the model."""
+        return self._contact_mode
+
+    # -- points and tangent vectors --------------------------------------
+    def difference(self, x_from: FloatArray, x_to: FloatArray) -> FloatArray:
+        """Tangent vector ``dx`` (54) with ``integrate(x_from, dx) == x_to``."""
+        dx = np.empty(self.nx)
+        R_from = _quaternion_to_matrix(x_from[:4])
+        R_to = _quaternion_to_matrix(x_to[:4])
+        dx[:3] = rotation_log(R_to @ R_from.T)
+        dx[3 : self.nv] = x_to[4 : self.nq] - x_from[4 : self.nq]
+        dx[self.nv :] = x_to[self.nq :] - x_from[self.nq :]
+        return dx
+
+    def integrate(self, x: FloatArray, dx: FloatArray) -> FloatArray:
+        """The point ``x (+) dx``: rotate the pelvis by ``dx[:3]`` in the world frame."""
+        out = np.array(x, dtype=float)
+        R = rotation_exp(dx[:3]) @ _quaternion_to_matrix(x[:4])
+        out[:4] = _matrix_to_quaternion(R)
+        out[4 : self.nq] += dx[3 : self.nv]
+        out[self.nq :] += dx[self.nv :]
+        return out
+
+    # -- dynamics ---------------------------------------------------------
+    def step(self, x: FloatArray, u: FloatArray) -> FloatArray:
+        """One discrete step of the internal plant: ``x[k+1]`` (55) from ``x``, ``u``.
+
+        The returned quaternion is normalised. NaN in, NaN out (also when SAP
+        fails to converge): the caller checks.
+        """
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            return np.full(self.nq + self.nv, np.nan)
+        self.plant.SetPositionsAndVelocities(self._plant_context, x)
+        self._actuation_port.FixValue(self._plant_context, u)
+        try:
+            update = self.plant.EvalUniquePeriodicDiscreteUpdate(self._plant_context)
+        except RuntimeError:  # SAP did not converge: a trial the solver rejects.
+            return np.full(self.nq + self.nv, np.nan)
+        x_next = update.value().copy().reshape(-1)
+        norm = np.linalg.norm(x_next[:4])
+        if norm > 0:
+            x_next[:4] /= norm
+        return x_next
+
+    def step_derivatives(
+        self, x: FloatArray, u: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Next state and the tangent Jacobians of the step, from AutoDiffXd.
+
+        Returns:
+            ``(x_next, fx, fu)``: the next point (55), ``fx`` (54 x 54) and ``fu``
+            (54 x 21) with ``difference(x_next, f(x (+) dx, u + du)) ~= fx dx + fu du``.
+            All NaN if ``x`` or ``u`` is not finite.
+        """
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
+            nan = np.nan
+            return (
+                np.full(self.nq + self.nv, nan),
+                np.full((self.nx, self.nx), nan),
+                np.full((self.nx, self.nu), nan),
+            )
+        q, v = x[: self.nq], x[self.nq :]
+        self.plant.SetPositions(self._plant_context, q)
+        N = self.plant.MakeVelocityToQDotMap(self._plant_context).toarray()
+        seed_q = np.zeros((self.nq, self.nx + self.nu))
+        seed_q[:, : self.nv] = N
+        q_ad = InitializeAutoDiff(q, seed_q)
+        v_ad = InitializeAutoDiff(v, self._seed_v)
+        u_ad = InitializeAutoDiff(u, self._seed_u)
+        self._plant_ad.SetPositionsAndVelocities(
+            self._plant_context_ad, np.concatenate([q_ad, v_ad]).reshape(-1)
+        )
+        self._actuation_port_ad.FixValue(self._plant_context_ad, u_ad.reshape(-1))
+        try:
+            result = self._plant_ad.EvalUniquePeriodicDiscreteUpdate(self._plant_context_ad)
+        except RuntimeError:  # SAP did not converge.
+            return self.step_derivatives(np.full_like(x, np.nan), u)
+        x_next_ad = result.value().reshape(-1)
+        x_next = ExtractValue(x_next_ad).reshape(-1)
+        gradient = ExtractGradient(x_next_ad)
+        norm = np.linalg.norm(x_next[:4])
+        x_next[:4] /= norm
+        self.plant.SetPositions(self._plant_context, x_next[: self.nq])
+        N_plus = self.plant.MakeQDotToVelocityMap(self._plant_context).toarray()
+        jac = np.empty((self.nx, self.nx + self.nu))
+        # The normalisation's Jacobian is a projection that N+ already applies,
+        # up to the norm (close to 1); divide it out for the quaternion rows.
+        jac[: self.nv] = N_plus @ np.vstack([gradient[:4] / norm, gradient[4 : self.nq]])
+        jac[self.nv :] = gradient[self.nq :]
+        return x_next, jac[:, : self.nx], jac[:, self.nx :]
+
+    # -- kinematics for the cost ------------------------------------------
+    def set_state(self, x: FloatArray) -> None:
+        """Set the double plant's state (for the kinematic queries below)."""
+        self.plant.SetPositionsAndVelocities(self._plant_context, x)
+
+    def com(self, jacobian: bool = True) -> tuple[FloatArray, FloatArray, FloatArray | None]:
+        """CoM position (3), velocity (3), and the position Jacobian (3 x 27) or None."""
+        ctx = self._plant_context
+        p = self.plant.CalcCenterOfMassPositionInWorld(ctx)
+        if not jacobian:
+            return p, self.plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx), None
+        J = self.plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            ctx, JacobianWrtVariable.kV, self._world, self._world
+        )
+        v = J @ self.plant.GetVelocities(ctx)
+        return p, v, J
+
+    def frame_pose(self, frame, jacobian: bool = True) -> tuple[RigidTransform, FloatArray | None]:
+        """World pose of ``frame`` and its spatial Jacobian (6 x 27: [w; v]) or None."""
+        ctx = self._plant_context
+        X = frame.CalcPoseInWorld(ctx)
+        if not jacobian:
+            return X, None
+        J = self.plant.CalcJacobianSpatialVelocity(
+            ctx, JacobianWrtVariable.kV, frame, np.zeros(3), self._world, self._world
+        )
+        return X, J
+
+    def sole_pose(
+        self, side: Side, jacobian: bool = True
+    ) -> tuple[RigidTransform, FloatArray | None]:
+        """World pose of the sole frame ``side`` and its spatial Jacobian (or None)."""
+        return self.frame_pose(self.humanoid.sole_frames[side], jacobian)
+
+
+__all__ = ["SIDES", "WholeBodyModel", "WholeBodyModelConfig", "rotation_exp", "rotation_log"]

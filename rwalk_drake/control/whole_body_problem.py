@@ -1,0 +1,199 @@
+"""The iLQG problem of the whole-body controller: internal model, cost, reference.
+
+Jacobians cost about 12 ms per knot (AutoDiffXd of the SAP step), so
+:meth:`WholeBodyProblem.linearize` keeps those of earlier solves in a
+:class:`LinearizationCache` keyed by absolute knot time, and recomputes only
+the knots that need it: those never linearised (always, so all of them at
+start-up), knot 0 (the measured state), and, up to ``max_jacobians`` per call
+in all, those whose nominal moved most since their Jacobians were computed.
+"""
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.control.internal_model import WholeBodyModel
+from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost
+from rwalk_drake.ilqg import CostTerms, IlqgProblem, Linearization
+from rwalk_drake.robot.humanoid import SIDES
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclasses.dataclass
+class RelinearizationConfig:
+    """Which knots get fresh Jacobians in each linearisation.
+
+    Args:
+        max_jacobians: At most this many knots are relinearised per call (>= 1);
+            knots that have no cached Jacobian are always computed.
+        state_tolerance: A cached Jacobian is reused while the knot's nominal
+            state is within this distance of where it was computed (Euclidean
+            norm of the tangent difference, rad, m, rad/s, m/s mixed).
+        control_tolerance: Same for the control, N m.
+    """
+
+    max_jacobians: int = 3
+    state_tolerance: float = 0.05
+    control_tolerance: float = 20.0
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` if a field is out of range."""
+        if not (isinstance(self.max_jacobians, int) and self.max_jacobians >= 1):
+            raise ConfigError(f"max_jacobians must be an integer >= 1, got {self.max_jacobians}")
+        for name in ("state_tolerance", "control_tolerance"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"{name} must be finite and >= 0, got {value}")
+
+
+@dataclasses.dataclass
+class _CachedJacobian:
+    x: FloatArray
+    u: FloatArray
+    fx: FloatArray
+    fu: FloatArray
+
+
+@dataclasses.dataclass
+class LinearizationCache:
+    """Jacobians of earlier linearisations, keyed by the knot's time index.
+
+    Attributes:
+        entries: ``round(t / dt)`` -> the state, control and Jacobians there.
+        computed: Jacobians computed so far (for benchmarks).
+        seconds: Wall time spent computing them, s.
+    """
+
+    entries: dict[int, _CachedJacobian] = dataclasses.field(default_factory=dict)
+    computed: int = 0
+    seconds: float = 0.0
+
+    def copy(self) -> "LinearizationCache":
+        """A copy with its own table (the cached entries themselves are shared)."""
+        return LinearizationCache(dict(self.entries), self.computed, self.seconds)
+
+    def drop_before(self, index: int) -> None:
+        """Forget the entries of knots before time index ``index``."""
+        for key in [k for k in self.entries if k < index]:
+            del self.entries[key]
+
+
+class WholeBodyProblem(IlqgProblem):
+    """Track ``reference`` over ``horizon`` knots of the internal model from ``t0``.
+
+    Args:
+        model: The internal SAP model (steps and Jacobians).
+        cost: The whole-body cost.
+        reference: What to track (the walking plan or a standing reference).
+        t0: Time of knot 0, s.
+        horizon: Number of control knots.
+        cache: Jacobians shared between successive solves.
+        relinearization: Which knots get fresh Jacobians.
+        force_full: Relinearise every knot (no reuse), e.g. at start-up.
+    """
+
+    def __init__(
+        self,
+        model: WholeBodyModel,
+        cost: WholeBodyCost,
+        reference: TrackingReference,
+        t0: float,
+        horizon: int,
+        cache: LinearizationCache,
+        relinearization: RelinearizationConfig,
+        force_full: bool = False,
+    ) -> None:
+        super().__init__(model.nx, model.nu, horizon, model.time_step, model.u_min, model.u_max)
+        self.model = model
+        self.cost = cost
+        self.reference = reference
+        self.t0 = t0
+        self.cache = cache
+        self.relinearization = relinearization
+        self.force_full = force_full
+        self._index0 = round(t0 / model.time_step)
+
+    def time_of(self, k: int) -> float:
+        """Absolute time of knot ``k``, s."""
+        return self.t0 + k * self.dt
+
+    def contact_mode(self, k: int) -> tuple[bool, bool]:
+        """Which soles may touch the ground during step ``k`` (k -> k+1).
+
+        A foot is allowed contact if the plan has it on the ground at either
+        end of the step, so lift-off and touch-down fall inside a contact step.
+        """
+        t0, t1 = self.time_of(k), self.time_of(k + 1)
+        ref = self.reference
+        return tuple(ref.contact(side, t0) or ref.contact(side, t1) for side in SIDES)
+
+    def step(self, x: FloatArray, u: FloatArray, k: int) -> FloatArray:
+        self.model.set_contact_mode(*self.contact_mode(k))
+        return self.model.step(x, u)
+
+    def step_derivatives(self, x: FloatArray, u: FloatArray, k: int):
+        self.model.set_contact_mode(*self.contact_mode(k))
+        _, fx, fu = self.model.step_derivatives(x, u)
+        return fx, fu
+
+    def difference(self, x_from: FloatArray, x_to: FloatArray) -> FloatArray:
+        return self.model.difference(x_from, x_to)
+
+    def integrate(self, x: FloatArray, dx: FloatArray) -> FloatArray:
+        return self.model.integrate(x, dx)
+
+    def linearize(self, xs: FloatArray, us: FloatArray) -> Linearization:
+        """Jacobians along ``(xs, us)``, reusing cached ones where still close."""
+        n = self.horizon
+        config = self.relinearization
+        self.cache.drop_before(self._index0)
+        deviation = np.full(n, math.inf)
+        for k in range(n):
+            entry = self.cache.entries.get(self._index0 + k)
+            if entry is None or self.force_full:
+                continue
+            dx = float(np.linalg.norm(self.model.difference(entry.x, xs[k])))
+            du = float(np.linalg.norm(us[k] - entry.u))
+            if dx <= config.state_tolerance and du <= config.control_tolerance:
+                deviation[k] = 0.0
+            else:
+                deviation[k] = dx / max(config.state_tolerance, 1e-12) + du / max(
+                    config.control_tolerance, 1e-12
+                )
+        missing = [
+            k
+            for k in range(n)
+            if self.cache.entries.get(self._index0 + k) is None or self.force_full
+        ]
+        stale = [k for k in np.argsort(-deviation) if 0 < deviation[k] < math.inf]
+        todo = list(dict.fromkeys([0, *missing, *stale]))
+        budget = max(config.max_jacobians, len(missing) + 1)
+        todo = todo[:budget]
+        start = time.perf_counter()
+        for k in todo:
+            fx, fu = self.step_derivatives(xs[k], us[k], k)
+            self.cache.entries[self._index0 + k] = _CachedJacobian(
+                xs[k].copy(), us[k].copy(), fx, fu
+            )
+        self.cache.computed += len(todo)
+        self.cache.seconds += time.perf_counter() - start
+        fx = np.stack([self.cache.entries[self._index0 + k].fx for k in range(n)])
+        fu = np.stack([self.cache.entries[self._index0 + k].fu for k in range(n)])
+        return Linearization(fx, fu)
+
+    def running_cost(self, x: FloatArray, u: FloatArray, k: int) -> CostTerms:
+        return self.cost.running(x, u, self.reference, self.time_of(k))
+
+    def final_cost(self, x: FloatArray) -> CostTerms:
+        return self.cost.final(x, self.reference, self.time_of(self.horizon))
+
+    def running_cost_value(self, x: FloatArray, u: FloatArray, k: int) -> float:
+        return self.cost.running_value(x, u, self.reference, self.time_of(k))
+
+    def final_cost_value(self, x: FloatArray) -> float:
+        return self.cost.final_value(x, self.reference, self.time_of(self.horizon))

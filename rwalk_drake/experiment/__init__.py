@@ -1,0 +1,1 @@
+"""Experiments on the walk: the disturbance scenarios and one evaluation of a weight setting."""

@@ -1,0 +1,1 @@
+"""Figures of walks and tunings (matplotlib, Agg backend)."""

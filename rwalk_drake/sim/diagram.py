@@ -1,0 +1,256 @@
+"""The whole walking system as one Drake Diagram.
+
+::
+
+    PushDisturbance --applied_spatial_force--> MultibodyPlant (+SceneGraph)
+    ComEstimator <--state-- plant --state--> IlqgController --actuation--> plant
+    ComEstimator --com_state--> PatternGenerator --walking_plan--> IlqgController
+                                                 --walking_plan--> PlanSampler (log)
+
+:func:`build_walking_diagram` assembles it from a :class:`WalkConfig`, with
+loggers for the state, the plan and the torques, and optionally a Meshcat
+visualizer. The pattern generator and the controller assume the nominal
+friction coefficient (``WalkConfig.nominal_friction``) whatever the plant's is.
+"""
+
+# No `from __future__ import annotations` here: Drake's yaml_load_typed needs
+# the dataclass field types as real types.
+
+import dataclasses
+import math
+
+from pydrake.geometry import Meshcat
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
+
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.control.ilqg_controller import IlqgController, IlqgControllerConfig
+from rwalk_drake.control.internal_model import WholeBodyModel
+from rwalk_drake.planning.config import PatternGeneratorConfig
+from rwalk_drake.planning.pattern_generator import PatternGenerator
+from rwalk_drake.robot.humanoid import Humanoid, PlantConfig, add_humanoid_plant
+from rwalk_drake.sim.com_estimator import ComEstimator
+from rwalk_drake.sim.objective import FallConfig, ObjectiveConfig
+from rwalk_drake.sim.plan_sampler import PLAN_SAMPLE_FIELDS, PlanSampler
+from rwalk_drake.sim.push_disturbance import Push, PushDisturbance
+from rwalk_drake.sim.replay import ReplayRecorder
+
+#: Step length (m, forward and back) the walking planner may use; the pattern
+#: generator's own default (0.25 m) leaves this robot no margin at 0.3 m/s.
+WALKING_STEP_REACH = 0.35
+
+
+def _default_pattern_generator() -> PatternGeneratorConfig:
+    """The planner of the walking rollouts (measured on this robot, docs/walking.md).
+
+    0.6 s per step instead of the pattern generator's 0.8 s, and a step length up
+    to 0.35 m: with 0.8 s steps the plan's own lateral sway alone gives a CoM
+    velocity RMSE of 0.125 m/s, and with beta = gamma = 0 the 0.25 m reach at
+    0.3 m/s leaves no room to catch a tracking error (the walk fell after two
+    steps). A 0.3 s standing phase comes before the first step.
+    """
+    r = WALKING_STEP_REACH
+    return PatternGeneratorConfig(
+        step_period=0.6,
+        initial_double_support_duration=0.3,
+        reach_polygon=[
+            [-r, 0.15], [r, 0.15], [r, 0.22], [0.6 * r, 0.30], [-0.6 * r, 0.30], [-r, 0.22]
+        ],
+    )  # fmt: skip
+
+
+@dataclasses.dataclass
+class WalkConfig:
+    """One walking rollout.
+
+    Args:
+        seed: Seed of everything random in the rollout (randomised scenarios).
+        duration: Simulated time, s (> 0).
+        nominal_friction: Ground friction coefficient that the pattern generator
+            and the controller assume, dimensionless (> 0). Overwrites their own
+            settings when the diagram is built.
+        plant: The simulated plant (its ``friction`` is the real one).
+        pattern_generator: The LIPM QP and the gait (its CoM height and foot
+            separation are overwritten from the robot model).
+        controller: The whole-body iLQG controller.
+        pushes: External pushes on the robot.
+        log_period: Period of the state, plan and torque logs, s.
+        fall: What counts as a fall (the rollout then stops).
+        objective: The objective J.
+        scenario: Name of the disturbance scenario this rollout belongs to
+            (a label; the disturbances themselves are ``pushes`` and
+            ``plant.friction``).
+    """
+
+    scenario: str = "none"
+    seed: int = 0
+    duration: float = 10.0
+    nominal_friction: float = 1.0
+    plant: PlantConfig = dataclasses.field(default_factory=PlantConfig)
+    pattern_generator: PatternGeneratorConfig = dataclasses.field(
+        default_factory=_default_pattern_generator
+    )
+    controller: IlqgControllerConfig = dataclasses.field(default_factory=IlqgControllerConfig)
+    pushes: list[Push] = dataclasses.field(default_factory=list)
+    log_period: float = 0.01
+    fall: FallConfig = dataclasses.field(default_factory=FallConfig)
+    objective: ObjectiveConfig = dataclasses.field(default_factory=ObjectiveConfig)
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` (or PlannerError) if a field is out of range."""
+        if not (isinstance(self.seed, int) and self.seed >= 0):
+            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ConfigError(f"duration must be > 0 s, got {self.duration}")
+        if not (math.isfinite(self.nominal_friction) and self.nominal_friction > 0):
+            raise ConfigError(f"nominal_friction must be > 0, got {self.nominal_friction}")
+        if not (math.isfinite(self.log_period) and self.log_period > 0):
+            raise ConfigError(f"log_period must be > 0 s, got {self.log_period}")
+        self.plant.validate()
+        self.pattern_generator.validate()
+        self.controller.validate()
+        for push in self.pushes:
+            push.validate()
+        self.fall.validate()
+        self.objective.validate()
+
+
+@dataclasses.dataclass
+class WalkingDiagram:
+    """The built diagram and handles to its parts."""
+
+    diagram: Diagram
+    config: WalkConfig
+    plant: object
+    humanoid: Humanoid
+    pattern_generator: PatternGenerator
+    controller: IlqgController
+    com_estimator: ComEstimator
+    push: PushDisturbance | None
+    state_log: VectorLogSink
+    plan_log: VectorLogSink
+    torque_log: VectorLogSink
+    recorder: ReplayRecorder | None
+
+
+def resolved_pattern_generator_config(
+    config: WalkConfig, humanoid: Humanoid
+) -> PatternGeneratorConfig:
+    """The pattern generator's configuration with the robot's numbers filled in."""
+    return dataclasses.replace(
+        config.pattern_generator,
+        com_height=humanoid.standing_com_height,
+        foot_separation=humanoid.foot_separation,
+        friction_coefficient=config.nominal_friction,
+    )
+
+
+def build_walking_diagram(
+    config: WalkConfig,
+    *,
+    meshcat: Meshcat | None = None,
+    record: bool = False,
+    controller_model: WholeBodyModel | None = None,
+) -> WalkingDiagram:
+    """Assemble the walking Diagram.
+
+    Args:
+        config: The rollout's configuration (validated here).
+        meshcat: Draw into this Meshcat (a new one if ``record`` and None).
+        record: Add a MeshcatVisualizer that records for an HTML replay.
+        controller_model: Reuse this internal model for the controller (it is
+            expensive to build); it must match ``config.controller.model``.
+
+    Raises:
+        ConfigError: A configuration value is out of range.
+        PlannerError: The desired velocity is out of the footsteps' reach.
+    """
+    config.validate()
+    builder = DiagramBuilder()
+    parts = add_humanoid_plant(builder, config.plant)
+    plant, humanoid = parts.plant, parts.humanoid
+
+    controller_config = dataclasses.replace(
+        config.controller,
+        model=dataclasses.replace(config.controller.model, friction=config.nominal_friction),
+    )
+    if controller_model is not None and controller_model.config != controller_config.model:
+        raise ConfigError(
+            f"controller_model was built for {controller_model.config}, but this rollout's "
+            f"controller needs {controller_config.model}"
+        )
+    controller = builder.AddNamedSystem(
+        "ilqg_controller", IlqgController(controller_config, model=controller_model)
+    )
+    pg_config = resolved_pattern_generator_config(config, humanoid)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, humanoid.standing_positions())
+    feet = {s: humanoid.sole_pose(context, s).translation()[:2] for s in ("left", "right")}
+    pattern_generator = builder.AddNamedSystem(
+        "pattern_generator",
+        PatternGenerator(
+            pg_config,
+            initial_com_xy=humanoid.standing_com_xy,
+            initial_left_foot_xy=feet["left"],
+            initial_right_foot_xy=feet["right"],
+        ),
+    )
+    com_estimator = builder.AddNamedSystem("com_estimator", ComEstimator(plant))
+    sampler = builder.AddNamedSystem("plan_sampler", PlanSampler())
+
+    builder.Connect(plant.get_state_output_port(), com_estimator.get_state_input_port())
+    builder.Connect(
+        com_estimator.get_com_state_output_port(), pattern_generator.get_com_state_input_port()
+    )
+    builder.Connect(
+        pattern_generator.get_walking_plan_output_port(),
+        controller.get_walking_plan_input_port(),
+    )
+    builder.Connect(
+        pattern_generator.get_walking_plan_output_port(), sampler.get_walking_plan_input_port()
+    )
+    builder.Connect(plant.get_state_output_port(), controller.get_state_input_port())
+    builder.Connect(controller.get_actuation_output_port(), plant.get_actuation_input_port())
+
+    push = None
+    if config.pushes:
+        push = builder.AddNamedSystem(
+            "push_disturbance", PushDisturbance(plant, config.pushes, humanoid.model_instance)
+        )
+        builder.Connect(
+            push.get_applied_spatial_force_output_port(),
+            plant.get_applied_spatial_force_input_port(),
+        )
+
+    state_log = builder.AddNamedSystem(
+        "state_log", VectorLogSink(plant.num_multibody_states(), config.log_period)
+    )
+    builder.Connect(plant.get_state_output_port(), state_log.get_input_port())
+    plan_log = builder.AddNamedSystem(
+        "plan_log", VectorLogSink(len(PLAN_SAMPLE_FIELDS), config.log_period)
+    )
+    builder.Connect(sampler.get_plan_sample_output_port(), plan_log.get_input_port())
+    torque_log = builder.AddNamedSystem(
+        "torque_log", VectorLogSink(plant.num_actuators(), config.log_period)
+    )
+    builder.Connect(controller.get_actuation_output_port(), torque_log.get_input_port())
+
+    recorder = None
+    if record or meshcat is not None:
+        recorder = ReplayRecorder(builder, parts.scene_graph, meshcat)
+    diagram = builder.Build()
+    diagram.set_name("walking")
+    return WalkingDiagram(
+        diagram=diagram,
+        config=config,
+        plant=plant,
+        humanoid=humanoid,
+        pattern_generator=pattern_generator,
+        controller=controller,
+        com_estimator=com_estimator,
+        push=push,
+        state_log=state_log,
+        plan_log=plan_log,
+        torque_log=torque_log,
+        recorder=recorder,
+    )

@@ -1,0 +1,1 @@
+"""Bayesian optimisation of the planner weights, its executors, and the robustness validation."""

@@ -1,0 +1,176 @@
+"""Where evaluations run: ``concurrent.futures`` executors for the tuning and validation.
+
+Three executors share the :class:`concurrent.futures.Executor` interface
+(``submit(fn, *args)`` returns a :class:`concurrent.futures.Future`), so the
+callers neither know nor care where a rollout runs:
+
+- :class:`InlineExecutor`: in this process, one call at a time (``submit``
+  runs the call at once). Used for one local worker and in tests.
+- a :class:`concurrent.futures.ProcessPoolExecutor` with the ``spawn`` start
+  method (a fork of a process that has loaded Drake is not safe): K local
+  processes, started once and reused for every batch.
+- :class:`DaskExecutor`: a ``distributed.Client`` connected to a Dask
+  scheduler (the ``dask`` extra: ``pip install "rwalk-drake[dask]"``). Its
+  futures are mirrored into ``concurrent.futures`` futures.
+
+The submitted function and its arguments must pickle (module-level functions,
+plain data), and on a Dask cluster rwalk_drake must be installed on every
+worker (the function is pickled by reference). :func:`make_executor` builds
+one from the names the command line uses; an unreachable scheduler raises
+:class:`~rwalk_drake.common.errors.ConfigError` after ``timeout`` seconds instead of
+hanging.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import multiprocessing
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+from rwalk_drake.common.errors import ConfigError
+
+EXECUTORS = ("local", "dask")
+
+#: Seconds to wait for a Dask scheduler (and for at least one of its workers).
+DEFAULT_SCHEDULER_TIMEOUT = 5.0
+
+
+class InlineExecutor(cf.Executor):
+    """Runs every submitted call at once, in this process, and returns its finished future."""
+
+    def __init__(self) -> None:
+        self._shutdown = False
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
+        if self._shutdown:
+            raise RuntimeError("cannot submit to an InlineExecutor after shutdown")
+        future: cf.Future = cf.Future()
+        future.set_running_or_notify_cancel()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except KeyboardInterrupt:
+            raise
+        except BaseException as err:
+            future.set_exception(err)
+        return future
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._shutdown = True
+
+
+class DaskExecutor(cf.Executor):
+    """Submits calls to a Dask distributed cluster through a ``distributed.Client``.
+
+    Args:
+        address: the scheduler's address, e.g. ``tcp://10.0.0.5:8786``.
+        timeout: seconds to wait for the scheduler to answer and for at least
+            one worker to be connected; then ConfigError.
+
+    Raises:
+        ConfigError: dask[distributed] is not installed, the address is not
+            valid, the scheduler does not answer or has no worker.
+    """
+
+    def __init__(self, address: str, timeout: float = DEFAULT_SCHEDULER_TIMEOUT) -> None:
+        try:
+            import distributed
+        except ImportError:
+            raise ConfigError(
+                "the dask executor needs dask[distributed]; install it with "
+                'pip install "rwalk-drake[dask]"'
+            ) from None
+        if not address:
+            raise ConfigError("the dask executor needs a scheduler address (--scheduler).")
+        try:
+            self._client = distributed.Client(address, timeout=timeout, set_as_default=False)
+        except Exception as err:
+            raise ConfigError(
+                f"cannot reach the Dask scheduler at '{address}' within {timeout:g} s: "
+                f"{type(err).__name__}: {err}"
+            ) from None
+        try:
+            self._client.wait_for_workers(1, timeout=timeout)
+        except Exception:
+            self._client.close()
+            raise ConfigError(
+                f"the Dask scheduler at '{address}' has no worker (waited {timeout:g} s)."
+            ) from None
+        self.address = address
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
+        mirror: cf.Future = cf.Future()
+        mirror.set_running_or_notify_cancel()
+        remote = self._client.submit(fn, *args, pure=False, **kwargs)
+
+        def _copy(done: Any) -> None:
+            try:
+                mirror.set_result(done.result())
+            except BaseException as err:
+                mirror.set_exception(err)
+
+        remote.add_done_callback(_copy)
+        return mirror
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        self._client.close()
+
+
+def make_executor(
+    kind: str,
+    workers: int,
+    scheduler: str = "",
+    timeout: float = DEFAULT_SCHEDULER_TIMEOUT,
+) -> cf.Executor:
+    """The executor for ``--executor KIND --workers K --scheduler ADDRESS``.
+
+    Args:
+        kind: "local" (this machine) or "dask" (a Dask cluster at ``scheduler``).
+        workers: local processes, >= 1; one runs in this process
+            (:class:`InlineExecutor`). Ignored by "dask", whose cluster has its own.
+        scheduler: the Dask scheduler's address (only with "dask").
+        timeout: seconds to wait for the Dask scheduler.
+
+    Raises:
+        ConfigError: an unknown kind, workers < 1, or a scheduler that cannot be used.
+    """
+    if kind not in EXECUTORS:
+        raise ConfigError(f"Executor '{kind}' not known. Valid names are: {list(EXECUTORS)}")
+    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+        raise ConfigError(f"workers must be an integer >= 1; got {workers!r}.")
+    if kind == "dask":
+        return DaskExecutor(scheduler, timeout=timeout)
+    if scheduler:
+        raise ConfigError("--scheduler is only used with --executor dask.")
+    if workers == 1:
+        return InlineExecutor()
+    return cf.ProcessPoolExecutor(
+        max_workers=int(workers), mp_context=multiprocessing.get_context("spawn")
+    )
+
+
+def as_completed(futures: Iterable[cf.Future]) -> Iterator[cf.Future]:
+    """Like :func:`concurrent.futures.as_completed`, but futures already done come first,
+    in the given order (so an :class:`InlineExecutor`'s results keep submission order)."""
+    futures = list(futures)
+    done = [f for f in futures if f.done()]
+    yield from done
+    yield from cf.as_completed([f for f in futures if f not in done])
+
+
+def stop_executor(executor: cf.Executor) -> None:
+    """Shuts an executor down without waiting: queued calls are cancelled, local workers killed.
+
+    For an interrupted run (Ctrl-C, an error): the calls in flight are lost,
+    everything already finished has been written by the caller.
+    """
+    if isinstance(executor, cf.ProcessPoolExecutor):
+        processes = list(getattr(executor, "_processes", {}).values())
+        executor.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            if process.is_alive():
+                process.terminate()
+        for process in processes:
+            process.join(timeout=5.0)
+    else:
+        executor.shutdown(wait=False, cancel_futures=True)
