@@ -215,24 +215,24 @@ def test_nan_state_after_a_good_solve_keeps_the_previous_policy(controller):
 @pytest.mark.parametrize(
     ("config", "message"),
     [
-        (IlqgControllerConfig(horizon=-1), r"horizon must be an integer >= 1, got -1"),
-        (IlqgControllerConfig(horizon=0), r"horizon must be an integer >= 1, got 0"),
-        (IlqgControllerConfig(horizon=2.5), r"horizon must be an integer >= 1, got 2.5"),
+        (IlqgControllerConfig(horizon=-1), r"controller\.horizon must be an integer >= 1; got -1"),
+        (IlqgControllerConfig(horizon=0), r"controller\.horizon must be an integer >= 1; got 0"),
+        (IlqgControllerConfig(horizon=2.5), r"horizon must be an integer >= 1; got 2\.5"),
         (
             IlqgControllerConfig(cost=WholeBodyCostConfig(posture=-1.0)),
-            r"cost weight posture must be finite and >= 0, got -1.0",
+            r"controller\.cost\.posture must be a finite number >= 0; got -1\.0",
         ),
         (
             IlqgControllerConfig(cost=WholeBodyCostConfig(com_position=[1.0, -2.0, 1.0])),
-            r"cost weight com_position must be finite and >= 0",
+            r"controller\.cost\.com_position\[1\] must be a finite number >= 0",
         ),
         (
             IlqgControllerConfig(cost=WholeBodyCostConfig(torque=float("nan"))),
-            r"cost weight torque must be finite and >= 0",
+            r"controller\.cost\.torque must be a finite number >= 0",
         ),
         (
             IlqgControllerConfig(relinearization=RelinearizationConfig(max_jacobians=0)),
-            r"max_jacobians must be an integer >= 1, got 0",
+            r"relinearization\.max_jacobians must be an integer >= 1; got 0",
         ),
     ],
     ids=["negative-horizon", "zero-horizon", "fractional-horizon", "negative-weight",

@@ -105,11 +105,14 @@ def test_unknown_names_list_valid_ones(parts, call, pattern):
 @pytest.mark.parametrize(
     ("config", "pattern"),
     [
-        (PlantConfig(time_step=0.0), "time_step must be a positive"),
-        (PlantConfig(time_step=-0.001), "time_step must be a positive"),
-        (PlantConfig(friction=-0.1), "friction must be a finite coefficient >= 0"),
-        (PlantConfig(friction=math.nan), "friction must be a finite coefficient >= 0"),
-        (PlantConfig(discrete_contact_approximation="tamsi"), "valid choices"),
+        (PlantConfig(time_step=0.0), r"plant\.time_step must be a finite number > 0 s"),
+        (PlantConfig(time_step=-0.001), r"plant\.time_step must be a finite number > 0 s"),
+        (PlantConfig(friction=-0.1), r"plant\.friction must be a finite number >= 0"),
+        (PlantConfig(friction=math.nan), r"plant\.friction must be a finite number >= 0"),
+        (
+            PlantConfig(discrete_contact_approximation="tamsi"),
+            r"'tamsi' is not valid\. Valid values are: \['sap', 'similar', 'lagged'\]",
+        ),
     ],
 )
 def test_bad_plant_config(config, pattern):

@@ -65,9 +65,17 @@ def test_samples_in():
 @pytest.mark.parametrize(
     ("field", "value", "pattern"),
     [
-        ("falling_penalty", -1.0, "falling_penalty must be finite and >= 0"),
-        ("height_threshold", float("nan"), "height_threshold must be finite"),
-        ("sample_period", 0.0, "sample_period must be > 0"),
+        (
+            "falling_penalty",
+            -1.0,
+            r"objective\.falling_penalty must be a finite number >= 0; got -1\.0",
+        ),
+        (
+            "height_threshold",
+            float("nan"),
+            r"objective\.height_threshold must be a finite number >= 0 m; got nan",
+        ),
+        ("sample_period", 0.0, r"objective\.sample_period must be a finite number > 0 s"),
     ],
 )
 def test_bad_objective_config(field, value, pattern):

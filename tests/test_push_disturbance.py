@@ -58,7 +58,7 @@ def test_the_plant_receives_the_impulse():
 def test_bad_push(plant_parts):
     with pytest.raises(ModelError, match=r"Push body 'head' not found\. Valid names are"):
         PushDisturbance(plant_parts.plant, [Push(body="head")])
-    with pytest.raises(ConfigError, match="push duration must be > 0"):
+    with pytest.raises(ConfigError, match="push duration must be a finite number > 0 s"):
         PushDisturbance(plant_parts.plant, [Push(duration=0.0)])
     with pytest.raises(ConfigError, match="push force must be 3 finite numbers"):
         PushDisturbance(plant_parts.plant, [Push(force=[1.0, float("nan"), 0.0])])

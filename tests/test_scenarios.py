@@ -95,7 +95,7 @@ def test_yaml_round_trip_and_unknown_key(tmp_path):
 def test_yaml_value_out_of_range_is_caught_after_loading(tmp_path):
     path = tmp_path / "experiment.yaml"
     path.write_text("walk:\n  duration: -1.0\n")
-    with pytest.raises(ConfigError, match="duration must be > 0"):
+    with pytest.raises(ConfigError, match="duration must be a finite number > 0 s"):
         load_experiment(path)
 
 

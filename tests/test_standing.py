@@ -30,5 +30,5 @@ def test_replay_html_holds_the_animation_and_no_external_script(tmp_path):
 
 
 def test_bad_standing_config():
-    with pytest.raises(ConfigError, match="duration must be > 0"):
+    with pytest.raises(ConfigError, match="duration must be a finite number > 0 s"):
         simulate_standing(StandingConfig(duration=0.0))

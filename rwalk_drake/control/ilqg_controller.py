@@ -28,7 +28,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
-from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.checks import integer_at_least
 from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
 from rwalk_drake.control.standing_reference import StandingReference
 from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost, WholeBodyCostConfig
@@ -74,8 +74,7 @@ class IlqgControllerConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if not (isinstance(self.horizon, int) and self.horizon >= 1):
-            raise ConfigError(f"controller horizon must be an integer >= 1, got {self.horizon}")
+        integer_at_least("controller.horizon", self.horizon, 1)
         self.model.validate()
         self.cost.validate()
         self.relinearization.validate()

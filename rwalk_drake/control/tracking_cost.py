@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.checks import finite_vector, non_negative
 from rwalk_drake.control.internal_model import WholeBodyModel, rotation_log
 from rwalk_drake.ilqg import CostTerms
 from rwalk_drake.robot.humanoid import SIDES, Side
@@ -86,15 +86,12 @@ class WholeBodyCostConfig:
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a weight is negative or not finite."""
         for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            values = value if isinstance(value, list) else [value]
-            if field.name in ("com_position", "com_velocity") and len(values) != 3:
-                raise ConfigError(f"cost weight {field.name} needs 3 values, got {value}")
-            for v in values:
-                if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                    raise ConfigError(
-                        f"cost weight {field.name} must be finite and >= 0, got {value}"
-                    )
+            name, value = f"controller.cost.{field.name}", getattr(self, field.name)
+            if isinstance(value, list):
+                for i, v in enumerate(finite_vector(name, value, 3)):
+                    non_negative(f"{name}[{i}]", v)
+            else:
+                non_negative(name, value)
 
 
 class WholeBodyCost:

@@ -15,7 +15,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.checks import integer_at_least, non_negative
 from rwalk_drake.control.internal_model import WholeBodyModel
 from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost
 from rwalk_drake.ilqg import CostTerms, IlqgProblem, Linearization
@@ -43,12 +43,10 @@ class RelinearizationConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if not (isinstance(self.max_jacobians, int) and self.max_jacobians >= 1):
-            raise ConfigError(f"max_jacobians must be an integer >= 1, got {self.max_jacobians}")
-        for name in ("state_tolerance", "control_tolerance"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigError(f"{name} must be finite and >= 0, got {value}")
+        prefix = "controller.relinearization"
+        integer_at_least(f"{prefix}.max_jacobians", self.max_jacobians, 1)
+        non_negative(f"{prefix}.state_tolerance", self.state_tolerance)
+        non_negative(f"{prefix}.control_tolerance", self.control_tolerance, "N m")
 
 
 @dataclasses.dataclass

@@ -24,6 +24,7 @@ import pathlib
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
+from rwalk_drake.common.checks import finite, interval, non_negative
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.planning.config import TUNABLE_WEIGHTS, WEIGHT_BOUND
 from rwalk_drake.sim.diagram import WalkConfig
@@ -64,16 +65,15 @@ class PushSchedule:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if any(not (math.isfinite(t) and t >= 0) for t in self.times):
-            raise ConfigError(f"push times must be >= 0 s, got {self.times}")
-        for name in ("duration", "magnitude", "time_jitter", "height"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigError(f"push {name} must be finite and >= 0, got {value}")
-        for name in ("magnitude_range", "direction_range"):
-            value = getattr(self, name)
-            if len(value) != 2 or not all(math.isfinite(v) for v in value) or value[0] > value[1]:
-                raise ConfigError(f"push {name} must be [low, high] with low <= high, got {value}")
+        for i, t in enumerate(self.times):
+            non_negative(f"pushes.times[{i}]", t, "s")
+        non_negative("pushes.duration", self.duration, "s")
+        non_negative("pushes.magnitude", self.magnitude, "N")
+        finite("pushes.direction", self.direction, "rad")
+        non_negative("pushes.height", self.height, "m")
+        non_negative("pushes.time_jitter", self.time_jitter, "s")
+        interval("pushes.magnitude_range", self.magnitude_range, 0.0, unit="N")
+        interval("pushes.direction_range", self.direction_range, unit="rad")
 
     def pushes(self, rng: np.random.Generator | None) -> list[Push]:
         """The pushes: nominal if ``rng`` is None, else drawn from the ranges."""
@@ -122,11 +122,8 @@ class ScenarioConfig:
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
         self.pushes.validate()
-        if not (math.isfinite(self.low_friction) and self.low_friction >= 0):
-            raise ConfigError(f"low_friction must be >= 0, got {self.low_friction}")
-        r = self.friction_range
-        if len(r) != 2 or not all(math.isfinite(v) and v >= 0 for v in r) or r[0] > r[1]:
-            raise ConfigError(f"friction_range must be [low, high] with 0 <= low <= high, got {r}")
+        non_negative("low_friction", self.low_friction)
+        interval("friction_range", self.friction_range, 0.0)
 
 
 def _push_friction() -> ScenarioConfig:

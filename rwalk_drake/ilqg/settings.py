@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from rwalk_drake.common.checks import in_range, integer_at_least, one_of
 from rwalk_drake.common.errors import ConfigError
 
 __all__ = ["BoxQpSettings", "IlqgSettings", "RegularisationType", "default_line_search_alphas"]
@@ -45,33 +46,7 @@ class RegularisationType(enum.StrEnum):
 
 
 def _fail(owner: str, name: str, requirement: str, value: Any) -> ConfigError:
-    return ConfigError(f"{owner}.{name} {requirement}, got {value!r}")
-
-
-def _check_int(owner: str, name: str, value: Any, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise _fail(owner, name, f"must be an integer >= {minimum}", value)
-
-
-def _check_real(
-    owner: str,
-    name: str,
-    value: Any,
-    *,
-    low: float = -math.inf,
-    high: float = math.inf,
-    low_open: bool = False,
-    high_open: bool = False,
-) -> None:
-    ok = isinstance(value, int | float | np.floating | np.integer) and not isinstance(value, bool)
-    ok = ok and math.isfinite(float(value))
-    if ok:
-        v = float(value)
-        ok = (v > low if low_open else v >= low) and (v < high if high_open else v <= high)
-    if not ok:
-        lo = "(" if low_open else "["
-        hi = ")" if high_open else "]"
-        raise _fail(owner, name, f"must be a finite number in {lo}{low}, {high}{hi}", value)
+    return ConfigError(f"{owner}.{name} {requirement}; got {value!r}.")
 
 
 @dataclasses.dataclass
@@ -100,20 +75,19 @@ class BoxQpSettings:
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the first field out of range."""
         owner = "BoxQpSettings"
-        _check_int(owner, "max_iterations", self.max_iterations, 1)
-        _check_real(owner, "min_gradient", self.min_gradient, low=0.0)
-        _check_real(owner, "min_relative_improvement", self.min_relative_improvement, low=0.0)
-        _check_real(
-            owner,
-            "step_decrease",
+        integer_at_least(f"{owner}.max_iterations", self.max_iterations, 1)
+        in_range(f"{owner}.min_gradient", self.min_gradient, low=0.0)
+        in_range(f"{owner}.min_relative_improvement", self.min_relative_improvement, low=0.0)
+        in_range(
+            f"{owner}.step_decrease",
             self.step_decrease,
             low=0.0,
             high=1.0,
             low_open=True,
             high_open=True,
         )
-        _check_real(owner, "min_step", self.min_step, low=0.0, high=1.0, low_open=True)
-        _check_real(owner, "armijo", self.armijo, low=0.0, high=1.0, low_open=True, high_open=True)
+        in_range(f"{owner}.min_step", self.min_step, low=0.0, high=1.0, low_open=True)
+        in_range(f"{owner}.armijo", self.armijo, low=0.0, high=1.0, low_open=True, high_open=True)
 
 
 @dataclasses.dataclass
@@ -171,30 +145,28 @@ class IlqgSettings:
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the first field out of range."""
         owner = "IlqgSettings"
-        _check_int(owner, "max_iterations", self.max_iterations, 1)
-        _check_real(owner, "regularisation_min", self.regularisation_min, low=0.0, low_open=True)
-        _check_real(owner, "regularisation_max", self.regularisation_max, low=0.0, low_open=True)
+        integer_at_least(f"{owner}.max_iterations", self.max_iterations, 1)
+        in_range(f"{owner}.regularisation_min", self.regularisation_min, low=0.0, low_open=True)
+        in_range(f"{owner}.regularisation_max", self.regularisation_max, low=0.0, low_open=True)
         if self.regularisation_max <= self.regularisation_min:
             raise ConfigError(
                 f"{owner}.regularisation_max ({self.regularisation_max!r}) must exceed "
                 f"regularisation_min ({self.regularisation_min!r})"
             )
-        _check_real(
-            owner,
-            "regularisation_initial",
+        in_range(
+            f"{owner}.regularisation_initial",
             self.regularisation_initial,
             low=0.0,
             high=float(self.regularisation_max),
         )
-        _check_real(
-            owner, "regularisation_growth", self.regularisation_growth, low=1.0, low_open=True
+        in_range(
+            f"{owner}.regularisation_growth", self.regularisation_growth, low=1.0, low_open=True
         )
-        valid_types = [t.value for t in RegularisationType]
-        if self.regularisation_type not in valid_types:
-            raise ConfigError(
-                f"{owner}.regularisation_type {self.regularisation_type!r} is not valid. "
-                f"Valid values are: {valid_types}"
-            )
+        one_of(
+            f"{owner}.regularisation_type",
+            self.regularisation_type,
+            [t.value for t in RegularisationType],
+        )
         alphas = self.line_search_alphas
         try:
             values = [float(a) for a in alphas]
@@ -206,13 +178,13 @@ class IlqgSettings:
             raise _fail(owner, "line_search_alphas", "must all lie in (0, 1]", alphas)
         if any(b >= a for a, b in itertools.pairwise(values)):
             raise _fail(owner, "line_search_alphas", "must be strictly decreasing", alphas)
-        _check_real(
-            owner, "acceptance_ratio", self.acceptance_ratio, low=0.0, high=1.0, high_open=True
+        in_range(
+            f"{owner}.acceptance_ratio", self.acceptance_ratio, low=0.0, high=1.0, high_open=True
         )
-        _check_real(owner, "cost_tolerance", self.cost_tolerance, low=0.0)
-        _check_real(owner, "gradient_tolerance", self.gradient_tolerance, low=0.0)
-        _check_real(
-            owner, "gradient_check_regularisation", self.gradient_check_regularisation, low=0.0
+        in_range(f"{owner}.cost_tolerance", self.cost_tolerance, low=0.0)
+        in_range(f"{owner}.gradient_tolerance", self.gradient_tolerance, low=0.0)
+        in_range(
+            f"{owner}.gradient_check_regularisation", self.gradient_check_regularisation, low=0.0
         )
         if not isinstance(self.box_qp, BoxQpSettings):
             raise _fail(owner, "box_qp", "must be a BoxQpSettings", self.box_qp)

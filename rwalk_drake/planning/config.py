@@ -7,14 +7,21 @@ on loading).
 """
 
 import dataclasses as dc
-import math
 
 import numpy as np
 
+from rwalk_drake.common.checks import (
+    finite,
+    finite_vector,
+    in_range,
+    integer_at_least,
+    one_of,
+    positive,
+)
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.robot.humanoid import SIDES, SOLE_SIZE
 
 FRICTION_CONES = ("pyramid", "octagon")
-SIDES = ("left", "right")
 
 #: Beyond this weight the QP is badly conditioned; the tuning searches [0, 1000].
 MAX_WEIGHT = 1.0e6
@@ -65,11 +72,8 @@ class OsqpConfig:
     def validate(self) -> None:
         """Raises ConfigError naming the first field out of range."""
         for name in ("eps_abs", "eps_rel"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and 0.0 < value < 1.0):
-                raise ConfigError(f"osqp.{name} must be in (0, 1); got {value!r}.")
-        if int(self.max_iter) != self.max_iter or self.max_iter < 1:
-            raise ConfigError(f"osqp.max_iter must be an integer >= 1; got {self.max_iter!r}.")
+            in_range(f"osqp.{name}", getattr(self, name), 0.0, 1.0, low_open=True, high_open=True)
+        integer_at_least("osqp.max_iter", self.max_iter, 1)
 
 
 @dc.dataclass
@@ -153,8 +157,8 @@ class PatternGeneratorConfig:
     first_swing_side: str = "left"
     com_height: float = 0.78
     gravity: float = 9.81
-    foot_length: float = 0.20
-    foot_width: float = 0.10
+    foot_length: float = SOLE_SIZE[0]
+    foot_width: float = SOLE_SIZE[1]
     zmp_margin: float = 0.01
     friction_coefficient: float = 0.6
     friction_cone: str = "pyramid"
@@ -186,74 +190,56 @@ class PatternGeneratorConfig:
                 reach polygon.
         """
         for name in ("alpha", "beta", "gamma"):
-            _in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
+            in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
         for name in ("beta_x", "beta_y", "gamma_x", "gamma_y"):
             if getattr(self, name) is not None:
-                _in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
-        _positive("jerk_weight", self.jerk_weight)
-        _positive("footstep_weight", self.footstep_weight)
-        _in_range("sampling_period", self.sampling_period, 0.0, 1.0, low_open=True)
-        if int(self.horizon_samples) != self.horizon_samples or not (
-            2 <= self.horizon_samples <= 200
-        ):
-            raise ConfigError(
-                f"horizon_samples must be an integer in [2, 200]; got {self.horizon_samples!r}."
-            )
-        T = self.sampling_period
-        _positive("step_period", self.step_period)
+                in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
+        positive("jerk_weight", self.jerk_weight)
+        positive("footstep_weight", self.footstep_weight)
+        T = in_range("sampling_period", self.sampling_period, 0.0, 1.0, low_open=True, unit="s")
+        integer_at_least("horizon_samples", self.horizon_samples, 2, 200)
+        positive("step_period", self.step_period, "s")
         _multiple_of_T("step_period", self.step_period, T)
-        _in_range("double_support_duration", self.double_support_duration, 0.0, self.step_period)
-        if self.double_support_duration >= self.step_period - 0.5 * T:
-            raise ConfigError(
-                "double_support_duration must be below step_period - T "
-                f"({self.step_period - T:g} s); got {self.double_support_duration!r}."
-            )
+        # At least one sample of single support: below step_period - T (up to rounding).
+        in_range(
+            "double_support_duration",
+            self.double_support_duration,
+            0.0,
+            self.step_period - T + 1e-9 * T,
+            unit="s",
+        )
         _multiple_of_T("double_support_duration", self.double_support_duration, T)
-        _in_range("initial_double_support_duration", self.initial_double_support_duration, 0, 1e3)
+        in_range(
+            "initial_double_support_duration",
+            self.initial_double_support_duration,
+            0.0,
+            1e3,
+            unit="s",
+        )
         _multiple_of_T("initial_double_support_duration", self.initial_double_support_duration, T)
-        if not math.isfinite(self.start_time):
-            raise ConfigError(f"start_time must be finite; got {self.start_time!r}.")
-        if self.first_swing_side not in SIDES:
-            raise ConfigError(
-                f"first_swing_side {self.first_swing_side!r} is not valid. "
-                f"Valid values are: {list(SIDES)}."
-            )
-        _positive("com_height", self.com_height)
-        _positive("gravity", self.gravity)
-        _positive("foot_length", self.foot_length)
-        _positive("foot_width", self.foot_width)
-        _in_range(
+        finite("start_time", self.start_time, "s")
+        one_of("first_swing_side", self.first_swing_side, SIDES)
+        positive("com_height", self.com_height, "m")
+        positive("gravity", self.gravity, "m/s^2")
+        positive("foot_length", self.foot_length, "m")
+        positive("foot_width", self.foot_width, "m")
+        in_range(
             "zmp_margin",
             self.zmp_margin,
             0.0,
             0.5 * min(self.foot_length, self.foot_width),
             high_open=True,
+            unit="m",
         )
-        _positive("friction_coefficient", self.friction_coefficient)
-        if self.friction_cone not in FRICTION_CONES:
-            raise ConfigError(
-                f"friction_cone {self.friction_cone!r} is not valid. "
-                f"Valid values are: {list(FRICTION_CONES)}."
-            )
-        _positive("foot_separation", self.foot_separation)
-        _in_range("swing_apex_height", self.swing_apex_height, 0.0, 1.0)
+        positive("friction_coefficient", self.friction_coefficient)
+        one_of("friction_cone", self.friction_cone, FRICTION_CONES)
+        positive("foot_separation", self.foot_separation, "m")
+        in_range("swing_apex_height", self.swing_apex_height, 0.0, 1.0, unit="m")
         self.osqp.validate()
-        if not all(
-            isinstance(w, int | float) and math.isfinite(w) and 0.0 <= w < 1.0
-            for w in self.infeasible_fallback
-        ):
-            raise ConfigError(
-                "infeasible_fallback weights must each be in [0, 1); "
-                f"got {self.infeasible_fallback!r}."
-            )
+        for i, w in enumerate(self.infeasible_fallback):
+            in_range(f"infeasible_fallback[{i}]", w, 0.0, 1.0, high_open=True)
         normals, offsets = reach_halfspaces(self.reach_polygon)
-        if len(self.desired_velocity) != 3 or not all(
-            math.isfinite(v) for v in self.desired_velocity
-        ):
-            raise ConfigError(
-                "desired_velocity must be 3 finite numbers [vx, vy, yaw_rate]; "
-                f"got {self.desired_velocity!r}."
-            )
+        finite_vector("desired_velocity", self.desired_velocity, 3, "[m/s, m/s, rad/s]")
         if self.desired_velocity[2] != 0.0:
             raise ConfigError(
                 "desired_velocity[2] (yaw rate) must be 0: footstep yaws are fixed in "
@@ -336,30 +322,6 @@ def check_velocity_reachable(config: PatternGeneratorConfig) -> None:
                 f"{xs.max() / Ts:.3f}] m/s and |vy| small enough that both steps stay "
                 "inside the polygon."
             )
-
-
-def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
-        raise ConfigError(f"{name} must be a finite number > 0; got {value!r}.")
-
-
-def _in_range(
-    name: str,
-    value: float,
-    low: float,
-    high: float,
-    low_open: bool = False,
-    high_open: bool = False,
-) -> None:
-    ok = isinstance(value, int | float) and math.isfinite(value)
-    if ok:
-        ok = (value > low if low_open else value >= low) and (
-            value < high if high_open else value <= high
-        )
-    if not ok:
-        lb = "(" if low_open else "["
-        ub = ")" if high_open else "]"
-        raise ConfigError(f"{name} must be in {lb}{low:g}, {high:g}{ub}; got {value!r}.")
 
 
 def _multiple_of_T(name: str, value: float, T: float) -> None:

@@ -23,12 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rwalk_drake.common.errors import ConfigError
-
-
-def _check_positive(name: str, value: float) -> None:
-    if not (np.isfinite(value) and value > 0.0):
-        raise ConfigError(f"{name} must be a finite number > 0; got {value!r}.")
+from rwalk_drake.common.checks import integer_at_least, positive
 
 
 def discrete_dynamics(T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -40,7 +35,7 @@ def discrete_dynamics(T: float) -> tuple[np.ndarray, np.ndarray]:
     Returns:
         ``(A, B)``: A (3, 3) and B (3,), so that ``s_next = A @ s + B * u``.
     """
-    _check_positive("T", T)
+    positive("T", T, "s")
     A = np.array([[1.0, T, T * T / 2.0], [0.0, 1.0, T], [0.0, 0.0, 1.0]])
     B = np.array([T**3 / 6.0, T * T / 2.0, T])
     return A, B
@@ -136,12 +131,10 @@ def prediction_matrices(T: float, N: int, com_height: float, gravity: float) -> 
     Raises:
         ConfigError: a non-positive or non-finite argument.
     """
-    _check_positive("T", T)
-    _check_positive("com_height", com_height)
-    _check_positive("gravity", gravity)
-    if int(N) != N or N < 1:
-        raise ConfigError(f"N must be an integer >= 1; got {N!r}.")
-    N = int(N)
+    positive("T", T, "s")
+    positive("com_height", com_height, "m")
+    positive("gravity", gravity, "m/s^2")
+    N = integer_at_least("N", N, 1)
     A, B = discrete_dynamics(T)
     # Row i (sample i+1) of the state map is A^(i+1); column j of the input map
     # at row i is A^(i-j) B for j <= i.

@@ -11,7 +11,6 @@ centre-of-mass height.
 import dataclasses
 import importlib.resources
 import logging
-import math
 import pathlib
 from typing import Literal
 
@@ -42,7 +41,8 @@ from pydrake.multibody.tree import (
 )
 from pydrake.systems.framework import DiagramBuilder
 
-from rwalk_drake.common.errors import ConfigError, ModelError
+from rwalk_drake.common.checks import non_negative, one_of, positive
+from rwalk_drake.common.errors import ModelError
 
 Side = Literal["left", "right"]
 SIDES: tuple[Side, Side] = ("left", "right")
@@ -119,23 +119,14 @@ class PlantConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if not (math.isfinite(self.time_step) and self.time_step > 0.0):
-            raise ConfigError(
-                f"plant time_step must be a positive number of seconds, got {self.time_step}"
-            )
-        if not (math.isfinite(self.friction) and self.friction >= 0.0):
-            raise ConfigError(
-                f"plant friction must be a finite coefficient >= 0, got {self.friction}"
-            )
-        if self.discrete_contact_approximation not in _CONTACT_APPROXIMATIONS:
-            raise ConfigError(
-                f"unknown discrete_contact_approximation '{self.discrete_contact_approximation}'; "
-                f"valid choices: {list(_CONTACT_APPROXIMATIONS)}"
-            )
-        if not (math.isfinite(self.penetration_allowance) and self.penetration_allowance > 0.0):
-            raise ConfigError(
-                f"penetration_allowance must be > 0 m, got {self.penetration_allowance}"
-            )
+        positive("plant.time_step", self.time_step, "s")
+        non_negative("plant.friction", self.friction)
+        one_of(
+            "plant.discrete_contact_approximation",
+            self.discrete_contact_approximation,
+            _CONTACT_APPROXIMATIONS,
+        )
+        positive("plant.penetration_allowance", self.penetration_allowance, "m")
 
     def resolved_model_file(self) -> pathlib.Path:
         """The model file to load, checked to exist and be readable."""

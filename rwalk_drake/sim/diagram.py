@@ -17,12 +17,12 @@ friction coefficient (``WalkConfig.nominal_friction``) whatever the plant's is.
 # the dataclass field types as real types.
 
 import dataclasses
-import math
 
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
+from rwalk_drake.common.checks import integer_at_least, positive
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.control.ilqg_controller import IlqgController, IlqgControllerConfig
 from rwalk_drake.control.internal_model import WholeBodyModel
@@ -98,14 +98,10 @@ class WalkConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` (or PlannerError) if a field is out of range."""
-        if not (isinstance(self.seed, int) and self.seed >= 0):
-            raise ConfigError(f"seed must be an integer >= 0, got {self.seed!r}")
-        if not (math.isfinite(self.duration) and self.duration > 0):
-            raise ConfigError(f"duration must be > 0 s, got {self.duration}")
-        if not (math.isfinite(self.nominal_friction) and self.nominal_friction > 0):
-            raise ConfigError(f"nominal_friction must be > 0, got {self.nominal_friction}")
-        if not (math.isfinite(self.log_period) and self.log_period > 0):
-            raise ConfigError(f"log_period must be > 0 s, got {self.log_period}")
+        integer_at_least("seed", self.seed, 0)
+        positive("duration", self.duration, "s")
+        positive("nominal_friction", self.nominal_friction)
+        positive("log_period", self.log_period, "s")
         self.plant.validate()
         self.pattern_generator.validate()
         self.controller.validate()

@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.checks import in_range, non_negative, positive
 
 
 @dataclasses.dataclass
@@ -43,12 +43,11 @@ class FallConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if not (math.isfinite(self.min_pelvis_height) and self.min_pelvis_height > 0):
-            raise ConfigError(f"min_pelvis_height must be > 0 m, got {self.min_pelvis_height}")
-        if not (0 < self.max_torso_tilt <= math.pi):
-            raise ConfigError(f"max_torso_tilt must be in (0, pi] rad, got {self.max_torso_tilt}")
-        if not (math.isfinite(self.check_period) and self.check_period > 0):
-            raise ConfigError(f"check_period must be > 0 s, got {self.check_period}")
+        positive("fall.min_pelvis_height", self.min_pelvis_height, "m")
+        in_range(
+            "fall.max_torso_tilt", self.max_torso_tilt, 0.0, math.pi, low_open=True, unit="rad"
+        )
+        positive("fall.check_period", self.check_period, "s")
 
 
 @dataclasses.dataclass
@@ -69,12 +68,10 @@ class ObjectiveConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        for name in ("falling_penalty", "desired_height", "height_threshold"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ConfigError(f"objective {name} must be finite and >= 0, got {value}")
-        if not (math.isfinite(self.sample_period) and self.sample_period > 0):
-            raise ConfigError(f"objective sample_period must be > 0 s, got {self.sample_period}")
+        non_negative("objective.falling_penalty", self.falling_penalty)
+        non_negative("objective.desired_height", self.desired_height, "m")
+        non_negative("objective.height_threshold", self.height_threshold, "m")
+        positive("objective.sample_period", self.sample_period, "s")
 
 
 def falling_penalty(final_height: float, desired_height: float, threshold: float) -> float:

@@ -8,7 +8,6 @@ torque) during ``[start, start + duration)``.
 """
 
 import dataclasses
-import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -17,7 +16,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlan
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, LeafSystem
 
-from rwalk_drake.common.errors import ConfigError, ModelError
+from rwalk_drake.common.checks import finite_vector, non_negative, positive
+from rwalk_drake.common.errors import ModelError
 
 
 @dataclasses.dataclass
@@ -42,14 +42,11 @@ class Push:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if not (math.isfinite(self.start) and self.start >= 0):
-            raise ConfigError(f"push start must be a time >= 0 s, got {self.start}")
-        if not (math.isfinite(self.duration) and self.duration > 0):
-            raise ConfigError(f"push duration must be > 0 s, got {self.duration}")
-        for name in ("force", "torque", "point"):
-            value = getattr(self, name)
-            if len(value) != 3 or not all(math.isfinite(v) for v in value):
-                raise ConfigError(f"push {name} must be 3 finite numbers, got {value}")
+        non_negative("push start", self.start, "s")
+        positive("push duration", self.duration, "s")
+        finite_vector("push force", self.force, 3, "N")
+        finite_vector("push torque", self.torque, 3, "N m")
+        finite_vector("push point", self.point, 3, "m")
 
     def is_active(self, t: float) -> bool:
         """Whether the push acts at time ``t``, s."""

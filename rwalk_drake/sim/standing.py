@@ -7,7 +7,6 @@ controller must beat.
 """
 
 import dataclasses
-import math
 import pathlib
 
 import numpy as np
@@ -15,7 +14,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
-from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.checks import non_negative, positive
 from rwalk_drake.robot.humanoid import PlantConfig, add_humanoid_plant
 from rwalk_drake.sim.replay import ReplayRecorder
 
@@ -40,14 +39,10 @@ class StandingConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if not (math.isfinite(self.duration) and self.duration > 0):
-            raise ConfigError(f"duration must be > 0 s, got {self.duration}")
-        if not (math.isfinite(self.kp) and self.kp > 0):
-            raise ConfigError(f"kp must be > 0 N m/rad, got {self.kp}")
-        if not (math.isfinite(self.kd) and self.kd >= 0):
-            raise ConfigError(f"kd must be >= 0 N m s/rad, got {self.kd}")
-        if not (math.isfinite(self.log_period) and self.log_period > 0):
-            raise ConfigError(f"log_period must be > 0 s, got {self.log_period}")
+        positive("duration", self.duration, "s")
+        positive("kp", self.kp, "N m/rad")
+        non_negative("kd", self.kd, "N m s/rad")
+        positive("log_period", self.log_period, "s")
         self.plant.validate()
 
 
