@@ -52,6 +52,31 @@ def test_sole_corners_where_readme_says(parts):
         np.testing.assert_allclose(corners, expected, atol=1e-9, err_msg=side)
 
 
+def test_sole_facts_are_the_models_contact_spheres():
+    """SOLE_SIZE and SOLE_CORNERS are where the SDFormat file puts the contact spheres."""
+    from pydrake.geometry import Sphere
+
+    from rwalk_drake.robot.humanoid import SOLE_SIZE
+
+    builder = DiagramBuilder()
+    parts = add_humanoid_plant(builder, PlantConfig())
+    inspector = parts.scene_graph.model_inspector()
+    for side in SIDES:
+        foot = parts.humanoid.foot_bodies[side]
+        X_FS = parts.humanoid.sole_frames[side].GetFixedPoseInBodyFrame()
+        bottoms = []
+        for geometry in parts.plant.GetCollisionGeometriesForBody(foot):
+            shape = inspector.GetShape(geometry)
+            assert isinstance(shape, Sphere)
+            centre_in_sole = X_FS.inverse().multiply(
+                inspector.GetPoseInFrame(geometry).translation()
+            )
+            bottoms.append(centre_in_sole - [0.0, 0.0, shape.radius()])
+        bottoms = np.array(sorted(map(tuple, bottoms)))
+        np.testing.assert_allclose(bottoms, np.array(sorted(map(tuple, SOLE_CORNERS))), atol=1e-9)
+        np.testing.assert_allclose(np.ptp(bottoms[:, :2], axis=0), SOLE_SIZE, atol=1e-9)
+
+
 def test_standing_pose_has_eight_contacts_and_com_inside_support(parts):
     (p, ctx) = parts
     results = p.plant.get_contact_results_output_port().Eval(ctx)

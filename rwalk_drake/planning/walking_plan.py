@@ -21,8 +21,7 @@ from pydrake.multibody.math import SpatialVelocity
 from rwalk_drake.common.errors import PlannerError
 from rwalk_drake.planning.gait import Footstep, GaitSchedule, swing_trajectory
 from rwalk_drake.planning.lipm import integrate
-
-SIDES = ("left", "right")
+from rwalk_drake.robot.humanoid import SIDES
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

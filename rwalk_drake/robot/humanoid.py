@@ -47,14 +47,16 @@ from rwalk_drake.common.errors import ModelError
 Side = Literal["left", "right"]
 SIDES: tuple[Side, Side] = ("left", "right")
 
+#: Sole length (x) and width (y), m: the rectangle spanned by the four contact
+#: spheres of each foot in models/humanoid.sdf (tests/test_model.py checks it).
+#: Every other module (the planner's support polygon, the plots) reads it here.
+SOLE_SIZE: tuple[float, float] = (0.20, 0.10)
 #: Corner points of each sole, in its sole frame (m): front-left, front-right,
 #: back-left, back-right. The sole frame sits at the centre of the sole's bottom
 #: face, x forward, z up (models/README.md).
-SOLE_CORNERS = np.array(
-    [[0.10, 0.05, 0.0], [0.10, -0.05, 0.0], [-0.10, 0.05, 0.0], [-0.10, -0.05, 0.0]]
+SOLE_CORNERS = 0.5 * np.array(
+    [[SOLE_SIZE[0] * sx, SOLE_SIZE[1] * sy, 0.0] for sx in (1, -1) for sy in (1, -1)]
 )
-#: Sole length (x) and width (y), m.
-SOLE_SIZE = (0.20, 0.10)
 
 #: Joint angles of the nominal standing pose (rad); joints not named are zero.
 STANDING_JOINTS: dict[str, float] = {
