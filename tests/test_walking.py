@@ -20,7 +20,7 @@ def test_diagram_structure():
         "scene_graph",
         "pattern_generator",
         "ilqg_controller",
-        "com_estimator",
+        "com_kinematics",
         "plan_sampler",
         "state_log",
         "plan_log",
@@ -35,8 +35,8 @@ def test_diagram_structure():
         for (dst, inp), (src, out) in diagram.connection_map().items()
     }  # fmt: skip
     for connection in (
-        ("plant", "state", "com_estimator", "state"),
-        ("com_estimator", "com_state", "pattern_generator", "com_state"),
+        ("plant", "state", "com_kinematics", "state"),
+        ("com_kinematics", "com_state", "pattern_generator", "com_state"),
         ("pattern_generator", "walking_plan", "ilqg_controller", "walking_plan"),
         ("pattern_generator", "walking_plan", "plan_sampler", "walking_plan"),
         ("plant", "state", "ilqg_controller", "state"),

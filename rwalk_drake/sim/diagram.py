@@ -3,9 +3,9 @@
 ::
 
     PushDisturbance --applied_spatial_force--> MultibodyPlant (+SceneGraph)
-    ComEstimator <--state-- plant --state--> IlqgController --actuation--> plant
-    ComEstimator --com_state--> PatternGenerator --walking_plan--> IlqgController
-                                                 --walking_plan--> PlanSampler (log)
+    ComKinematics <--state-- plant --state--> IlqgController --actuation--> plant
+    ComKinematics --com_state--> PatternGenerator --walking_plan--> IlqgController
+                                                  --walking_plan--> PlanSampler (log)
 
 :func:`build_walking_diagram` assembles it from a :class:`WalkConfig`, with
 loggers for the state, the plan and the torques, and optionally a Meshcat
@@ -29,7 +29,7 @@ from rwalk_drake.control.internal_model import WholeBodyModel
 from rwalk_drake.planning.config import PatternGeneratorConfig
 from rwalk_drake.planning.pattern_generator import PatternGenerator
 from rwalk_drake.robot.humanoid import Humanoid, PlantConfig, add_humanoid_plant
-from rwalk_drake.sim.com_estimator import ComEstimator
+from rwalk_drake.sim.com_kinematics import ComKinematics
 from rwalk_drake.sim.objective import FallConfig, ObjectiveConfig
 from rwalk_drake.sim.plan_sampler import PLAN_SAMPLE_FIELDS, PlanSampler
 from rwalk_drake.sim.push_disturbance import Push, PushDisturbance
@@ -121,7 +121,7 @@ class WalkingDiagram:
     humanoid: Humanoid
     pattern_generator: PatternGenerator
     controller: IlqgController
-    com_estimator: ComEstimator
+    com_kinematics: ComKinematics
     push: PushDisturbance | None
     state_log: VectorLogSink
     plan_log: VectorLogSink
@@ -191,12 +191,12 @@ def build_walking_diagram(
             initial_right_foot_xy=feet["right"],
         ),
     )
-    com_estimator = builder.AddNamedSystem("com_estimator", ComEstimator(plant))
+    com_kinematics = builder.AddNamedSystem("com_kinematics", ComKinematics(plant))
     sampler = builder.AddNamedSystem("plan_sampler", PlanSampler())
 
-    builder.Connect(plant.get_state_output_port(), com_estimator.get_state_input_port())
+    builder.Connect(plant.get_state_output_port(), com_kinematics.get_state_input_port())
     builder.Connect(
-        com_estimator.get_com_state_output_port(), pattern_generator.get_com_state_input_port()
+        com_kinematics.get_com_state_output_port(), pattern_generator.get_com_state_input_port()
     )
     builder.Connect(
         pattern_generator.get_walking_plan_output_port(),
@@ -243,7 +243,7 @@ def build_walking_diagram(
         humanoid=humanoid,
         pattern_generator=pattern_generator,
         controller=controller,
-        com_estimator=com_estimator,
+        com_kinematics=com_kinematics,
         push=push,
         state_log=state_log,
         plan_log=plan_log,

@@ -1,4 +1,7 @@
-"""The measured centre-of-mass state, from the plant state, as a Drake LeafSystem.
+"""The centre-of-mass state of the plant, computed exactly from its state, as a LeafSystem.
+
+This is kinematics, not estimation: the full plant state is measured, and the
+CoM position and velocity follow from it through the model (no filter, no noise).
 
 Ports:
     state (input): plant state [q, v].
@@ -13,7 +16,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 
-class ComEstimator(LeafSystem):
+class ComKinematics(LeafSystem):
     """Computes the CoM position and velocity of ``plant`` from its state.
 
     Args:
