@@ -235,4 +235,7 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
 
 
 if __name__ == "__main__":
+    from rwalk_drake.common.runtime import configure_process
+
+    configure_process()  # One BLAS thread, as the rwalk command line runs.
     main()

@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from rwalk_drake.common.errors import RwalkError
+from rwalk_drake.common.runtime import configure_process
 from rwalk_drake.tuning.tuner import SCENARIOS
 
 EXIT_BAD_INPUT = 2
@@ -226,6 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rwalk`` console script; returns the exit status."""
+    configure_process()
     parser = build_parser()
     args = parser.parse_args(argv)
     run: Callable[[argparse.Namespace], int] = args.run

@@ -10,7 +10,6 @@ centre-of-mass height.
 
 import dataclasses
 import importlib.resources
-import logging
 import pathlib
 from typing import Literal
 
@@ -73,17 +72,6 @@ STANDING_JOINTS: dict[str, float] = {
 }
 
 _CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged")
-
-
-class _DropHalfSpaceDeformableWarning(logging.Filter):
-    """Drake warns on every context that a rigid half space takes no part in
-    deformable contact; this project has no deformable bodies."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        return "half spaces are not currently supported for deformable" not in record.getMessage()
-
-
-logging.getLogger("drake").addFilter(_DropHalfSpaceDeformableWarning())
 
 
 def default_model_file() -> pathlib.Path:

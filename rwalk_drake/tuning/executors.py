@@ -29,6 +29,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.runtime import configure_process
 
 EXECUTORS = ("local", "dask")
 
@@ -145,7 +146,9 @@ def make_executor(
     if workers == 1:
         return InlineExecutor()
     return cf.ProcessPoolExecutor(
-        max_workers=int(workers), mp_context=multiprocessing.get_context("spawn")
+        max_workers=int(workers),
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=configure_process,
     )
 
 

@@ -1,0 +1,55 @@
+"""Process-wide settings, applied by the programs that own the process.
+
+Importing rwalk_drake changes nothing outside the package. The ``rwalk``
+command line (:func:`rwalk_drake.cli.main.main`) and the worker processes of
+the tuning (the executor's initialiser) call :func:`configure_process`; a
+Python user who wants the same calls it, or the two functions it is made of.
+"""
+
+from __future__ import annotations
+
+import logging
+
+#: The limits set by :func:`limit_blas_threads` (kept so they are not collected).
+_blas_limits: object | None = None
+
+#: Drake's logger, whose messages pydrake forwards to Python's logging.
+DRAKE_LOGGER = "drake"
+
+
+def limit_blas_threads() -> None:
+    """Limit numpy's and scipy's BLAS to one thread in this process.
+
+    The solvers here work on small matrices (tens of rows), where a
+    multithreaded BLAS only adds synchronisation: on the project's 2-core target
+    a threaded Cholesky solve measured 0.6-2.7 ms against 16 us single-threaded.
+    Parallelism comes from processes (rollouts in the tuning), not from BLAS
+    threads. Idempotent.
+    """
+    global _blas_limits
+    import numpy  # noqa: F401  (load the BLAS libraries before limiting them)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import threadpool_limits
+
+    _blas_limits = threadpool_limits(limits=1, user_api="blas")
+
+
+class DropHalfSpaceDeformableWarning(logging.Filter):
+    """Drake warns on every context that a rigid half space takes no part in
+    deformable contact; this project has no deformable bodies."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return "half spaces are not currently supported for deformable" not in record.getMessage()
+
+
+def quiet_drake_warnings() -> None:
+    """Drop Drake's warning about half spaces in deformable contact (idempotent)."""
+    logger = logging.getLogger(DRAKE_LOGGER)
+    if not any(isinstance(f, DropHalfSpaceDeformableWarning) for f in logger.filters):
+        logger.addFilter(DropHalfSpaceDeformableWarning())
+
+
+def configure_process() -> None:
+    """Both of the above: what ``rwalk`` and the tuning's workers run first."""
+    limit_blas_threads()
+    quiet_drake_warnings()

@@ -1,0 +1,54 @@
+"""Importing the package leaves the process alone; the command line sets it up."""
+
+import json
+import subprocess
+import sys
+import textwrap
+
+_PROBE = textwrap.dedent(
+    """
+    import importlib, json, logging, pkgutil, sys
+    import numpy, scipy.linalg
+    from threadpoolctl import threadpool_info
+
+    def snapshot():
+        return {
+            "blas": sorted((i["filepath"], i["num_threads"]) for i in threadpool_info()
+                           if i["user_api"] == "blas"),
+            "filters": {name: len(logger.filters)
+                        for name, logger in logging.root.manager.loggerDict.items()
+                        if isinstance(logger, logging.Logger)},
+            "root_filters": len(logging.getLogger().filters),
+        }
+
+    before = snapshot()
+    import rwalk_drake
+    for module in pkgutil.walk_packages(rwalk_drake.__path__, "rwalk_drake."):
+        importlib.import_module(module.name)
+    after = snapshot()
+    # Loggers created by the imports did not exist before: they must have no filter.
+    new = {k: v for k, v in after["filters"].items() if k not in before["filters"]}
+    after["filters"] = {k: v for k, v in after["filters"].items() if k in before["filters"]}
+    from rwalk_drake.common.runtime import configure_process
+    configure_process()
+    configured = snapshot()
+    print(json.dumps({"before": before, "after": after, "new": new, "configured": configured}))
+    """
+)
+
+
+def _probe() -> dict:
+    out = subprocess.run(
+        [sys.executable, "-c", _PROBE], capture_output=True, text=True, timeout=120, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_importing_the_package_changes_no_blas_limit_and_no_logger():
+    result = _probe()
+    assert result["before"]["blas"], "no BLAS library seen by threadpoolctl"
+    assert result["after"] == result["before"]
+    assert all(count == 0 for count in result["new"].values()), result["new"]
+    # The process-wide setup is what the command line and the workers call.
+    assert {threads for _, threads in result["configured"]["blas"]} == {1}
+    assert result["configured"]["filters"]["drake"] == 1
