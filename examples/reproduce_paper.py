@@ -21,7 +21,7 @@ import pathlib
 import shutil
 import time
 
-from rwalk_drake.experiment.scenarios import SCENARIOS, Scenarios
+from rwalk_drake.experiment.scenarios import SCENARIOS, packaged_scenarios
 from rwalk_drake.tuning.robustness import validate
 from rwalk_drake.tuning.tuner import TuningConfig, tune
 
@@ -51,7 +51,7 @@ def _recorded_time(folder: pathlib.Path) -> float:
 
 
 def _describe(scenario: str) -> str:
-    case = Scenarios().get(scenario)
+    case = packaged_scenarios()[scenario]
     parts = []
     if case.push:
         p = case.pushes

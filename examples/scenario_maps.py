@@ -80,8 +80,9 @@ def _plot(
 
 
 def _describe(scenario: str, config_file: str | None) -> str:
-    scenarios = load_experiment(config_file).scenarios
-    case = scenarios.get(scenario)
+    experiment = load_experiment(config_file)
+    case = experiment.scenario(scenario)
+    nominal = experiment.walk.nominal_friction
     parts = []
     if case.push:
         p = case.pushes
@@ -91,10 +92,8 @@ def _describe(scenario: str, config_file: str | None) -> str:
             f"direction {math.degrees(p.direction):.0f} deg"
         )
     if case.friction_drop:
-        parts.append(
-            f"ground friction {case.low_friction:g} (assumed {scenarios.nominal_friction:g})"
-        )
-    return "; ".join(parts) or f"no disturbance, friction {scenarios.nominal_friction:g}"
+        parts.append(f"ground friction {case.low_friction:g} (assumed {nominal:g})")
+    return "; ".join(parts) or f"no disturbance, friction {nominal:g}"
 
 
 def main() -> None:

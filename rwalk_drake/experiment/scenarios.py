@@ -1,36 +1,48 @@
-"""The paper's four disturbance cases, their parameters and seeded variants.
+"""Disturbance scenarios, the experiment configuration and its layered loading.
 
-* ``none``: flat ground, nominal friction, no push.
-* ``push``: pushes on the torso while walking.
+The scenarios are a mapping from a name to a :class:`ScenarioConfig`, shipped
+as package data (``rwalk_drake/experiment/scenarios.yaml``): the paper's four
+cases,
+
+* ``none``: flat ground, nominal friction, no push;
+* ``push``: pushes on the torso while walking;
 * ``friction``: the ground's friction coefficient drops to ``low_friction``;
   the pattern generator and the controller keep assuming the nominal one
-  (that is what "unknown" means).
+  (that is what "unknown" means);
 * ``push_friction``: both.
 
-Each scenario's parameters live in a :class:`ScenarioConfig` (loadable from
-YAML with :func:`load_scenarios`). :func:`make_walk_config` turns a scenario,
-weights and a seed into the :class:`WalkConfig` of one rollout; with
-``randomised=True`` the pushes' times, directions and magnitudes and the low
-friction coefficient are drawn from the scenario's ranges with
-``numpy.random.default_rng(seed)``: the same seed gives the same disturbance.
+A new scenario is a new YAML entry, in that file or under ``scenarios:`` in an
+experiment file. :func:`load_experiment` layers, as Drake's
+``examples/hardware_sim`` does, the packaged defaults, then a ``--config`` file,
+then any number of ``--set`` YAML snippets, each with ``yaml_load_typed(...,
+defaults=...)``. :func:`make_walk_config` turns a scenario, weights and a seed
+into the :class:`WalkConfig` of one rollout; with ``randomised=True`` the
+pushes' times, directions and magnitudes and the low friction coefficient are
+drawn from the scenario's ranges with ``numpy.random.default_rng(seed)``: the
+same seed gives the same disturbance.
 """
 
 # No `from __future__ import annotations`: these dataclasses load from YAML.
 
+import copy
 import dataclasses
+import functools
+import importlib.resources
 import math
 import pathlib
+from collections.abc import Mapping, Sequence
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_typed
 
-from rwalk_drake.common.checks import finite, interval, non_negative
+from rwalk_drake.common.checks import finite, integer_at_least, interval, non_negative
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.experiment.yaml_loading import load_typed
 from rwalk_drake.planning.config import TUNABLE_WEIGHTS, WEIGHT_BOUND
 from rwalk_drake.sim.diagram import WalkConfig
 from rwalk_drake.sim.push_disturbance import Push
 
-SCENARIOS: tuple[str, ...] = ("none", "push", "friction", "push_friction")
+#: The packaged scenarios file.
+SCENARIOS_FILE = "scenarios.yaml"
 
 
 @dataclasses.dataclass
@@ -103,6 +115,7 @@ class ScenarioConfig:
     """One disturbance case.
 
     Args:
+        description: One line for ``--help`` and the logs.
         pushes: Pushes on the upper body, if ``push`` is True.
         push: Whether this scenario pushes.
         low_friction: The ground's real friction coefficient when
@@ -113,6 +126,7 @@ class ScenarioConfig:
             [low, high].
     """
 
+    description: str = ""
     push: bool = False
     pushes: PushSchedule = dataclasses.field(default_factory=PushSchedule)
     friction_drop: bool = False
@@ -126,55 +140,43 @@ class ScenarioConfig:
         interval("friction_range", self.friction_range, 0.0)
 
 
-def _push_friction() -> ScenarioConfig:
-    # Both disturbances at full strength make every weight setting fall
-    # (measured: 30 of 30 tuning calls with 80 N pushes on friction 0.1), so
-    # the combined case uses milder ones, calibrated like the others
-    # (docs/scenarios.md).
-    return ScenarioConfig(
-        push=True,
-        pushes=PushSchedule(magnitude=50.0, magnitude_range=[40.0, 60.0]),
-        friction_drop=True,
-        low_friction=0.15,
-        friction_range=[0.12, 0.2],
-    )
-
-
 @dataclasses.dataclass
-class Scenarios:
-    """The parameters of the four cases (a YAML file of this shape overrides them).
+class _ScenarioFile:
+    """The shape of the packaged scenarios file."""
+
+    scenarios: dict[str, ScenarioConfig] = dataclasses.field(default_factory=dict)
+
+
+@functools.cache
+def _packaged_scenarios() -> dict[str, ScenarioConfig]:
+    resource = importlib.resources.files("rwalk_drake.experiment") / SCENARIOS_FILE
+    loaded = load_typed(
+        _ScenarioFile,
+        source=f"packaged scenarios file '{SCENARIOS_FILE}'",
+        data=resource.read_text(),
+    )
+    return loaded.scenarios
+
+
+def packaged_scenarios() -> dict[str, ScenarioConfig]:
+    """The scenarios shipped with the package (a fresh copy), by name."""
+    return copy.deepcopy(_packaged_scenarios())
+
+
+#: Names of the packaged scenarios; an experiment file may add more.
+SCENARIOS: tuple[str, ...] = tuple(_packaged_scenarios())
+
+
+def check_scenario(name: str, scenarios: Mapping[str, ScenarioConfig] | None = None) -> str:
+    """``name`` if it is a scenario, else :class:`ConfigError` listing the valid ones.
 
     Args:
-        nominal_friction: The friction coefficient everyone assumes and the
-            undisturbed ground has.
-        none, push, friction, push_friction: The cases.
+        name: The scenario asked for.
+        scenarios: The scenarios to choose from (the packaged ones if None).
     """
-
-    nominal_friction: float = 1.0
-    none: ScenarioConfig = dataclasses.field(default_factory=ScenarioConfig)
-    push: ScenarioConfig = dataclasses.field(default_factory=lambda: ScenarioConfig(push=True))
-    friction: ScenarioConfig = dataclasses.field(
-        default_factory=lambda: ScenarioConfig(friction_drop=True)
-    )
-    push_friction: ScenarioConfig = dataclasses.field(default_factory=lambda: _push_friction())
-
-    def validate(self) -> None:
-        """Raise :class:`ConfigError` if a field is out of range."""
-        if not (math.isfinite(self.nominal_friction) and self.nominal_friction > 0):
-            raise ConfigError(f"nominal_friction must be > 0, got {self.nominal_friction}")
-        for name in SCENARIOS:
-            getattr(self, name).validate()
-
-    def get(self, name: str) -> ScenarioConfig:
-        """The scenario ``name``; :class:`ConfigError` listing the valid ones otherwise."""
-        check_scenario(name)
-        return getattr(self, name)
-
-
-def check_scenario(name: str) -> str:
-    """``name`` if it is a scenario, else :class:`ConfigError` listing the valid ones."""
-    if name not in SCENARIOS:
-        raise ConfigError(f"unknown scenario '{name}'; valid scenarios: {list(SCENARIOS)}")
+    names = list(SCENARIOS if scenarios is None else scenarios)
+    if name not in names:
+        raise ConfigError(f"unknown scenario '{name}'; valid scenarios: {names}")
     return name
 
 
@@ -185,40 +187,68 @@ def check_weight(name: str, value: float, bound: float = WEIGHT_BOUND) -> float:
     return float(value)
 
 
-def _load_yaml(schema, path: str | pathlib.Path, what: str):
-    path = pathlib.Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{what} file not found: '{path}'")
-    try:
-        return yaml_load_typed(schema=schema, filename=str(path))
-    except RuntimeError as err:
-        first = str(err).strip().splitlines()[0] if str(err).strip() else "invalid YAML"
-        raise ConfigError(f"{what} file '{path}': {first}") from err
-
-
 @dataclasses.dataclass
 class ExperimentConfig:
-    """Everything a command reads from its ``--config FILE.yaml``.
+    """Everything a command reads from its ``--config FILE.yaml`` and ``--set YAML``.
 
     Args:
         walk: The rollout (simulation, planner, controller, fall, objective).
-        scenarios: The disturbance cases.
+            Its ``nominal_friction`` is the friction of the undisturbed ground
+            and the one the planner and the controller always assume.
+        scenarios: The disturbance scenarios by name (the packaged ones,
+            with a file's entries merged over them).
     """
 
     walk: WalkConfig = dataclasses.field(default_factory=WalkConfig)
-    scenarios: Scenarios = dataclasses.field(default_factory=Scenarios)
+    scenarios: dict[str, ScenarioConfig] = dataclasses.field(default_factory=packaged_scenarios)
+
+    def validate(self) -> None:
+        """Raise :class:`ConfigError` (or PlannerError) naming the first bad field."""
+        self.walk.validate()
+        if not self.scenarios:
+            raise ConfigError("scenarios must hold at least one scenario")
+        for name, case in self.scenarios.items():
+            try:
+                case.validate()
+            except ConfigError as err:
+                raise ConfigError(f"scenario '{name}': {err}") from None
+
+    def scenario(self, name: str) -> ScenarioConfig:
+        """The scenario ``name``; :class:`ConfigError` listing the valid ones otherwise."""
+        return self.scenarios[check_scenario(name, self.scenarios)]
 
 
-def load_experiment(path: str | pathlib.Path | None = None) -> ExperimentConfig:
-    """An :class:`ExperimentConfig` from YAML (defaults if None), validated.
+def load_experiment(
+    path: str | pathlib.Path | None = None,
+    overrides: Sequence[str] = (),
+    *,
+    defaults: ExperimentConfig | None = None,
+) -> ExperimentConfig:
+    """The experiment configuration: defaults, then a file, then YAML overrides.
+
+    Each layer is read with ``yaml_load_typed(..., defaults=<the layers below>)``:
+    a field it names replaces the one below, a list replaces the whole list,
+    a mapping (such as ``scenarios``) is merged key by key.
+
+    Args:
+        path: An experiment YAML file (``walk: ...``, ``scenarios: ...``), or None.
+        overrides: YAML snippets applied in order after the file, e.g.
+            ``"walk: {duration: 3}"`` (``rwalk ... --set``).
+        defaults: The bottom layer (``ExperimentConfig()`` if None).
 
     Raises:
-        ConfigError: The file is missing, has an unknown key (named in the
-            message) or a value out of range.
+        ConfigError: The file is missing or unreadable, a layer is malformed
+            YAML, has an unknown key (named with the valid ones) or a value of
+            the wrong type or out of range.
     """
-    config = ExperimentConfig() if path is None else _load_yaml(ExperimentConfig, path, "config")
-    config.walk.validate()
-    config.scenarios.validate()
+    config = ExperimentConfig() if defaults is None else defaults
+    if path is not None:
+        config = load_typed(
+            ExperimentConfig, source=f"config file '{path}'", filename=path, defaults=config
+        )
+    for text in overrides:
+        config = load_typed(ExperimentConfig, source=f"--set '{text}'", data=text, defaults=config)
+    config.validate()
     return config
 
 
@@ -231,34 +261,31 @@ def make_walk_config(
     duration: float | None = None,
     randomised: bool = False,
     base: WalkConfig | None = None,
-    scenarios: Scenarios | None = None,
+    scenarios: Mapping[str, ScenarioConfig] | None = None,
     extra_weights: dict[str, float] | None = None,
 ) -> WalkConfig:
     """The rollout of ``scenario`` with weights (beta, gamma).
 
     Args:
-        scenario: One of :data:`SCENARIOS`.
+        scenario: A name in ``scenarios``.
         beta, gamma: The pattern generator's weights, in [0, 1000].
         seed: Seed of the randomisation (and of the rollout).
         duration: Simulated time, s (default: the base config's).
         randomised: Draw the disturbance from the scenario's ranges.
         base: The rollout configuration to start from (defaults if None).
-        scenarios: The scenarios' parameters (defaults if None).
+        scenarios: The scenarios by name (the packaged ones if None).
         extra_weights: Other pattern-generator weights by field name.
     """
-    check_scenario(scenario)
+    scenarios = packaged_scenarios() if scenarios is None else scenarios
+    case = scenarios[check_scenario(scenario, scenarios)]
     check_weight("beta", beta)
     check_weight("gamma", gamma)
-    if not (isinstance(seed, int) and seed >= 0):
-        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
-    scenarios = scenarios or Scenarios()
-    case = scenarios.get(scenario)
+    integer_at_least("seed", seed, 0)
     config = dataclasses.replace(base) if base is not None else WalkConfig()
     config.scenario = scenario
     config.seed = seed
     if duration is not None:
         config.duration = duration
-    config.nominal_friction = scenarios.nominal_friction
     pg = dataclasses.replace(config.pattern_generator, beta=float(beta), gamma=float(gamma))
     for name, value in (extra_weights or {}).items():
         if name not in TUNABLE_WEIGHTS:
@@ -270,7 +297,7 @@ def make_walk_config(
         setattr(pg, name, float(value))
     config.pattern_generator = pg
     rng = np.random.default_rng(seed) if randomised else None
-    friction = scenarios.nominal_friction
+    friction = config.nominal_friction
     if case.friction_drop:
         friction = case.low_friction if rng is None else float(rng.uniform(*case.friction_range))
     config.plant = dataclasses.replace(config.plant, friction=friction)
