@@ -6,10 +6,12 @@ import json
 import re
 import subprocess
 import sys
+import time
 
 import pytest
 
 from rwalk_drake.cli.main import build_parser, main
+from rwalk_drake.common.errors import RwalkError
 
 
 def test_every_command_has_help(capsys):
@@ -41,7 +43,7 @@ def test_bad_value_is_one_line_and_nonzero(tmp_path):
     )
     assert proc.returncode != 0
     assert "Traceback" not in proc.stderr
-    assert "expected a positive number" in proc.stderr
+    assert "expected a finite number > 0, got '-1'" in proc.stderr
 
 
 def test_package_error_is_one_line_and_nonzero(tmp_path, monkeypatch, capsys):
@@ -71,10 +73,10 @@ def _run_cli(*args: str) -> subprocess.CompletedProcess:
     ("args", "pattern"),
     [
         (["walk", "--beta", "2000"], r"beta must be a number in \[0, 1000\]"),
-        (["walk", "--gamma", "-3"], "expected a number >= 0"),
-        (["walk", "--beta", "nan"], "expected a number >= 0"),
-        (["walk", "--scenario", "wind"], "invalid choice: 'wind'"),
-        (["walk", "--duration", "0"], "expected a positive number"),
+        (["walk", "--gamma", "-3"], "expected a finite number >= 0"),
+        (["walk", "--beta", "nan"], "expected a finite number >= 0"),
+        (["walk", "--scenario", "wind"], r"unknown scenario 'wind'; valid scenarios: \['none'"),
+        (["walk", "--duration", "0"], "expected a finite number > 0"),
     ],
 )
 def test_walk_bad_input_is_one_line(args, pattern):
@@ -114,3 +116,191 @@ def test_tune_and_validate_bad_input_is_one_line(tmp_path, args, pattern):
     assert len(lines) == 1, proc.stderr
     assert re.search(pattern, lines[0]), lines[0]
     assert "Traceback" not in proc.stderr
+
+
+# -- bad input found as a new user would: one line, exit status 2, nothing simulated
+
+
+class _Stop(RwalkError):
+    """Raised by a stand-in for the simulation, to end a command once its inputs are seen."""
+
+
+@pytest.fixture
+def no_simulation(monkeypatch):
+    """Every command's simulation replaced by a failure: a test that passes ran none."""
+    from rwalk_drake.cli import tuning as cli_tuning
+    from rwalk_drake.sim import rollout, standing
+    from rwalk_drake.tuning import robustness
+
+    def simulated(*args, **kwargs):
+        raise AssertionError("a simulation started")
+
+    monkeypatch.setattr(rollout, "run_rollout", simulated)
+    monkeypatch.setattr(standing, "simulate_standing", simulated)
+    monkeypatch.setattr(cli_tuning, "tune", simulated)
+    monkeypatch.setattr(robustness, "validate", simulated)
+
+
+def _main_fails_fast(argv: list[str], capsys) -> str:
+    start = time.perf_counter()
+    status = main(argv)
+    elapsed = time.perf_counter() - start
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2
+    assert len(err) == 1, err
+    assert elapsed < 1.0, f"{elapsed:.2f} s before the error"
+    return err[0]
+
+
+@pytest.mark.parametrize("command", ["walk", "tune", "validate"])
+@pytest.mark.parametrize(
+    ("text", "pattern"),
+    [
+        ("walk: [1,2\n", r"is not valid YAML: expected ',' or '\]'.* \(line 2, column 1\)$"),
+        ('walk:\n  duration: "ten"\n', r"walk\.duration must be a number; got 'ten'$"),
+    ],
+    ids=["malformed", "wrong-type"],
+)
+def test_bad_yaml_file_is_one_line(tmp_path, capsys, no_simulation, command, text, pattern):
+    config = tmp_path / "experiment.yaml"
+    config.write_text(text)
+    weights = ["--beta", "1"] if command == "validate" else []
+    argv = [command, "--config", str(config), *weights, "--out", str(tmp_path / "out")]
+    line = _main_fails_fast(argv, capsys)
+    assert line.startswith(f"rwalk {command}: error: config file '{config}'"), line
+    assert re.search(pattern, line), line
+
+
+def test_bad_set_is_one_line(tmp_path, capsys, no_simulation):
+    argv = ["walk", "--set", "walk: {duration: 3}", "--set", "walk: {seed: x}"]
+    line = _main_fails_fast([*argv, "--out", str(tmp_path)], capsys)
+    assert line == (
+        "rwalk walk: error: --set 'walk: {seed: x}': walk.seed must be an integer; got 'x'"
+    )
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["stand"], ["walk"], ["tune", "--calls", "2"], ["validate", "--beta", "1", "--gamma", "1"]],
+    ids=lambda argv: argv[0],
+)
+def test_unwritable_output_folder_fails_before_any_simulation(capsys, no_simulation, argv):
+    line = _main_fails_fast([*argv, "--out", "/proc/rwalk-cannot-write-here"], capsys)
+    assert line.startswith(
+        f"rwalk {argv[0]}: error: output folder '/proc/rwalk-cannot-write-here' cannot be written"
+    ), line
+
+
+def test_unwritable_output_folder_through_the_console_script():
+    proc = _run_cli("walk", "--duration", "5", "--out", "/proc/rwalk-cannot-write-here")
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [
+        "rwalk walk: error: output folder '/proc/rwalk-cannot-write-here' cannot be written: "
+        "No such file or directory"
+    ]
+    assert proc.stdout == ""  # Nothing started.
+
+
+def test_malformed_yaml_through_the_console_script(tmp_path):
+    config = tmp_path / "experiment.yaml"
+    config.write_text("walk: [1,2\n")
+    proc = _run_cli("walk", "--config", str(config), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "is not valid YAML" in lines[0], proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
+# -- layered configuration and the weight options
+
+
+def _capture(monkeypatch, module, name: str) -> dict:
+    seen: dict = {}
+
+    def stand_in(*args, **kwargs):
+        seen["args"], seen["kwargs"] = args, kwargs
+        raise _Stop("stopped")
+
+    monkeypatch.setattr(module, name, stand_in)
+    return seen
+
+
+def test_walk_layers_config_then_set_then_sugar(tmp_path, monkeypatch, capsys):
+    from rwalk_drake.sim import rollout
+
+    seen = _capture(monkeypatch, rollout, "run_rollout")
+    config = tmp_path / "experiment.yaml"
+    config.write_text("walk:\n  duration: 7.0\n  seed: 3\n  pattern_generator: {beta: 9}\n")
+    argv = ["walk", "--config", str(config), "--set", "walk: {duration: 3}"]
+    argv += ["--set", "walk: {duration: 2, scenario: push}", "--gamma", "4"]
+    argv += ["--weight", "beta_y=20", "--out", str(tmp_path / "out")]
+    assert main(argv) == 2
+    walk = seen["args"][0]
+    assert (walk.duration, walk.seed, walk.scenario) == (2.0, 3, "push")
+    pg = walk.pattern_generator
+    assert (pg.beta, pg.gamma, pg.beta_y) == (9.0, 4.0, 20.0)
+    assert len(walk.pushes) == 2
+    assert main([*argv, "--duration", "1", "--beta", "5", "--scenario", "none"]) == 2
+    walk = seen["args"][0]
+    assert (walk.duration, walk.pattern_generator.beta, walk.pushes) == (1.0, 5.0, [])
+
+
+def test_a_yaml_only_scenario_runs_from_the_command_line(tmp_path, capsys):
+    config = tmp_path / "experiment.yaml"
+    config.write_text(
+        "scenarios:\n"
+        "  gentle_push:\n"
+        "    description: one small push early on\n"
+        "    push: true\n"
+        "    pushes: {times: [0.05], magnitude: 10.0, duration: 0.05}\n"
+    )
+    out = tmp_path / "out"
+    argv = ["walk", "--config", str(config), "--scenario", "gentle_push", "--duration", "0.2"]
+    assert main([*argv, "--out", str(out)]) == 0
+    assert "scenario gentle_push" in capsys.readouterr().out
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["sim_time_s"] == pytest.approx(0.2)
+    assert not metrics["fell"]
+
+
+def test_tune_fixes_the_weights_it_does_not_search(tmp_path, monkeypatch, capsys):
+    from pydrake.common.yaml import yaml_load_typed
+
+    from rwalk_drake.cli import tuning as cli_tuning
+    from rwalk_drake.experiment.scenarios import ExperimentConfig
+
+    seen = _capture(monkeypatch, cli_tuning, "tune")
+    out = tmp_path / "out"
+    argv = ["tune", "--dimensions", "beta", "--gamma", "7", "--weight", "alpha=2"]
+    assert main([*argv, "--set", "walk: {log_period: 0.02}", "--out", str(out)]) == 2
+    config = seen["args"][0]
+    assert config.names == ["beta"] and config.alpha == 2.0
+    assert config.config_file == str(out / "experiment.yaml")
+    written = yaml_load_typed(schema=ExperimentConfig, filename=config.config_file)
+    assert written.walk.pattern_generator.gamma == 7.0
+    assert written.walk.log_period == 0.02
+    # A searched weight cannot also be fixed.
+    capsys.readouterr()
+    line = _main_fails_fast(["tune", "--beta", "3", "--out", str(out)], capsys)
+    assert "weight beta is searched" in line
+
+
+def test_validate_takes_the_same_weight_options(tmp_path, monkeypatch):
+    from rwalk_drake.tuning import robustness
+
+    seen = _capture(monkeypatch, robustness, "validate")
+    out = tmp_path / "out"
+    argv = ["validate", "--beta", "3", "--weight", "gamma_x=5", "--trials", "2"]
+    assert main([*argv, "--set", "walk: {log_period: 0.02}", "--out", str(out)]) == 2
+    weights = seen["args"][0]
+    assert weights == {"alpha": 1.0, "beta": 3.0, "gamma_x": 5.0}
+    assert seen["kwargs"]["config_file"] == str(out / "experiment.yaml")
+
+
+def test_help_lists_the_packaged_scenarios(capsys):
+    with pytest.raises(SystemExit):
+        main(["walk", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for name in ("none", "push", "friction", "push_friction"):
+        assert f"{name}: " in text
+    assert "--set YAML" in text and "--weight NAME=VALUE" in text

@@ -8,47 +8,16 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import pathlib
 import sys
 import time
 from collections.abc import Callable, Sequence
 
+from rwalk_drake.cli import options
 from rwalk_drake.common.errors import RwalkError
 from rwalk_drake.common.runtime import configure_process
-from rwalk_drake.tuning.tuner import SCENARIOS
 
 EXIT_BAD_INPUT = 2
-
-
-def _parse_float(text: str, *, positive: bool) -> float:
-    """A finite number, > 0 if ``positive`` else >= 0, or an argparse error."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
-    if not (math.isfinite(value) and (value > 0 if positive else value >= 0)):
-        wanted = "a positive number" if positive else "a number >= 0"
-        raise argparse.ArgumentTypeError(f"expected {wanted}, got '{text}'")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    return _parse_float(text, positive=True)
-
-
-def _nonnegative_float(text: str) -> float:
-    return _parse_float(text, positive=False)
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got '{text}'") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got '{text}'")
-    return value
 
 
 def _write_json(path: pathlib.Path, data: dict) -> None:
@@ -60,11 +29,12 @@ def _cmd_stand(args: argparse.Namespace) -> int:
     from rwalk_drake.robot.humanoid import PlantConfig
     from rwalk_drake.sim.standing import StandingConfig, simulate_standing
 
-    out = pathlib.Path(args.out)
     config = StandingConfig(
         duration=args.duration,
         plant=PlantConfig(time_step=args.time_step, friction=args.friction),
     )
+    config.validate()
+    out = options.writable_folder(args.out)
     start = time.perf_counter()
     print(f"rwalk stand: simulating {args.duration:g} s of standing under a joint PD ...")
     result = simulate_standing(config, html=out / "replay.html" if args.html else None)
@@ -84,23 +54,24 @@ def _cmd_stand(args: argparse.Namespace) -> int:
 
 
 def _cmd_walk(args: argparse.Namespace) -> int:
-    from rwalk_drake.experiment.scenarios import load_experiment, make_walk_config
+    from rwalk_drake.experiment.scenarios import make_walk_config
     from rwalk_drake.plotting.walk import plot_rollout
     from rwalk_drake.sim.rollout import run_rollout
 
-    experiment = load_experiment(args.config)
+    experiment = options.experiment_from_args(args, options.weights_from_args(args))
     walk = experiment.walk
+    pg = walk.pattern_generator
     config = make_walk_config(
-        args.scenario,
-        walk.pattern_generator.beta if args.beta is None else args.beta,
-        walk.pattern_generator.gamma if args.gamma is None else args.gamma,
+        walk.scenario if args.scenario is None else args.scenario,
+        pg.beta,
+        pg.gamma,
         seed=walk.seed if args.seed is None else args.seed,
         duration=args.duration,
         randomised=args.randomised,
         base=walk,
         scenarios=experiment.scenarios,
     )
-    out = pathlib.Path(args.out)
+    out = options.writable_folder(args.out)
     pg = config.pattern_generator
     print(
         f"rwalk walk: scenario {config.scenario}, beta {pg.beta:g}, gamma {pg.gamma:g}, "
@@ -164,10 +135,17 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate the humanoid holding its standing pose under Drake's "
         "actuator PD; write DIR/metrics.json and, with --html, DIR/replay.html.",
     )
-    stand.add_argument("--duration", type=_positive_float, default=2.0, help="simulated time, s")
-    stand.add_argument("--time-step", type=_positive_float, default=0.002, help="plant step, s")
     stand.add_argument(
-        "--friction", type=_nonnegative_float, default=1.0, help="ground friction coefficient"
+        "--duration", type=options.positive_float, default=2.0, help="simulated time, s"
+    )
+    stand.add_argument(
+        "--time-step", type=options.positive_float, default=0.002, help="plant step, s"
+    )
+    stand.add_argument(
+        "--friction",
+        type=options.non_negative_float,
+        default=1.0,
+        help="ground friction coefficient",
     )
     stand.add_argument("--out", default="out/stand", help="output folder (default: out/stand)")
     stand.add_argument("--html", action="store_true", help="write DIR/replay.html")
@@ -180,22 +158,18 @@ def build_parser() -> argparse.ArgumentParser:
         "disturbance scenario; write DIR/metrics.json, DIR/rollout.npz, DIR/rollout.png "
         "and, with --html, DIR/replay.html.",
     )
+    options.add_scenario_option(walk, None)
+    options.add_weight_options(walk, "default: the configuration's, 1")
     walk.add_argument(
-        "--scenario",
-        choices=SCENARIOS,
-        default="none",
-        help="disturbance case (default: none)",
+        "--duration", type=options.positive_float, help="simulated time, s (default 10)"
     )
-    walk.add_argument("--beta", type=_nonnegative_float, help="ZMP weight, in [0, 1000]")
-    walk.add_argument("--gamma", type=_nonnegative_float, help="RCoF weight, in [0, 1000]")
-    walk.add_argument("--duration", type=_positive_float, help="simulated time, s (default 10)")
-    walk.add_argument("--seed", type=_nonnegative_int, help="seed of the rollout")
+    walk.add_argument("--seed", type=options.non_negative_int, help="seed of the rollout")
     walk.add_argument(
         "--randomised",
         action="store_true",
         help="draw the disturbance from the scenario's ranges with the seed",
     )
-    walk.add_argument("--config", help="experiment YAML (walk: ..., scenarios: ...)")
+    options.add_experiment_options(walk)
     walk.add_argument("--out", default="out/walk", help="output folder (default: out/walk)")
     walk.add_argument("--html", action="store_true", help="write DIR/replay.html")
     walk.set_defaults(run=_cmd_walk)

@@ -19,10 +19,11 @@ import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
+from rwalk_drake.cli import options
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
 from rwalk_drake.tuning.tuner import (
-    SCENARIOS,
+    LOG_NAME,
     WEIGHT_NAMES,
     TuningConfig,
     dimensions_for,
@@ -45,13 +46,6 @@ def _names(text: str) -> list[str]:
     return [name.strip() for name in text.split(",") if name.strip()]
 
 
-def _weight(text: str) -> tuple[str, float]:
-    name, sep, value = text.partition("=")
-    if not sep:
-        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got '{text}'")
-    return name.strip(), _number(value)
-
-
 @contextlib.contextmanager
 def _warnings_as_lines(command: str) -> Iterator[None]:
     """Shows warnings as ``rwalk COMMAND: warning: ...`` lines on stderr."""
@@ -66,9 +60,7 @@ def _warnings_as_lines(command: str) -> Iterator[None]:
 
 
 def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
-    parser.add_argument(
-        "--scenario", choices=SCENARIOS, default=None, help="disturbance scenario (default: none)"
-    )
+    options.add_scenario_option(parser, None)
     parser.add_argument("--seed", type=int, default=None, help="random seed (default: 0)")
     parser.add_argument(
         "--workers", type=int, default=None, help="evaluations at once (default: 2)"
@@ -94,9 +86,7 @@ def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
         default=None,
         help="simulated time per rollout, s (default: 5)",
     )
-    parser.add_argument(
-        "--config", default=None, metavar="FILE.yaml", help="walking/experiment configuration"
-    )
+    options.add_experiment_options(parser)
     parser.add_argument(
         "--out", default=default_out, help=f"output folder (default: {default_out})"
     )
@@ -108,6 +98,7 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         "--calls", type=int, default=None, help="number of evaluations (default: 30)"
     )
     _add_common(parser, "out/tune")
+    options.add_weight_options(parser, "fixed, for a weight not searched")
     parser.add_argument(
         "--resume", action="store_true", help="continue the run logged in DIR/evaluations.jsonl"
     )
@@ -165,10 +156,43 @@ def _replay_writer(config: TuningConfig):
     return replay
 
 
+def _experiment_file(args: argparse.Namespace, out: Path, fixed: dict[str, float]) -> str | None:
+    """The experiment file the evaluations read: ``--config`` as given, or, when
+    ``--set`` or fixed weights change it, the merged configuration written to
+    ``out/experiment.yaml``. Loads and checks it first (before anything runs)."""
+    experiment = options.experiment_from_args(args, fixed)
+    if args.scenario is not None:
+        experiment.scenario(args.scenario)
+    if not (args.overrides or fixed):
+        return args.config
+    log = out / LOG_NAME
+    has_run = log.exists() and log.stat().st_size > 0
+    return str(options.write_experiment(experiment, out, replace=not has_run))
+
+
+def _fixed_weights(args: argparse.Namespace, config: TuningConfig) -> dict[str, float]:
+    """The weights given on the command line for ``tune``: alpha sets the
+    objective's fixed alpha, the others are fixed in the pattern generator; a
+    searched weight cannot be fixed."""
+    weights = options.weights_from_args(args)
+    if "alpha" in weights:
+        config.alpha = weights.pop("alpha")
+    searched = [name for name in weights if name in config.names]
+    if searched:
+        raise ConfigError(
+            f"weight {searched[0]} is searched (dimensions {config.names}); "
+            "--beta/--gamma/--weight fix only the weights that are not searched"
+        )
+    return weights
+
+
 def run_tune_command(args: argparse.Namespace) -> int:
     """Runs ``rwalk tune``; returns the exit status."""
     config = tuning_config_from_args(args)
-    out = Path(args.out)
+    fixed = _fixed_weights(args, config)
+    config.validate()
+    out = options.writable_folder(args.out)
+    config.config_file = _experiment_file(args, out, fixed)
     names = ", ".join(config.names)
     print(
         f"rwalk tune: {config.calls} calls over ({names}) on scenario '{config.scenario}', "
@@ -190,16 +214,7 @@ def run_tune_command(args: argparse.Namespace) -> int:
 
 def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``rwalk validate`` on its sub-parser."""
-    parser.add_argument("--beta", type=_number, default=None, help="ZMP weight")
-    parser.add_argument("--gamma", type=_number, default=None, help="friction (RCoF) weight")
-    parser.add_argument(
-        "--weight",
-        type=_weight,
-        action="append",
-        default=[],
-        metavar="NAME=VALUE",
-        help="another weight, e.g. beta_x=400 (repeatable)",
-    )
+    options.add_weight_options(parser, "the weights to validate")
     parser.add_argument(
         "--trials", type=int, default=10, help="randomised disturbances (default: 10)"
     )
@@ -210,20 +225,15 @@ def run_validate_command(args: argparse.Namespace) -> int:
     """Runs ``rwalk validate``; returns the exit status."""
     from rwalk_drake.tuning.robustness import VALIDATION_NAME, validate
 
-    weights: dict[str, float] = {}
-    if args.beta is not None:
-        weights["beta"] = args.beta
-    if args.gamma is not None:
-        weights["gamma"] = args.gamma
-    for name, value in args.weight:
-        weights[name] = value
+    weights = options.weights_from_args(args)
     if not weights:
         raise ConfigError("give the weights to validate: --beta and --gamma (or --weight).")
     scenario = args.scenario or "none"
     executor = args.executor or "local"
     if executor == "dask" and not args.scheduler:
         raise ConfigError("--executor dask needs --scheduler ADDRESS.")
-    out = Path(args.out)
+    out = options.writable_folder(args.out)
+    config_file = _experiment_file(args, out, {})
     print(
         f"rwalk validate: {args.trials} randomised trials of {weights} on scenario "
         f"'{scenario}' into {out}"
@@ -238,7 +248,7 @@ def run_validate_command(args: argparse.Namespace) -> int:
         scheduler=args.scheduler or "",
         scheduler_timeout=args.scheduler_timeout or DEFAULT_SCHEDULER_TIMEOUT,
         duration=5.0 if args.duration is None else args.duration,
-        config_file=args.config,
+        config_file=config_file,
         out_dir=out,
     )
     print(
