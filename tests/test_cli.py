@@ -304,3 +304,13 @@ def test_help_lists_the_packaged_scenarios(capsys):
     for name in ("none", "push", "friction", "push_friction"):
         assert f"{name}: " in text
     assert "--set YAML" in text and "--weight NAME=VALUE" in text
+
+
+def test_bad_tuning_config_file_is_one_line(tmp_path, capsys, no_simulation):
+    path = tmp_path / "tuning.yaml"
+    path.write_text('calls: "ten"\n')
+    line = _main_fails_fast(["tune", "--tuning-config", str(path), "--out", str(tmp_path)], capsys)
+    assert (
+        line
+        == f"rwalk tune: error: tuning config file '{path}': calls must be an integer; got 'ten'"
+    )

@@ -21,13 +21,13 @@ from pathlib import Path
 
 from rwalk_drake.cli import options
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.experiment.yaml_loading import load_typed
 from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
 from rwalk_drake.tuning.tuner import (
     LOG_NAME,
     WEIGHT_NAMES,
     TuningConfig,
     dimensions_for,
-    load_tuning_config,
     tune,
 )
 
@@ -123,7 +123,14 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
 
 def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
     """The TuningConfig of ``rwalk tune``'s arguments (validated)."""
-    config = load_tuning_config(args.tuning_config) if args.tuning_config else TuningConfig()
+    config = TuningConfig()
+    if args.tuning_config:
+        # The typed loader turns malformed YAML and wrong types into one line.
+        config = load_typed(
+            TuningConfig,
+            source=f"tuning config file '{args.tuning_config}'",
+            filename=args.tuning_config,
+        )
     overrides = {
         "scenario": args.scenario,
         "calls": args.calls,
