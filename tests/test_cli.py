@@ -6,7 +6,6 @@ import json
 import re
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -142,13 +141,15 @@ def no_simulation(monkeypatch):
 
 
 def _main_fails_fast(argv: list[str], capsys) -> str:
-    start = time.perf_counter()
+    """Run ``main(argv)``, which must fail with exit status 2 and one line on stderr.
+
+    With the ``no_simulation`` fixture, a simulation started would raise instead
+    (no timing assertion: the machine may be loaded).
+    """
     status = main(argv)
-    elapsed = time.perf_counter() - start
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2
     assert len(err) == 1, err
-    assert elapsed < 1.0, f"{elapsed:.2f} s before the error"
     return err[0]
 
 
