@@ -25,6 +25,35 @@ def _write_json(path: pathlib.Path, data: dict) -> None:
     path.write_text(json.dumps(data, indent=2) + "\n")
 
 
+def _live_meshcat(args: argparse.Namespace):
+    """With ``--meshcat``: a Meshcat server on loopback (port 7000 or the next free), else None."""
+    if not args.meshcat:
+        return None
+    from rwalk_drake.sim.replay import create_meshcat
+
+    meshcat = create_meshcat()
+    print(
+        f"rwalk {args.command}: Meshcat at {meshcat.web_url()} (live while simulating)", flush=True
+    )
+    return meshcat
+
+
+def _keep_viewer(args: argparse.Namespace, meshcat) -> None:
+    """Keep the live viewer up after the run until Enter, when run from a terminal."""
+    if meshcat is None:
+        return
+    print(
+        f"rwalk {args.command}: {meshcat.web_url()} now replays the run at real speed "
+        "(Meshcat's Animations controls)",
+        flush=True,
+    )
+    if sys.stdin is not None and sys.stdin.isatty():
+        try:
+            input(f"rwalk {args.command}: press Enter to stop the viewer ")
+        except (EOFError, KeyboardInterrupt):
+            pass
+
+
 def _cmd_stand(args: argparse.Namespace) -> int:
     from rwalk_drake.robot.humanoid import PlantConfig
     from rwalk_drake.sim.standing import StandingConfig, simulate_standing
@@ -37,7 +66,10 @@ def _cmd_stand(args: argparse.Namespace) -> int:
     out = options.writable_folder(args.out)
     start = time.perf_counter()
     print(f"rwalk stand: simulating {args.duration:g} s of standing under a joint PD ...")
-    result = simulate_standing(config, html=out / "replay.html" if args.html else None)
+    meshcat = _live_meshcat(args)
+    result = simulate_standing(
+        config, html=out / "replay.html" if args.html else None, meshcat=meshcat
+    )
     wall = time.perf_counter() - start
     metrics = {
         "sim_time_s": float(result.time[-1]),
@@ -50,6 +82,7 @@ def _cmd_stand(args: argparse.Namespace) -> int:
     print(f"rwalk stand: wrote {out / 'metrics.json'}")
     if result.html is not None:
         print(f"rwalk stand: wrote {result.html} (open it in a browser, works offline)")
+    _keep_viewer(args, meshcat)
     return 0
 
 
@@ -88,8 +121,12 @@ def _cmd_walk(args: argparse.Namespace) -> int:
             flush=True,
         )
 
+    meshcat = _live_meshcat(args)
     rollout = run_rollout(
-        config, html=out / "replay.html" if args.html else None, progress=progress
+        config,
+        html=out / "replay.html" if args.html else None,
+        progress=progress,
+        meshcat=meshcat,
     )
     rollout.save(out)
     plot_rollout(
@@ -110,7 +147,14 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         ["replay.html"] if args.html else []
     )
     print(f"rwalk walk: wrote {', '.join(str(out / name) for name in written)}")
+    _keep_viewer(args, meshcat)
     return 0
+
+
+_MESHCAT_HELP = (
+    "serve Drake's Meshcat on localhost (port 7000 or the next free one, URL printed) "
+    "and draw the simulation live; afterwards it replays the run"
+)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -149,6 +193,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     stand.add_argument("--out", default="out/stand", help="output folder (default: out/stand)")
     stand.add_argument("--html", action="store_true", help="write DIR/replay.html")
+    stand.add_argument("--meshcat", action="store_true", help=_MESHCAT_HELP)
     stand.set_defaults(run=_cmd_stand)
 
     walk = commands.add_parser(
@@ -172,6 +217,7 @@ def build_parser() -> argparse.ArgumentParser:
     options.add_experiment_options(walk)
     walk.add_argument("--out", default="out/walk", help="output folder (default: out/walk)")
     walk.add_argument("--html", action="store_true", help="write DIR/replay.html")
+    walk.add_argument("--meshcat", action="store_true", help=_MESHCAT_HELP)
     walk.set_defaults(run=_cmd_walk)
 
     from rwalk_drake.cli import tuning as cli_tuning

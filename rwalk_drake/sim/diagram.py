@@ -233,7 +233,7 @@ def build_walking_diagram(
 
     recorder = None
     if record or meshcat is not None:
-        recorder = ReplayRecorder(builder, parts.scene_graph, meshcat)
+        recorder = ReplayRecorder(builder, parts.scene_graph, meshcat, live=meshcat is not None)
     diagram = builder.Build()
     diagram.set_name("walking")
     return WalkingDiagram(

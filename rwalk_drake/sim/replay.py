@@ -1,10 +1,18 @@
-"""Offline Meshcat replays: record a simulation and write one self-contained HTML file.
+"""Meshcat views of a simulation: a live viewer and an offline replay in one HTML file.
 
 Drake's :class:`~pydrake.geometry.Meshcat` serves a live viewer; after
 ``StartRecording`` / ``PublishRecording`` its ``StaticHtml()`` returns the
 scene and the animation embedded in one page that opens without a server or
 network access. :class:`ReplayRecorder` wraps that life cycle for a diagram
-that contains a :class:`~pydrake.geometry.SceneGraph`.
+that contains a :class:`~pydrake.geometry.SceneGraph`, and adds what a reader
+of a walk needs: a ground to walk on, a camera that follows the robot
+(:meth:`ReplayRecorder.follow`), an animation that loops, and red arrows for
+the pushes (:meth:`ReplayRecorder.add_arrow`).
+
+The camera follows an animated frame, :data:`CAMERA_TARGET_PATH`: a short
+inline script in the page keeps Meshcat's orbit target on that frame and
+moves the camera with it, so the mouse still orbits and zooms around the
+robot while it walks.
 """
 
 from __future__ import annotations
@@ -16,8 +24,10 @@ from collections.abc import Callable
 
 import numpy as np
 from pydrake.geometry import (
+    Box,
     Cylinder,
     Meshcat,
+    MeshcatAnimation,
     MeshcatParams,
     MeshcatVisualizer,
     MeshcatVisualizerParams,
@@ -34,20 +44,75 @@ from rwalk_drake.common.errors import RwalkError
 _EXTERNAL_SCRIPT = re.compile(r"<script[^>]*\bsrc\s*=\s*[\"']?https?://", re.IGNORECASE)
 _EXTERNAL_STYLESHEET = re.compile(r"<link[^>]*\bhref\s*=\s*[\"']?https?://", re.IGNORECASE)
 
+#: Meshcat path of the frame that the replay's camera follows.
+CAMERA_TARGET_PATH = "/camera_target"
+#: Meshcat path of the drawn ground.
+GROUND_PATH = "/ground"
+#: Where the camera starts, relative to its target (world frame, m): in front
+#: of the robot and to its right, a little above the CoM.
+CAMERA_OFFSET = (1.6, -2.4, 0.6)
+#: Time constant of the low-pass filter on the followed point, s: the camera
+#: follows the walk, not the sway of each step.
+FOLLOW_SMOOTHING = 0.5
+#: Half size of the ground beyond the followed path, m.
+GROUND_MARGIN = 3.0
+#: Repetitions of the looping animation (Meshcat's player also has play/pause).
+LOOP_REPETITIONS = 1_000_000
+
+# The page's Meshcat viewer is the global ``viewer``; this keeps its orbit
+# controls' target on the followed frame and moves the camera by the same
+# amount, so the user's orbit and zoom are kept. Three.js frames are y-up: the
+# camera's parent maps Drake's world (x, y, z) to (x, z, -y).
+_FOLLOW_SCRIPT = """
+<script>
+(function () {
+  const path = PATH.split("/").filter((s) => s.length > 0);
+  const offset = new MeshCat.THREE.Vector3(OFFSET);
+  let last = null;
+  function follow() {
+    const node = viewer.scene_tree.find(path);
+    const camera = viewer.camera;
+    if (node && node.object && camera && camera.parent && viewer.controls) {
+      const p = new MeshCat.THREE.Vector3();
+      node.object.getWorldPosition(p);
+      camera.parent.worldToLocal(p);
+      if (last === null) {
+        viewer.controls.target.copy(p);
+        camera.position.copy(p).add(offset);
+      } else if (!p.equals(last)) {
+        const d = p.clone().sub(last);
+        viewer.controls.target.add(d);
+        camera.position.add(d);
+      }
+      if (last === null || !p.equals(last)) {
+        last = p.clone();
+        viewer.set_dirty();
+      }
+    }
+    requestAnimationFrame(follow);
+  }
+  requestAnimationFrame(follow);
+})();
+</script>
+"""
+
 
 def create_meshcat() -> Meshcat:
-    """A headless Meshcat server on the first free localhost port from 7000."""
+    """A Meshcat server on loopback, at the first free port from 7000."""
     return Meshcat(MeshcatParams(host="localhost"))
 
 
 class ReplayRecorder:
-    """Adds a MeshcatVisualizer to a diagram and saves its recording as HTML.
+    """Adds a MeshcatVisualizer to a diagram, records it and saves the recording as HTML.
 
     Args:
         builder: The builder of the diagram to record (before ``Build``).
         scene_graph: The SceneGraph in ``builder``.
-        meshcat: An existing Meshcat to draw into; a new headless one if None.
+        meshcat: An existing Meshcat to draw into; a new one on loopback if None.
         publish_period: Recording frame period, s (1/32 s by default).
+        live: Also send every frame to the Meshcat server while simulating
+            (a live viewer at ``meshcat.web_url()``); otherwise frames only go
+            into the recording.
     """
 
     def __init__(
@@ -56,14 +121,62 @@ class ReplayRecorder:
         scene_graph: SceneGraph,
         meshcat: Meshcat | None = None,
         publish_period: float = 1.0 / 32.0,
+        live: bool = False,
     ) -> None:
         self.meshcat = meshcat if meshcat is not None else create_meshcat()
+        self.live = bool(live)
         params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period)
         self.visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, self.meshcat, params)
+        self._follow_extent: tuple[np.ndarray, np.ndarray] | None = None
+        self._published = False
+        self.draw_ground()
+        if self.live:
+            self._place_live_camera(np.zeros(3))
 
     def start(self) -> None:
         """Start recording; call before ``Simulator.AdvanceTo``."""
-        self.visualizer.StartRecording(set_transforms_while_recording=False)
+        self.visualizer.StartRecording(set_transforms_while_recording=self.live)
+
+    def draw_ground(self, low: np.ndarray | None = None, high: np.ndarray | None = None) -> None:
+        """Draw the ground (z <= 0) under the rectangle [low, high] (x, y in m) plus a margin."""
+        low = np.zeros(2) if low is None else np.asarray(low, dtype=float)[:2]
+        high = np.zeros(2) if high is None else np.asarray(high, dtype=float)[:2]
+        size = high - low + 2.0 * GROUND_MARGIN
+        centre = 0.5 * (low + high)
+        thickness = 0.02
+        # 1 mm below z = 0 so that Meshcat's grid, at z = 0, stays visible on it.
+        self.meshcat.SetObject(
+            GROUND_PATH, Box(size[0], size[1], thickness), Rgba(0.80, 0.78, 0.72)
+        )
+        self.meshcat.SetTransform(
+            GROUND_PATH, RigidTransform([centre[0], centre[1], -0.5 * thickness - 0.001])
+        )
+
+    def follow(self, times: np.ndarray, points: np.ndarray) -> None:
+        """Make the replay's camera follow ``points`` (n, 3) in m at ``times`` (n,) in s.
+
+        The points (the robot's CoM, say) are low-pass filtered with a time
+        constant of :data:`FOLLOW_SMOOTHING` and animated as the frame
+        :data:`CAMERA_TARGET_PATH`; the ground is redrawn to span them. Call
+        after the simulation, before :meth:`save`. Non-finite samples (after a
+        blow-up) hold the last finite one.
+        """
+        times = np.asarray(times, dtype=float)
+        points = np.asarray(points, dtype=float).reshape(-1, 3)
+        finite = np.all(np.isfinite(points), axis=1) & np.isfinite(times[: len(points)])
+        if not finite.any():
+            return
+        times, points = times[: len(points)][finite], points[finite]
+        smooth = _low_pass(times, points, FOLLOW_SMOOTHING)
+        animation = self.visualizer.get_mutable_recording()
+        fps = animation.frames_per_second()
+        last = math.ceil(times[-1] * fps)
+        for frame in range(last + 1):
+            t = frame / fps
+            p = np.array([np.interp(t, times, smooth[:, i]) for i in range(3)])
+            animation.SetTransform(frame, CAMERA_TARGET_PATH, RigidTransform(p))
+        self._follow_extent = (points.min(axis=0), points.max(axis=0))
+        self.draw_ground(*self._follow_extent)
 
     def add_arrow(
         self,
@@ -102,19 +215,68 @@ class ReplayRecorder:
         animation.SetProperty(first, path, "visible", True)
         animation.SetProperty(last, path, "visible", False)
 
+    def publish(self) -> None:
+        """Stop recording and send the looping animation to the Meshcat server.
+
+        A live viewer then replays the run at real speed with Meshcat's
+        animation controls. Called by :meth:`save`; calling it again does nothing.
+        """
+        if self._published:
+            return
+        self.visualizer.StopRecording()
+        animation = self.visualizer.get_mutable_recording()
+        animation.set_loop_mode(MeshcatAnimation.LoopMode.kLoopRepeat)
+        animation.set_repetitions(LOOP_REPETITIONS)
+        self.visualizer.PublishRecording()
+        self._published = True
+
     def save(self, path: str | pathlib.Path) -> pathlib.Path:
-        """Stop recording, publish the animation and write the HTML file.
+        """Publish the recording (:meth:`publish`) and write the HTML file.
 
         Returns:
             The path written.
         """
-        self.visualizer.StopRecording()
-        self.visualizer.PublishRecording()
-        return write_static_html(self.meshcat, path)
+        self.publish()
+        return write_static_html(self.meshcat, path, follow=self._follow_extent is not None)
+
+    def _place_live_camera(self, target: np.ndarray) -> None:
+        target = np.asarray(target, dtype=float) + np.array([0.0, 0.0, 0.8])
+        self.meshcat.SetCameraPose(target + np.asarray(CAMERA_OFFSET), target)
 
 
-def write_static_html(meshcat: Meshcat, path: str | pathlib.Path) -> pathlib.Path:
+def _low_pass(times: np.ndarray, points: np.ndarray, time_constant: float) -> np.ndarray:
+    """First-order low-pass of ``points`` (n, d) sampled at ``times`` (n,), s."""
+    out = np.empty_like(points)
+    out[0] = points[0]
+    for k in range(1, len(points)):
+        a = 1.0 - math.exp(-max(times[k] - times[k - 1], 0.0) / time_constant)
+        out[k] = out[k - 1] + a * (points[k] - out[k - 1])
+    return out
+
+
+def follow_script(offset: tuple[float, float, float] = CAMERA_OFFSET) -> str:
+    """The inline script that keeps the page's camera on :data:`CAMERA_TARGET_PATH`.
+
+    Args:
+        offset: The camera's starting position relative to the target (world
+            frame, m).
+    """
+    x, y, z = (float(v) for v in offset)
+    return _FOLLOW_SCRIPT.replace("PATH", repr(CAMERA_TARGET_PATH)).replace(
+        "OFFSET", f"{x!r}, {z!r}, {-y!r}"
+    )
+
+
+def write_static_html(
+    meshcat: Meshcat, path: str | pathlib.Path, *, follow: bool = False
+) -> pathlib.Path:
     """Write ``meshcat.StaticHtml()`` to ``path`` and check it is self-contained.
+
+    Args:
+        meshcat: The Meshcat whose scene and animation to write.
+        path: The HTML file.
+        follow: Add :func:`follow_script`, so the camera follows
+            :data:`CAMERA_TARGET_PATH`.
 
     Raises:
         RwalkError: The page references an external script or stylesheet, or the
@@ -123,6 +285,11 @@ def write_static_html(meshcat: Meshcat, path: str | pathlib.Path) -> pathlib.Pat
     html = meshcat.StaticHtml()
     if _EXTERNAL_SCRIPT.search(html) or _EXTERNAL_STYLESHEET.search(html):
         raise RwalkError("Meshcat's static HTML references an external script or stylesheet")
+    if follow:
+        end = html.rfind("</body>")
+        if end < 0:
+            raise RwalkError("Meshcat's static HTML has no </body> to add the camera script to")
+        html = html[:end] + follow_script() + html[end:]
     path = pathlib.Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

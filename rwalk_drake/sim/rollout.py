@@ -17,6 +17,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
@@ -154,6 +155,7 @@ def run_rollout(
     stop_on_fall: bool = True,
     progress: Callable[[float, float], None] | None = None,
     progress_period: float = 1.0,
+    meshcat: Meshcat | None = None,
 ) -> Rollout:
     """Simulate one walk and score it.
 
@@ -166,6 +168,8 @@ def run_rollout(
         progress: Called as ``progress(sim_time, wall_time)`` every
             ``progress_period`` simulated seconds.
         progress_period: s.
+        meshcat: Draw the rollout live in this Meshcat while simulating, then
+            publish its recording there (replayable at real speed).
 
     Raises:
         ConfigError, PlannerError: Bad configuration. A fall, a NaN state or a
@@ -173,7 +177,7 @@ def run_rollout(
             fall with its reason.
     """
     start = time.perf_counter()
-    walking = build_walking_diagram(config, record=html is not None)
+    walking = build_walking_diagram(config, record=html is not None, meshcat=meshcat)
     simulator = Simulator(walking.diagram)
     root = simulator.get_mutable_context()
     plant = walking.plant
@@ -206,12 +210,13 @@ def run_rollout(
     if not fell and monitor.reason:
         # A fall that the monitor noted without stopping (stop_on_fall=False).
         fell, reason = True, monitor.reason
-    written = None
+    rollout = _score(walking, root, fell, reason, time.perf_counter() - start, monitor)
     if walking.recorder is not None:
         _draw_pushes(walking, root)
-        written = walking.recorder.save(html)
-    rollout = _score(walking, root, fell, reason, time.perf_counter() - start, monitor)
-    rollout.html = written
+        walking.recorder.follow(rollout.arrays["time"], rollout.arrays["com_position"])
+        if html is not None:
+            rollout.html = walking.recorder.save(html)
+        walking.recorder.publish()
     return rollout
 
 

@@ -10,6 +10,7 @@ import dataclasses
 import pathlib
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
@@ -64,13 +65,17 @@ class StandingResult:
 
 
 def simulate_standing(
-    config: StandingConfig | None = None, html: str | pathlib.Path | None = None
+    config: StandingConfig | None = None,
+    html: str | pathlib.Path | None = None,
+    meshcat: Meshcat | None = None,
 ) -> StandingResult:
     """Simulate the humanoid holding its standing pose under a joint PD.
 
     Args:
         config: Simulation settings; :class:`StandingConfig` defaults if None.
         html: If given, write a Meshcat replay of the run to this file.
+        meshcat: If given, draw the simulation live in this Meshcat while it
+            runs, then publish the recording to it for replay.
     """
     config = config or StandingConfig()
     config.validate()
@@ -85,7 +90,9 @@ def simulate_standing(
     )
     logger = builder.AddSystem(VectorLogSink(plant.num_multibody_states(), config.log_period))
     builder.Connect(plant.get_state_output_port(), logger.get_input_port())
-    recorder = ReplayRecorder(builder, parts.scene_graph) if html is not None else None
+    recorder = None
+    if html is not None or meshcat is not None:
+        recorder = ReplayRecorder(builder, parts.scene_graph, meshcat, live=meshcat is not None)
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
@@ -94,10 +101,14 @@ def simulate_standing(
     if recorder is not None:
         recorder.start()
     simulator.AdvanceTo(config.duration)
-    written = recorder.save(html) if recorder is not None else None
 
     log = logger.FindLog(context)
     states = log.data().T
+    written = None
+    if recorder is not None:
+        recorder.follow(log.sample_times(), states[:, 4:7])  # The pelvis origin.
+        written = recorder.save(html) if html is not None else None
+        recorder.publish()
     return StandingResult(
         time=log.sample_times().copy(),
         pelvis_height=states[:, 6].copy(),
