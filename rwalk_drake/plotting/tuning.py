@@ -1,10 +1,15 @@
 """Figures of a tuning run (matplotlib, Agg backend: no display needed).
 
 - :func:`plot_convergence`: the cost of every call and its running minimum
-  (the paper's Fig. 3).
-- :func:`plot_surrogate`: a heat map of the surrogate's mean cost over two
-  weights with the evaluated points; with more than two weights, one panel
-  per pair, the other weights held at the best point.
+  (the paper's Fig. 3), on a log scale, falls marked, the end of the initial
+  random points marked.
+- :func:`plot_surrogate`: a heat map (log colour scale) of the surrogate's mean
+  cost over two weights with the evaluated points, falls marked apart; with
+  more than two weights, one panel per pair, the other weights held at the
+  best point.
+
+Each ``plot_*`` writes a PNG; the matching ``*_figure`` builds the figure
+without writing it (for tests and notebooks).
 """
 
 from __future__ import annotations
@@ -19,34 +24,196 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.colors import LogNorm
+from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 GRID = 60
 
+#: Axis labels of the known weights: what each one weighs in the walking QP.
+WEIGHT_LABELS: dict[str, str] = {
+    "alpha": "alpha (weight of the CoM velocity error)",
+    "beta": "beta (weight of the ZMP error)",
+    "gamma": "gamma (weight of the RCoF)",
+}
 
-def plot_convergence(
-    costs: Sequence[float], fell: Sequence[bool], path: Path, title: str = ""
-) -> Path:
-    """Cost J per call (fallen rollouts as crosses) and the running minimum; returns ``path``."""
+#: Fraction of each weight's range added on both sides of the surrogate's axes,
+#: so that points on the bounds are drawn whole.
+AXIS_MARGIN = 0.04
+
+FALL_STYLE = {"marker": "x", "color": "tab:red", "linestyle": "none"}
+
+
+def tuning_title(
+    scenario: str = "",
+    seed: int | None = None,
+    duration: float | None = None,
+    disturbances: int | None = None,
+) -> str:
+    """The run's description for figure titles, e.g. ``push, seed 0, 5 s walks, K = 1``.
+
+    Args:
+        scenario: The disturbance case.
+        seed: The run's seed.
+        duration: Simulated time of each rollout, s.
+        disturbances: K, the disturbances drawn per call (1: the nominal one).
+    """
+    parts = [scenario] if scenario else []
+    if seed is not None:
+        parts.append(f"seed {seed}")
+    if duration is not None:
+        parts.append(f"{duration:g} s walks")
+    if disturbances is not None:
+        parts.append(
+            f"K = {disturbances} disturbance{'s' if disturbances != 1 else ''} per call"
+            if disturbances > 1
+            else "K = 1 (nominal disturbance)"
+        )
+    return ", ".join(parts)
+
+
+def weight_label(name: str) -> str:
+    """The axis label of a weight: what it weighs, when known."""
+    return WEIGHT_LABELS.get(name, name)
+
+
+def convergence_figure(
+    costs: Sequence[float],
+    fell: Sequence[bool],
+    title: str = "",
+    *,
+    initial_points: int | None = None,
+) -> Figure:
+    """The figure of :func:`plot_convergence` (not written)."""
     costs = np.asarray(costs, dtype=float)
     fell = np.asarray(fell, dtype=bool)
     calls = np.arange(1, len(costs) + 1)
-    fig, ax = plt.subplots(figsize=(6.0, 3.8), layout="constrained")
-    ax.plot(calls[~fell], costs[~fell], "o", color="tab:blue", ms=4, label="cost of the call")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), layout="constrained")
+    ax.set_yscale("log")
+    ax.plot(calls[~fell], costs[~fell], "o", color="tab:blue", ms=4, label="call (walked)")
     if fell.any():
-        ax.plot(calls[fell], costs[fell], "x", color="tab:red", ms=6, label="call (fell)")
-    ax.step(calls, np.minimum.accumulate(costs), where="post", color="k", label="best so far")
-    if len(costs) and np.all(costs > 0) and costs.max() / costs.min() > 100:
-        ax.set_yscale("log")
+        ax.plot(calls[fell], costs[fell], ms=7, mew=1.6, label="call (fell)", **FALL_STYLE)
+    if len(costs):
+        ax.step(calls, np.minimum.accumulate(costs), where="post", color="k", label="best so far")
+    if initial_points is not None and 0 < initial_points < len(costs):
+        ax.axvline(initial_points + 0.5, color="0.4", linestyle="--", linewidth=1.0)
+        ax.annotate(
+            "initial points | model-guided",
+            xy=(initial_points + 0.5, 1.0),
+            xycoords=("data", "axes fraction"),
+            xytext=(0, 3),
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontsize="small",
+            color="0.3",
+        )
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlim(0.5, max(len(costs), 1) + 0.5)
     ax.set_xlabel("call")
-    ax.set_ylabel("cost J")
-    ax.set_title(f"Convergence{': ' + title if title else ''}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize="small")
+    ax.set_ylabel("cost J (log scale)")
+    ax.grid(True, which="both", alpha=0.25)
+    fig.suptitle(f"Convergence{': ' + title if title else ''}", fontsize="medium")
+    fig.legend(loc="outside lower center", ncol=3, fontsize="small", frameon=False)
+    return fig
+
+
+def plot_convergence(
+    costs: Sequence[float],
+    fell: Sequence[bool],
+    path: Path,
+    title: str = "",
+    *,
+    initial_points: int | None = None,
+) -> Path:
+    """Cost J per call and the running minimum on a log scale; returns ``path``.
+
+    Args:
+        costs: J of each call, in call order.
+        fell: Whether each call's rollout fell (drawn as red crosses).
+        path: The PNG to write.
+        title: After "Convergence: " (see :func:`tuning_title`).
+        initial_points: Calls before the surrogate guides the search (random
+            initial points); a dashed line marks where they end.
+    """
+    fig = convergence_figure(costs, fell, title, initial_points=initial_points)
     fig.savefig(path, dpi=120)
     plt.close(fig)
-    return path
+    return Path(path)
+
+
+def surrogate_figure(
+    mean: Callable[[np.ndarray], np.ndarray],
+    names: Sequence[str],
+    bounds: Sequence[tuple[float, float]],
+    points: np.ndarray,
+    costs: np.ndarray,
+    best: np.ndarray,
+    *,
+    fell: Sequence[bool] | None = None,
+    title: str = "",
+) -> Figure:
+    """The figure of :func:`plot_surrogate` (not written)."""
+    d = len(names)
+    points = np.asarray(points, dtype=float).reshape(-1, d)
+    costs = np.asarray(costs, dtype=float)
+    best = np.asarray(best, dtype=float)
+    fell = np.zeros(len(points), dtype=bool) if fell is None else np.asarray(fell, dtype=bool)
+    if d == 1:
+        return _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title)
+    pairs = list(itertools.combinations(range(d), 2))
+    columns = min(len(pairs), 3)
+    rows = int(np.ceil(len(pairs) / columns))
+    fig, axes = plt.subplots(
+        rows, columns, figsize=(5.0 * columns, 4.4 * rows + 0.5), layout="constrained",
+        squeeze=False,
+    )  # fmt: skip
+    surfaces = []
+    for i, j in pairs:
+        u = np.linspace(*bounds[i], GRID)
+        v = np.linspace(*bounds[j], GRID)
+        uu, vv = np.meshgrid(u, v)
+        grid = np.tile(best, (uu.size, 1))
+        grid[:, i] = uu.ravel()
+        grid[:, j] = vv.ravel()
+        surfaces.append((uu, vv, np.asarray(mean(grid), dtype=float).reshape(uu.shape)))
+    norm = _log_norm([z for _, _, z in surfaces] + [costs])
+    for ax, (i, j), (uu, vv, z) in zip(axes.flat, pairs, surfaces, strict=False):
+        image = ax.pcolormesh(
+            uu, vv, np.clip(z, norm.vmin, None), shading="auto", cmap="viridis", norm=norm
+        )
+        walked = ~fell
+        ax.scatter(
+            points[walked, i], points[walked, j], c="w", edgecolors="k", s=20,
+            label="evaluated (walked)", clip_on=False, zorder=3,
+        )  # fmt: skip
+        if fell.any():
+            ax.scatter(
+                points[fell, i], points[fell, j], marker="x", c="tab:red", s=30,
+                linewidths=1.5, label="evaluated (fell)", clip_on=False, zorder=3,
+            )  # fmt: skip
+        ax.plot(
+            best[i], best[j], "*", color="gold", ms=16, mec="k", label="best",
+            clip_on=False, zorder=4,
+        )  # fmt: skip
+        for axis, k in ((ax.set_xlim, i), (ax.set_ylim, j)):
+            low, high = bounds[k]
+            pad = AXIS_MARGIN * (high - low)
+            axis(low - pad, high + pad)
+        ax.set_facecolor("0.92")
+        ax.set_xlabel(weight_label(names[i]))
+        ax.set_ylabel(weight_label(names[j]))
+        if d > 2:
+            others = ", ".join(f"{names[k]}={best[k]:.3g}" for k in range(d) if k not in (i, j))
+            ax.set_title(others, fontsize="small")
+    fig.colorbar(image, ax=axes, label="predicted J (log scale)")
+    for ax in list(axes.flat)[len(pairs) :]:
+        ax.axis("off")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize="small", frameon=False)
+    heading = "Surrogate mean of the cost" + (" (slices at the best point)" if d > 2 else "")
+    fig.suptitle(heading + (f"\n{title}" if title else ""), fontsize="medium")
+    return fig
 
 
 def plot_surrogate(
@@ -57,6 +224,9 @@ def plot_surrogate(
     costs: np.ndarray,
     best: np.ndarray,
     path: Path,
+    *,
+    fell: Sequence[bool] | None = None,
+    title: str = "",
 ) -> Path:
     """Heat map(s) of the surrogate's mean cost with the evaluated points; returns ``path``.
 
@@ -68,50 +238,39 @@ def plot_surrogate(
         costs: their costs (m,).
         best: the best point (d,); with d > 2 the slices pass through it.
         path: the PNG to write.
+        fell: whether each evaluated point fell (red crosses; white dots walked).
+        title: the run (see :func:`tuning_title`), after the heading.
     """
-    d = len(names)
-    pairs = [(0, 1)] if d == 2 else list(itertools.combinations(range(d), 2))
-    if d == 1:
-        return _plot_surrogate_1d(mean, names, bounds, points, costs, path)
-    columns = min(len(pairs), 3)
-    rows = int(np.ceil(len(pairs) / columns))
-    fig, axes = plt.subplots(
-        rows, columns, figsize=(4.6 * columns, 3.9 * rows), layout="constrained", squeeze=False
-    )
-    for ax, (i, j) in zip(axes.flat, pairs, strict=False):
-        u = np.linspace(*bounds[i], GRID)
-        v = np.linspace(*bounds[j], GRID)
-        uu, vv = np.meshgrid(u, v)
-        grid = np.tile(np.asarray(best, dtype=float), (uu.size, 1))
-        grid[:, i] = uu.ravel()
-        grid[:, j] = vv.ravel()
-        z = np.asarray(mean(grid)).reshape(uu.shape)
-        image = ax.pcolormesh(uu, vv, z, shading="auto", cmap="viridis")
-        fig.colorbar(image, ax=ax, label="predicted J")
-        ax.scatter(points[:, i], points[:, j], c="w", edgecolors="k", s=18, label="evaluated")
-        ax.plot(best[i], best[j], "*", color="tab:red", ms=14, mec="k", label="best")
-        ax.set_xlabel(names[i])
-        ax.set_ylabel(names[j])
-        if d > 2:
-            others = ", ".join(f"{names[k]}={best[k]:.3g}" for k in range(d) if k not in (i, j))
-            ax.set_title(others, fontsize="small")
-    for ax in list(axes.flat)[len(pairs) :]:
-        ax.axis("off")
-    axes.flat[0].legend(fontsize="small", loc="upper right")
-    fig.suptitle("Surrogate mean of the cost" + (" (slices at the best point)" if d > 2 else ""))
+    fig = surrogate_figure(mean, names, bounds, points, costs, best, fell=fell, title=title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
-    return path
+    return Path(path)
 
 
-def _plot_surrogate_1d(mean, names, bounds, points, costs, path: Path) -> Path:
+def _log_norm(values: Sequence[np.ndarray]) -> LogNorm:
+    """A log colour norm spanning the positive finite values (a decade if only one)."""
+    finite = np.concatenate([np.asarray(v, dtype=float).ravel() for v in values])
+    finite = finite[np.isfinite(finite) & (finite > 0)]
+    if finite.size == 0:
+        return LogNorm(vmin=1e-3, vmax=1.0)
+    low, high = float(finite.min()), float(finite.max())
+    if high <= low:
+        low, high = low / 10.0, high * 10.0
+    return LogNorm(vmin=low, vmax=high)
+
+
+def _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title) -> Figure:
     u = np.linspace(*bounds[0], 200)
-    fig, ax = plt.subplots(figsize=(6.0, 3.8), layout="constrained")
+    fig, ax = plt.subplots(figsize=(6.0, 4.0), layout="constrained")
+    ax.set_yscale("log")
     ax.plot(u, mean(u[:, None]), color="tab:blue", label="surrogate mean")
-    ax.plot(points[:, 0], costs, "o", color="k", ms=4, label="evaluated")
-    ax.set_xlabel(names[0])
-    ax.set_ylabel("cost J")
-    ax.legend(fontsize="small")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    ax.plot(points[~fell, 0], costs[~fell], "o", color="k", ms=4, label="evaluated (walked)")
+    if fell.any():
+        ax.plot(points[fell, 0], costs[fell], ms=6, label="evaluated (fell)", **FALL_STYLE)
+    low, high = bounds[0]
+    ax.set_xlim(low - AXIS_MARGIN * (high - low), high + AXIS_MARGIN * (high - low))
+    ax.set_xlabel(weight_label(names[0]))
+    ax.set_ylabel("cost J (log scale)")
+    ax.set_title("Surrogate mean of the cost" + (f": {title}" if title else ""), fontsize="medium")
+    fig.legend(loc="outside lower center", ncol=3, fontsize="small", frameon=False)
+    return fig

@@ -1,0 +1,99 @@
+"""Convergence and surrogate figures: written, log scales, falls apart, margins, titles."""
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
+from matplotlib.colors import LogNorm
+
+from rwalk_drake.plotting.tuning import (
+    convergence_figure,
+    plot_convergence,
+    plot_surrogate,
+    surrogate_figure,
+    tuning_title,
+)
+
+COSTS = [790.0, 45.0, 810.0, 12.0, 30.0, 5.1, 700.0, 8.0]
+FELL = [True, False, True, False, False, False, True, False]
+
+
+def _lines_with_marker(ax, marker):
+    return [line for line in ax.get_lines() if line.get_marker() == marker]
+
+
+def test_convergence_is_log_with_falls_marked_apart():
+    fig = convergence_figure(COSTS, FELL, tuning_title("push", 0, 5.0, 1), initial_points=3)
+    ax = fig.axes[0]
+    assert ax.get_yscale() == "log"
+    (falls,) = _lines_with_marker(ax, "x")
+    assert list(falls.get_xdata()) == [1, 3, 7]
+    (walked,) = _lines_with_marker(ax, "o")
+    assert falls.get_color() != walked.get_color()
+    # The end of the initial points: a vertical line between call 3 and call 4.
+    assert any(list(line.get_xdata()) == [3.5, 3.5] for line in ax.get_lines())
+    plt.close(fig)
+
+
+def test_convergence_legend_is_off_the_points_and_title_names_the_run():
+    fig = convergence_figure(COSTS, FELL, tuning_title("push", 3, 5.0, 4), initial_points=3)
+    ax = fig.axes[0]
+    assert ax.get_legend() is None and len(fig.legends) == 1
+    fig.canvas.draw()
+    legend_box = fig.legends[0].get_window_extent()
+    assert not legend_box.overlaps(ax.get_window_extent())
+    title = fig.get_suptitle()
+    assert "'" not in title and '"' not in title
+    for part in ("push", "seed 3", "5 s", "K = 4"):
+        assert part in title
+    plt.close(fig)
+
+
+def test_plot_convergence_writes_png(tmp_path):
+    path = plot_convergence(COSTS, FELL, tmp_path / "convergence.png", "none")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _mean(points):
+    points = np.atleast_2d(points)
+    return 5.0 + 0.8 * points[:, 0] + 1e-4 * points[:, 1] ** 2  # 5 .. 905
+
+
+def _surrogate(**kwargs):
+    points = np.array([[1000.0, 1000.0], [0.0, 0.0], [500.0, 0.0], [1000.0, 300.0]])
+    costs = np.array([905.0, 5.0, 400.0, 815.0])
+    fell = [True, False, False, True]
+    return surrogate_figure(
+        _mean, ["beta", "gamma"], [(0.0, 1000.0), (0.0, 1000.0)], points, costs,
+        np.array([0.0, 0.0]), fell=fell, **kwargs,
+    )  # fmt: skip
+
+
+def test_surrogate_has_log_colours_falls_apart_and_margins():
+    fig = _surrogate(title="push")
+    ax = fig.axes[0]
+    (mesh,) = ax.collections[:1]
+    assert isinstance(mesh.norm, LogNorm)
+    assert mesh.norm.vmin == pytest.approx(5.0) and mesh.norm.vmax == pytest.approx(905.0)
+    markers = {c.get_label(): c for c in ax.collections[1:]}
+    assert len(markers["evaluated (fell)"].get_offsets()) == 2
+    assert len(markers["evaluated (walked)"].get_offsets()) == 2
+    # Points on the bounds (the best at (0, 0), the start at (1000, 1000)) are inside the frame.
+    low, high = ax.get_xlim()
+    assert low < 0.0 and high > 1000.0
+    low, high = ax.get_ylim()
+    assert low < 0.0 and high > 1000.0
+    assert "ZMP" in ax.get_xlabel() and "RCoF" in ax.get_ylabel()
+    assert "push" in fig.get_suptitle()
+    assert ax.get_legend() is None and len(fig.legends) == 1
+    plt.close(fig)
+
+
+def test_plot_surrogate_writes_png_for_three_weights(tmp_path):
+    rng = np.random.default_rng(0)
+    points = rng.uniform(0, 1000, size=(6, 3))
+    path = plot_surrogate(
+        lambda p: 1.0 + np.atleast_2d(p).sum(axis=1), ["alpha", "beta", "gamma"],
+        [(0.0, 1000.0)] * 3, points, points.sum(axis=1) + 1.0, points[0],
+        tmp_path / "surrogate.png", fell=[False] * 5 + [True],
+    )  # fmt: skip
+    assert path.stat().st_size > 1000
