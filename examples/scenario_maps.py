@@ -13,21 +13,16 @@ the falls marked, and OUT/scenario_maps.md a table of the values.
 import argparse
 import concurrent.futures as cf
 import json
-import math
 import pathlib
 import time
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-import numpy as np
-
 from rwalk_drake.experiment.evaluation import evaluate
 from rwalk_drake.experiment.scenarios import SCENARIOS, load_experiment
+from rwalk_drake.plotting.scenario_maps import plot_scenario_maps, push_direction_words
 from rwalk_drake.tuning.executors import make_executor, stop_executor
 
 DEFAULT_GRID = "0,10,100,400,1000"
+SEED = 0
 
 
 def _read(path: pathlib.Path, duration: float, config: str | None) -> dict[tuple, dict]:
@@ -43,42 +38,6 @@ def _read(path: pathlib.Path, duration: float, config: str | None) -> dict[tuple
     return done
 
 
-def _plot(
-    records: list[dict], scenario: str, grid: list[float], path: pathlib.Path, disturbance: str
-) -> None:
-    n = len(grid)
-    cost = np.full((n, n), np.nan)
-    fell = np.zeros((n, n), dtype=bool)
-    for r in records:
-        i, j = grid.index(r["gamma"]), grid.index(r["beta"])
-        cost[i, j] = r["cost"]
-        fell[i, j] = r["fell"]
-    fig, ax = plt.subplots(figsize=(6.4, 5.2))
-    image = ax.imshow(np.log10(cost), origin="lower", cmap="viridis")
-    fig.colorbar(image, ax=ax, label="log10 J")
-    for i in range(n):
-        for j in range(n):
-            if np.isfinite(cost[i, j]):
-                label = f"{cost[i, j]:.0f}" + ("\nfell" if fell[i, j] else "")
-                ax.text(
-                    j,
-                    i,
-                    label,
-                    ha="center",
-                    va="center",
-                    fontsize=8,
-                    color="white" if fell[i, j] else "black",
-                )
-    ax.set_xticks(range(n), [f"{g:g}" for g in grid])
-    ax.set_yticks(range(n), [f"{g:g}" for g in grid])
-    ax.set_xlabel("beta (ZMP weight)")
-    ax.set_ylabel("gamma (RCoF weight)")
-    ax.set_title(f"J over (beta, gamma): {scenario}\n{disturbance}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
 def _describe(scenario: str, config_file: str | None) -> str:
     experiment = load_experiment(config_file)
     case = experiment.scenario(scenario)
@@ -88,8 +47,8 @@ def _describe(scenario: str, config_file: str | None) -> str:
         p = case.pushes
         parts.append(
             f"pushes of {p.magnitude:g} N for {p.duration:g} s ({p.magnitude * p.duration:g} N s) "
-            f"on the {p.body} at t = {', '.join(f'{t:g}' for t in p.times)} s, "
-            f"direction {math.degrees(p.direction):.0f} deg"
+            f"{push_direction_words(p.direction)} on the {p.body} at "
+            f"t = {', '.join(f'{t:g}' for t in p.times)} s"
         )
     if case.friction_drop:
         parts.append(f"ground friction {case.low_friction:g} (assumed {nominal:g})")
@@ -123,7 +82,9 @@ def main() -> None:
     executor = make_executor("local", args.workers)
     try:
         futures = {
-            executor.submit(evaluate, {"beta": b, "gamma": g}, s, args.duration, 0, args.config): (
+            executor.submit(
+                evaluate, {"beta": b, "gamma": g}, s, args.duration, SEED, args.config
+            ): (
                 s,
                 b,
                 g,
@@ -155,10 +116,17 @@ def main() -> None:
         raise
     executor.shutdown()
     lines = ["| scenario | beta | gamma | J | fell |", "|---|---|---|---|---|"]
+    records = [r for (sc, b, g), r in done.items() if sc in scenarios and b in grid and g in grid]
+    plot_scenario_maps(
+        records,
+        grid,
+        args.out,
+        descriptions={s: _describe(s, args.config) for s in scenarios},
+        seeds=[SEED],
+    )
     for s in scenarios:
-        records = [r for (sc, b, g), r in done.items() if sc == s and b in grid and g in grid]
-        _plot(records, s, grid, args.out / f"scenario_map_{s}.png", _describe(s, args.config))
-        for r in sorted(records, key=lambda r: (r["gamma"], r["beta"])):
+        mine = [r for r in records if r["scenario"] == s]
+        for r in sorted(mine, key=lambda r: (r["gamma"], r["beta"])):
             lines.append(
                 f"| {s} | {r['beta']:g} | {r['gamma']:g} | {r['cost']:.2f} | "
                 f"{r['fall_reason'] if r['fell'] else 'no'} |"
