@@ -94,7 +94,8 @@ def test_page_has_ground_loop_arrows_follow_script_and_no_external_request(tmp_p
     html = path.read_text()
     commands = page_commands(html)
     objects = {c["path"] for c in commands if c["type"] == "set_object"}
-    assert GROUND_PATH in objects
+    assert f"{GROUND_PATH}/slab" in objects
+    assert sum(path.startswith(f"{GROUND_PATH}/lines_") for path in objects) > 10
     assert "/disturbances/push_0/shaft" in objects
     assert "/disturbances/push_0/tip" in objects
     visible = animation_track(commands, "/disturbances/push_0", ".visible")

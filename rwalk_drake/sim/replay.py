@@ -54,8 +54,10 @@ CAMERA_OFFSET = (1.6, -2.4, 0.6)
 #: Time constant of the low-pass filter on the followed point, s: the camera
 #: follows the walk, not the sway of each step.
 FOLLOW_SMOOTHING = 0.5
-#: Half size of the ground beyond the followed path, m.
-GROUND_MARGIN = 3.0
+#: How far the ground reaches beyond the followed path, m.
+GROUND_MARGIN = 4.0
+#: Spacing of the lines drawn on the ground, m.
+GROUND_LINE_SPACING = 0.5
 #: Repetitions of the looping animation (Meshcat's player also has play/pause).
 LOOP_REPETITIONS = 1_000_000
 
@@ -138,19 +140,39 @@ class ReplayRecorder:
         self.visualizer.StartRecording(set_transforms_while_recording=self.live)
 
     def draw_ground(self, low: np.ndarray | None = None, high: np.ndarray | None = None) -> None:
-        """Draw the ground (z <= 0) under the rectangle [low, high] (x, y in m) plus a margin."""
+        """Draw the ground (z <= 0) under the rectangle [low, high] (x, y in m) plus a margin.
+
+        A flat slab with darker lines every :data:`GROUND_LINE_SPACING` along x
+        and y, so that the walk's progress reads even when the camera follows.
+        """
         low = np.zeros(2) if low is None else np.asarray(low, dtype=float)[:2]
         high = np.zeros(2) if high is None else np.asarray(high, dtype=float)[:2]
-        size = high - low + 2.0 * GROUND_MARGIN
-        centre = 0.5 * (low + high)
+        spacing = GROUND_LINE_SPACING
+        low = spacing * np.floor((low - GROUND_MARGIN) / spacing)
+        high = spacing * np.ceil((high + GROUND_MARGIN) / spacing)
+        size, centre = high - low, 0.5 * (low + high)
         thickness = 0.02
-        # 1 mm below z = 0 so that Meshcat's grid, at z = 0, stays visible on it.
+        self.meshcat.Delete(GROUND_PATH)
         self.meshcat.SetObject(
-            GROUND_PATH, Box(size[0], size[1], thickness), Rgba(0.80, 0.78, 0.72)
+            f"{GROUND_PATH}/slab", Box(size[0], size[1], thickness), Rgba(0.78, 0.76, 0.70)
         )
+        # Its top 2 mm below z = 0, the lines on it 1 mm below: no depth fighting.
         self.meshcat.SetTransform(
-            GROUND_PATH, RigidTransform([centre[0], centre[1], -0.5 * thickness - 0.001])
+            f"{GROUND_PATH}/slab", RigidTransform([centre[0], centre[1], -0.5 * thickness - 0.002])
         )
+        line = Rgba(0.45, 0.44, 0.40)
+        for axis in (0, 1):
+            other = 1 - axis
+            for k, at in enumerate(np.arange(low[axis], high[axis] + 1e-9, spacing)):
+                extent = [0.0, 0.0, 0.002]
+                extent[axis] = 0.01
+                extent[other] = size[other]
+                position = [0.0, 0.0, -0.002]
+                position[axis] = at
+                position[other] = centre[other]
+                path = f"{GROUND_PATH}/lines_{'xy'[axis]}/{k}"
+                self.meshcat.SetObject(path, Box(*extent), line)
+                self.meshcat.SetTransform(path, RigidTransform(position))
 
     def follow(self, times: np.ndarray, points: np.ndarray) -> None:
         """Make the replay's camera follow ``points`` (n, 3) in m at ``times`` (n,) in s.
