@@ -150,3 +150,25 @@ def test_walk_replay_follows_the_com(tmp_path):
     assert target[0] == pytest.approx(com[0], abs=1e-6)
     assert len(target) == pytest.approx(32 * rollout.arrays["time"][-1], abs=2)
     assert np.ptp(target, axis=0).max() > 0.0  # It moves with the CoM.
+
+
+def test_tune_meshcat_hands_a_live_viewer_to_the_best_rollout(tmp_path, monkeypatch, capsys):
+    import argparse
+
+    from rwalk_drake.cli import tuning as cli_tuning
+    from rwalk_drake.experiment import evaluation
+    from rwalk_drake.tuning.tuner import TuningConfig
+
+    seen = {}
+
+    def fake_evaluate(weights, scenario, duration, seed, config_file=None, **kwargs):
+        seen.update(kwargs)
+        return {}
+
+    monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
+    args = argparse.Namespace(command="tune", meshcat=True)
+    replay = cli_tuning._replay_writer(TuningConfig(), args)
+    replay({"alpha": 1.0, "beta": 0.0, "gamma": 0.0}, tmp_path / "best_replay.html")
+    assert seen["html"] == tmp_path / "best_replay.html"
+    assert seen["meshcat"] is not None
+    assert seen["meshcat"].web_url() in capsys.readouterr().out

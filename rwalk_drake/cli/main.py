@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from rwalk_drake.cli import options
+from rwalk_drake.cli.viewer import MESHCAT_HELP, keep_viewer, live_meshcat
 from rwalk_drake.common.errors import RwalkError
 from rwalk_drake.common.runtime import configure_process
 
@@ -23,35 +24,6 @@ EXIT_BAD_INPUT = 2
 def _write_json(path: pathlib.Path, data: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(data, indent=2) + "\n")
-
-
-def _live_meshcat(args: argparse.Namespace):
-    """With ``--meshcat``: a Meshcat server on loopback (port 7000 or the next free), else None."""
-    if not args.meshcat:
-        return None
-    from rwalk_drake.sim.replay import create_meshcat
-
-    meshcat = create_meshcat()
-    print(
-        f"rwalk {args.command}: Meshcat at {meshcat.web_url()} (live while simulating)", flush=True
-    )
-    return meshcat
-
-
-def _keep_viewer(args: argparse.Namespace, meshcat) -> None:
-    """Keep the live viewer up after the run until Enter, when run from a terminal."""
-    if meshcat is None:
-        return
-    print(
-        f"rwalk {args.command}: {meshcat.web_url()} now replays the run at real speed "
-        "(Meshcat's Animations controls)",
-        flush=True,
-    )
-    if sys.stdin is not None and sys.stdin.isatty():
-        try:
-            input(f"rwalk {args.command}: press Enter to stop the viewer ")
-        except (EOFError, KeyboardInterrupt):
-            pass
 
 
 def _cmd_stand(args: argparse.Namespace) -> int:
@@ -66,7 +38,7 @@ def _cmd_stand(args: argparse.Namespace) -> int:
     out = options.writable_folder(args.out)
     start = time.perf_counter()
     print(f"rwalk stand: simulating {args.duration:g} s of standing under a joint PD ...")
-    meshcat = _live_meshcat(args)
+    meshcat = live_meshcat(args)
     result = simulate_standing(
         config, html=out / "replay.html" if args.html else None, meshcat=meshcat
     )
@@ -82,7 +54,7 @@ def _cmd_stand(args: argparse.Namespace) -> int:
     print(f"rwalk stand: wrote {out / 'metrics.json'}")
     if result.html is not None:
         print(f"rwalk stand: wrote {result.html} (open it in a browser, works offline)")
-    _keep_viewer(args, meshcat)
+    keep_viewer(args, meshcat)
     return 0
 
 
@@ -121,7 +93,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    meshcat = _live_meshcat(args)
+    meshcat = live_meshcat(args)
     rollout = run_rollout(
         config,
         html=out / "replay.html" if args.html else None,
@@ -147,14 +119,8 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         ["replay.html"] if args.html else []
     )
     print(f"rwalk walk: wrote {', '.join(str(out / name) for name in written)}")
-    _keep_viewer(args, meshcat)
+    keep_viewer(args, meshcat)
     return 0
-
-
-_MESHCAT_HELP = (
-    "serve Drake's Meshcat on localhost (port 7000 or the next free one, URL printed) "
-    "and draw the simulation live; afterwards it replays the run"
-)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -193,7 +159,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     stand.add_argument("--out", default="out/stand", help="output folder (default: out/stand)")
     stand.add_argument("--html", action="store_true", help="write DIR/replay.html")
-    stand.add_argument("--meshcat", action="store_true", help=_MESHCAT_HELP)
+    stand.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
     stand.set_defaults(run=_cmd_stand)
 
     walk = commands.add_parser(
@@ -217,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     options.add_experiment_options(walk)
     walk.add_argument("--out", default="out/walk", help="output folder (default: out/walk)")
     walk.add_argument("--html", action="store_true", help="write DIR/replay.html")
-    walk.add_argument("--meshcat", action="store_true", help=_MESHCAT_HELP)
+    walk.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
     walk.set_defaults(run=_cmd_walk)
 
     from rwalk_drake.cli import tuning as cli_tuning

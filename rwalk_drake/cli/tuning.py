@@ -20,6 +20,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 from rwalk_drake.cli import options
+from rwalk_drake.cli.viewer import keep_viewer, live_meshcat
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.yaml_loading import load_typed
 from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
@@ -119,6 +120,11 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-replay", action="store_true", help="do not write DIR/best_replay.html"
     )
+    parser.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="show the best weights' rollout live in Drake's Meshcat on localhost (URL printed)",
+    )
 
 
 def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
@@ -149,16 +155,22 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
     return config
 
 
-def _replay_writer(config: TuningConfig):
-    """``replay(weights, path)``: one rollout of the best weights recorded to HTML."""
+def _replay_writer(config: TuningConfig, args: argparse.Namespace):
+    """``replay(weights, path)``: one rollout of the best weights recorded to HTML.
+
+    With ``--meshcat`` the rollout is also drawn live in a Meshcat on loopback.
+    """
 
     def replay(weights: dict[str, float], path: Path) -> None:
         from rwalk_drake.experiment.evaluation import evaluate
 
         print(f"rwalk tune: recording the best weights' rollout to {path} ...")
+        meshcat = live_meshcat(args)
         evaluate(
-            weights, config.scenario, config.duration, config.seed, config.config_file, html=path
-        )
+            weights, config.scenario, config.duration, config.seed, config.config_file,
+            html=path, meshcat=meshcat,
+        )  # fmt: skip
+        keep_viewer(args, meshcat)
 
     return replay
 
@@ -210,7 +222,7 @@ def run_tune_command(args: argparse.Namespace) -> int:
             config,
             out,
             resume=args.resume,
-            replay=None if args.no_replay else _replay_writer(config),
+            replay=None if args.no_replay else _replay_writer(config, args),
         )
     print(
         f"rwalk tune: best J={result.best_cost:.4g}; wrote {out / 'result.json'}, "

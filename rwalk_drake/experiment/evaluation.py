@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import pathlib
 
+from pydrake.geometry import Meshcat
+
 from rwalk_drake.common.json_safe import json_safe
 from rwalk_drake.experiment.scenarios import load_experiment, make_walk_config
 from rwalk_drake.sim.rollout import run_rollout
@@ -53,6 +55,7 @@ def evaluate(
     *,
     randomised: bool = False,
     html: str | pathlib.Path | None = None,
+    meshcat: Meshcat | None = None,
 ) -> dict[str, object]:
     """J of ``weights`` on ``scenario``: one rollout with the nominal disturbance.
 
@@ -64,6 +67,7 @@ def evaluate(
         config_file: An experiment YAML (see :class:`ExperimentConfig`).
         randomised: Draw the disturbance from the scenario's ranges with ``seed``.
         html: Also write a replay of the rollout.
+        meshcat: Also draw the rollout live in this Meshcat.
     """
     experiment = load_experiment(config_file)
     pg = experiment.walk.pattern_generator
@@ -79,7 +83,7 @@ def evaluate(
         scenarios=experiment.scenarios,
         extra_weights=extra,
     )
-    rollout = run_rollout(config, html=html)
+    rollout = run_rollout(config, html=html, meshcat=meshcat)
     record: dict[str, object] = {name: rollout.metrics[name] for name in RECORDED_METRICS}
     record["disturbance"] = {
         "friction": config.plant.friction,
