@@ -36,6 +36,18 @@ CASE = {"none": "(a)", "push": "(b)", "friction": "(c)", "push_friction": "(d)"}
 VALIDATION_SEED = 1000
 
 
+CONVERGENCE_CAPTION = [
+    "J of each call on a log scale, with the best so far; red crosses are rollouts that",
+    "fell (their J includes the fall penalty, about 680 for a 5 s walk), blue dots walked.",
+    "The dashed line ends the random initial points; after it the Gaussian process",
+    "chooses.",
+]
+SURROGATE_CAPTION = [
+    "The surrogate's mean J over (beta, gamma) at the end of the run, log colour",
+    "scale; white dots walked, red crosses fell, the star is the best call.",
+]
+
+
 def _record_time(folder: pathlib.Path, start: float, did_work: bool) -> None:
     """Keep the wall time of the run that did the work (a resumed run that
     evaluated nothing new leaves the earlier figure)."""
@@ -215,9 +227,12 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
             f"{s['falls']} / {s['trials']} | {s['fall_rate']:.2f} | {s['cost_mean']:.2f} | "
             f"{s['cost_std']:.2f} |"
         )
-    lines += ["", "## Convergence", ""]
+    lines += ["", "## Convergence", "", *CONVERGENCE_CAPTION, ""]
     for r in rows:
         lines.append(f"![{r['scenario']}](convergence_{r['scenario']}.png)")
+    lines += ["", "## Surrogates", "", *SURROGATE_CAPTION, ""]
+    for r in rows:
+        lines.append(f"![{r['scenario']}](surrogate_{r['scenario']}.png)")
     lines += [
         "",
         "## Wall time",
