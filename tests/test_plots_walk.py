@@ -45,6 +45,15 @@ def test_touchdowns_from_hip_torques_skip_the_first_weight_shift():
     assert list(sides) == [0, 1, 0]
 
 
+def test_a_brief_dip_of_the_stance_load_is_not_a_touchdown():
+    arrays = _arrays()
+    t = arrays["time"]
+    dip = (t >= 1.30) & (t < 1.35)  # The left leg in stance, 0.05 s of low load.
+    arrays["torques"][dip, HIP_ROLL_ACTUATORS[0]] = 2.0
+    times, sides = estimate_touchdowns(arrays)
+    np.testing.assert_allclose(times, [0.97, 1.60, 2.20], atol=DT / 2)
+
+
 def test_recorded_touchdowns_win_over_the_estimate():
     arrays = _arrays()
     arrays["touchdown_time"] = np.array([1.0, 1.62])

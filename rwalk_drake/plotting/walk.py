@@ -39,6 +39,9 @@ LOAD_FRACTION = 0.4
 STANCE_WINDOW = 0.15
 #: A leg must stay loaded this long for its rise to count (s).
 MIN_STANCE = 0.03
+#: ... and have been unloaded (swinging) this long before it (s): a brief dip
+#: of the load in stance is not a step.
+MIN_SWING = 0.1
 
 
 def estimate_touchdowns(arrays: Mapping[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
@@ -47,8 +50,8 @@ def estimate_touchdowns(arrays: Mapping[str, np.ndarray]) -> tuple[np.ndarray, n
     A leg is loaded while the magnitude of its hip roll torque exceeds
     :data:`LOAD_FRACTION` of the walk's 90th percentile (both legs pooled); a
     touch-down is the start of a loaded interval of one leg, at least
-    :data:`MIN_STANCE` long, while the other leg was loaded within
-    :data:`STANCE_WINDOW` before.
+    :data:`MIN_STANCE` long, after at least :data:`MIN_SWING` unloaded, while
+    the other leg was loaded within :data:`STANCE_WINDOW` before.
 
     Args:
         arrays: A rollout's arrays with ``time`` (n,) and ``torques`` (n, 21).
@@ -71,6 +74,9 @@ def estimate_touchdowns(arrays: Mapping[str, np.ndarray]) -> tuple[np.ndarray, n
             stays = t[i:][~loaded[i:, side]]
             end = stays[0] if stays.size else t[-1]
             if end - t[i] < MIN_STANCE:
+                continue
+            swing = (t >= t[i] - MIN_SWING) & (t < t[i])
+            if loaded[swing, side].any() or t[i] - t[0] < MIN_SWING:
                 continue
             before = (t >= t[i] - STANCE_WINDOW) & (t <= t[i])
             if other[before].any():
