@@ -52,6 +52,7 @@ def test_a_brief_dip_of_the_stance_load_is_not_a_touchdown():
     arrays["torques"][dip, HIP_ROLL_ACTUATORS[0]] = 2.0
     times, sides = estimate_touchdowns(arrays)
     np.testing.assert_allclose(times, [0.97, 1.60, 2.20], atol=DT / 2)
+    assert list(sides) == [0, 1, 0]
 
 
 def test_recorded_touchdowns_win_over_the_estimate():
