@@ -107,3 +107,20 @@ def test_plot_rollout_writes_png(tmp_path):
     path = tmp_path / "rollout.png"
     plot_rollout(_arrays(), path, "none", initial_feet=FEET)
     assert path.stat().st_size > 1000
+
+
+def test_recorded_touchdown_positions_are_the_realised_footsteps():
+    arrays = _arrays()
+    arrays["touchdown_time"] = np.array([1.0, 1.62])
+    arrays["touchdown_side"] = np.array([0, 1])
+    arrays["touchdown_position"] = np.array([[0.3, 0.1], [0.5, -0.1]])
+    fig = rollout_figure(arrays, "none", initial_feet=FEET)
+    ax = fig.axes[1]
+    crosses = [
+        (float(line.get_xdata()[0]), float(line.get_ydata()[0]))
+        for line in ax.get_lines()
+        if line.get_marker() == "x" and len(line.get_xdata()) == 1
+    ]
+    assert crosses == [(0.3, 0.1), (0.5, -0.1)]
+    assert ax.get_title().endswith("at touch-down")
+    plt.close(fig)

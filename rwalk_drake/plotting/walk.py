@@ -144,6 +144,14 @@ def rollout_figure(
     realised = np.asarray(arrays["realised_footsteps"]).reshape(-1, 2)
     sides = np.asarray(arrays["footstep_side"], dtype=int)
     feet = standing_feet_xy() if initial_feet is None else initial_feet
+    if "touchdown_position" in arrays and "touchdown_side" in arrays:
+        # Where the soles landed at the real touch-downs (the rollout's own).
+        realised = np.asarray(arrays["touchdown_position"], dtype=float).reshape(-1, 2)
+        realised_sides = np.asarray(arrays["touchdown_side"], dtype=int)
+        realised_when = "at touch-down"
+    else:
+        realised_sides = sides
+        realised_when = "0.05 s after the planned touch-down"
 
     points = np.vstack([com[:, :2], planned, realised, np.asarray(feet)])
     points = points[np.all(np.isfinite(points), axis=1)]
@@ -187,9 +195,9 @@ def rollout_figure(
         colour = SIDE_COLOURS[side]
         _sole(ax, feet[side], colour, facecolor=colour, fill=True, alpha=0.25, linewidth=1.2)
     for j in range(planned.shape[0]):
-        colour = SIDE_COLOURS[sides[j]]
-        _sole(ax, planned[j], colour, fill=False, linestyle="--", linewidth=1.0)
-        ax.plot(*realised[j], marker="x", color=colour, markersize=7, linestyle="none")
+        _sole(ax, planned[j], SIDE_COLOURS[sides[j]], fill=False, linestyle="--", linewidth=1.0)
+    for xy, side in zip(realised, realised_sides, strict=True):
+        ax.plot(*xy, marker="x", color=SIDE_COLOURS[side], markersize=7, linestyle="none")
     for side in (0, 1):
         colour = SIDE_COLOURS[side]
         name = SIDES[side]
@@ -199,6 +207,7 @@ def rollout_figure(
         )  # fmt: skip
         ax.plot([], [], color=colour, linestyle="--", label=f"planned {name}")
         ax.plot([], [], color=colour, marker="x", linestyle="none", label=f"realised {name}")
+    ax.set_title(f"Top view; realised: the sole centre {realised_when}", fontsize=9)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlim(*x_lim)
     ax.set_ylim(*y_lim)
