@@ -49,8 +49,9 @@ CAMERA_TARGET_PATH = "/camera_target"
 #: Meshcat path of the drawn ground.
 GROUND_PATH = "/ground"
 #: Where the camera starts, relative to its target (world frame, m): in front
-#: of the robot and to its right, a little above the CoM.
-CAMERA_OFFSET = (1.6, -2.4, 0.6)
+#: of the robot and to its right, 34 deg off its heading (so that a lateral
+#: push's arrow shows from the side), a little above the CoM.
+CAMERA_OFFSET = (2.4, -1.6, 0.6)
 #: Time constant of the low-pass filter on the followed point, s: the camera
 #: follows the walk, not the sway of each step.
 FOLLOW_SMOOTHING = 0.5
@@ -222,8 +223,8 @@ class ReplayRecorder:
         d = d / norm
         path = f"/disturbances/{name}"
         red = Rgba(0.9, 0.1, 0.1, 1.0)
-        self.meshcat.SetObject(f"{path}/shaft", Cylinder(0.012, length), red)
-        self.meshcat.SetObject(f"{path}/tip", Sphere(0.03), red)
+        self.meshcat.SetObject(f"{path}/shaft", Cylinder(0.02, length), red)
+        self.meshcat.SetObject(f"{path}/tip", Sphere(0.04), red)
         self.meshcat.SetTransform(f"{path}/tip", RigidTransform([0.0, 0.0, 0.5 * length]))
         animation = self.visualizer.get_mutable_recording()
         fps = animation.frames_per_second()
