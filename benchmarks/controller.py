@@ -11,7 +11,11 @@ excluded from every figure. Reported, per update:
 * ``seconds_in_jacobians_per_update``: wall time spent on them, s (mean);
 * the rest of the update (rollouts, cost, backward pass), ms (median);
 
-plus the whole run's real-time factor and the machine. The process pins itself
+plus the whole run's real-time factor and the machine. ``plant_step_ms`` is
+the time of one 0.002 s SAP step of the simulated plant standing
+(``benchmarks/plant_step.py``), measured in the same run before and after the
+simulation (mean of the two medians); ``controller_update_in_plant_steps`` is
+the median update divided by it, a figure that compares across machines. The process pins itself
 to one core (``os.sched_setaffinity``) and limits BLAS to one thread; on a
 machine without ``sched_setaffinity`` run it as
 ``taskset -c 0 python benchmarks/controller.py``.
@@ -33,6 +37,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from plant_step import plant_step_seconds
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
@@ -164,7 +169,13 @@ def main() -> None:
     if not args.all_cores and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     with threadpool_limits(limits=1):
+        before = plant_step_seconds()
         result = run(args.case, args.duration)
+        plant_step_s = 0.5 * (before + plant_step_seconds())
+    result["plant_step_ms"] = 1e3 * plant_step_s
+    result["controller_update_in_plant_steps"] = (
+        result["controller_step_ms_median"] / result["plant_step_ms"]
+    )
     print(json.dumps({**result, "machine": machine()}, indent=2))
 
 

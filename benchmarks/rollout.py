@@ -5,7 +5,11 @@ on one core (the process pins itself with ``os.sched_setaffinity``; elsewhere
 run it as ``taskset -c 0 python benchmarks/rollout.py``), repeated ``--repeats``
 times. Reports ``rollout_wall_s`` (median, and every run) and
 ``real_time_factor`` = wall time / simulated time (median), with the walk's
-outcome so that a fast fall cannot pass for a fast walk.
+outcome so that a fast fall cannot pass for a fast walk, and ``plant_step_ms``,
+one 0.002 s SAP step of the simulated plant standing, measured in the same run
+before and after the rollouts (``benchmarks/plant_step.py``), with
+``rollout_in_plant_steps`` = median rollout wall time / plant step, a figure
+that compares across machines.
 """
 
 import argparse
@@ -14,6 +18,8 @@ import json
 import os
 import platform
 import statistics
+
+from plant_step import plant_step_seconds
 
 from rwalk_drake.sim.diagram import WalkConfig
 from rwalk_drake.sim.rollout import run_rollout
@@ -30,6 +36,7 @@ def main() -> None:
     if not args.all_cores and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     walls, outcomes = [], []
+    plant_step_before = plant_step_seconds()
     for _ in range(args.repeats):
         rollout = run_rollout(WalkConfig(duration=args.duration))
         m = rollout.metrics
@@ -39,6 +46,7 @@ def main() -> None:
              "controller_step_ms_median": m["controller_step_ms_median"]}
         )  # fmt: skip
     median = statistics.median(walls)
+    plant_step_s = 0.5 * (plant_step_before + plant_step_seconds())
     print(
         json.dumps(
             {
@@ -47,6 +55,8 @@ def main() -> None:
                 "rollout_wall_s": median,
                 "rollout_wall_s_all": walls,
                 "real_time_factor": median / args.duration,
+                "plant_step_ms": 1e3 * plant_step_s,
+                "rollout_in_plant_steps": median / plant_step_s,
                 "outcomes": outcomes,
                 "machine": {
                     "cpu_count": os.cpu_count(),

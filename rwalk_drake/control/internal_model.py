@@ -26,9 +26,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
-from pydrake.common.eigen_geometry import Quaternion
 from pydrake.geometry import CollisionFilterDeclaration, CollisionFilterManager, GeometrySet
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
@@ -68,9 +67,40 @@ class WholeBodyModelConfig:
 
 
 def rotation_log(R: FloatArray) -> FloatArray:
-    """Rotation vector (rad) of a rotation matrix (the SO(3) logarithm)."""
-    angle_axis = RotationMatrix(R).ToAngleAxis()
-    return angle_axis.angle() * angle_axis.axis()
+    """Rotation vectors (rad) of rotation matrices (the SO(3) logarithm).
+
+    Args:
+        R: One rotation matrix (3, 3) or a stack of them (..., 3, 3).
+
+    Returns:
+        The rotation vectors (..., 3), angles in [0, pi], equal to Drake's
+        ``RotationMatrix(R).ToAngleAxis()`` angle times axis.
+    """
+    R = np.asarray(R, dtype=float)
+    cos = np.clip(0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
+    angle = np.arccos(cos)
+    # 2 sin(angle) axis, from the skew-symmetric part.
+    s = np.stack(
+        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
+        axis=-1,
+    )
+    sin = np.sin(angle)
+    small = angle < 1e-4
+    # angle / (2 sin angle), with its Taylor series near 0.
+    scale = np.where(small, 0.5 + angle * angle / 12.0, 0.5 * angle / np.where(small, 1.0, sin))
+    w = scale[..., None] * s
+    near_pi = angle > math.pi - 1e-3
+    if np.any(near_pi):
+        # sin(angle) ~ 0: the axis from the symmetric part (1 - cos) a a' instead.
+        Rp = R[near_pi]
+        B = 0.5 * (Rp + np.swapaxes(Rp, -1, -2)) - cos[near_pi][:, None, None] * np.eye(3)
+        diagonal = np.diagonal(B, axis1=-2, axis2=-1)
+        i = np.argmax(diagonal, axis=-1)
+        column = B[np.arange(B.shape[0]), :, i]
+        axis = column / np.linalg.norm(column, axis=-1, keepdims=True)
+        sign = np.where(np.einsum("ni,ni->n", axis, s[near_pi]) < 0.0, -1.0, 1.0)
+        w[near_pi] = (sign * angle[near_pi])[:, None] * axis
+    return w
 
 
 def rotation_exp(w: FloatArray) -> FloatArray:
@@ -87,12 +117,83 @@ def _skew(w: FloatArray) -> FloatArray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def _quaternion_to_matrix(wxyz: FloatArray) -> FloatArray:
-    return RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz))).matrix()
+def quaternion_to_matrix(wxyz: FloatArray) -> FloatArray:
+    """Rotation matrix (3, 3) of a quaternion ``[w, x, y, z]`` (normalised here)."""
+    w, x, y, z = np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz)
+    return np.array(
+        [
+            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+        ]
+    )
 
 
-def _matrix_to_quaternion(R: FloatArray) -> FloatArray:
-    return RotationMatrix(R).ToQuaternion().wxyz()
+def _quaternion_difference(q_from: FloatArray, q_to: FloatArray) -> tuple[float, float, float]:
+    """Rotation vector (world frame) of ``R_to R_from'`` from the two quaternions."""
+    a0, a1, a2, a3 = (float(c) for c in q_from)
+    b0, b1, b2, b3 = (float(c) for c in q_to)
+    na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3)
+    nb = math.sqrt(b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3)
+    # q_to * conj(q_from), both normalised.
+    w = (b0 * a0 + b1 * a1 + b2 * a2 + b3 * a3) / (na * nb)
+    x = (-b0 * a1 + b1 * a0 - b2 * a3 + b3 * a2) / (na * nb)
+    y = (-b0 * a2 + b1 * a3 + b2 * a0 - b3 * a1) / (na * nb)
+    z = (-b0 * a3 - b1 * a2 + b2 * a1 + b3 * a0) / (na * nb)
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
+    # angle = 2 atan2(s, w); the rotation vector is angle / s times (x, y, z).
+    scale = 2.0 * math.atan2(s, w) / s if s > 1e-12 else 2.0 / w
+    return scale * x, scale * y, scale * z
+
+
+def _quaternion_integrate(q: FloatArray, w: FloatArray) -> tuple[float, float, float, float]:
+    """Quaternion (w >= 0, unit) of ``exp(w) R(q)``: ``q`` rotated by ``w`` in the world."""
+    wx, wy, wz = (float(c) for c in w)
+    angle = math.sqrt(wx * wx + wy * wy + wz * wz)
+    c = math.cos(0.5 * angle)
+    s = math.sin(0.5 * angle) / angle if angle > 1e-12 else 0.5
+    e0, e1, e2, e3 = c, s * wx, s * wy, s * wz
+    q0, q1, q2, q3 = (float(v) for v in q)
+    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    r0 = (e0 * q0 - e1 * q1 - e2 * q2 - e3 * q3) / n
+    r1 = (e0 * q1 + e1 * q0 + e2 * q3 - e3 * q2) / n
+    r2 = (e0 * q2 - e1 * q3 + e2 * q0 + e3 * q1) / n
+    r3 = (e0 * q3 + e1 * q2 - e2 * q1 + e3 * q0) / n
+    norm = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2 + r3 * r3)
+    sign = 1.0 if r0 >= 0.0 else -1.0
+    return sign * r0 / norm, sign * r1 / norm, sign * r2 / norm, sign * r3 / norm
+
+
+@dataclasses.dataclass(frozen=True)
+class Kinematics:
+    """What the tracking cost needs of one state, in the world frame.
+
+    Frames are, in this order, the left sole, the right sole, the torso and
+    the pelvis (:data:`KINEMATIC_FRAMES`).
+
+    Attributes:
+        com_position: CoM position (3), m.
+        com_velocity: CoM velocity (3), m/s.
+        positions: Frame origins (4, 3), m.
+        rotations: Frame orientations (4, 3, 3).
+        com_jacobian: CoM position Jacobian (3, 27) in the velocity coordinates,
+            or None.
+        jacobians: Spatial Jacobians (4, 6, 27) of the frames, rows
+            ``[angular; translational]``, or None.
+    """
+
+    com_position: FloatArray
+    com_velocity: FloatArray
+    positions: FloatArray
+    rotations: FloatArray
+    com_jacobian: FloatArray | None = None
+    jacobians: FloatArray | None = None
+
+
+#: The frames of :class:`Kinematics`, in order.
+KINEMATIC_FRAMES = ("left_sole", "right_sole", "torso", "pelvis")
 
 
 class WholeBodyModel:
@@ -135,6 +236,12 @@ class WholeBodyModel:
         self._seed_u = np.zeros((self.nu, n_derivatives))
         self._seed_u[:, self.nx :] = np.eye(self.nu)
         self._world = self.plant.world_frame()
+        self._kinematic_frames = (
+            self.humanoid.sole_frames["left"],
+            self.humanoid.sole_frames["right"],
+            self.humanoid.torso.body_frame(),
+            self.humanoid.pelvis.body_frame(),
+        )
 
         # Contact schedule: a foot planned in swing gets no contact with the
         # ground in the model (see set_contact_mode).
@@ -160,6 +267,7 @@ class WholeBodyModel:
         }
         self._contact_mode = (True, True)
         self._filter_ids: list[tuple[CollisionFilterManager, object]] = []
+        self._state_is_set = False
 
     # -- contact schedule ---------------------------------------------------
     def set_contact_mode(self, left: bool, right: bool) -> None:
@@ -182,6 +290,9 @@ class WholeBodyModel:
                         (manager, manager.ApplyTransient(self._swing_filters[side]))
                     )
         self._contact_mode = mode
+        # The plant's caches do not see the collision filters change: the next
+        # set_state must invalidate them.
+        self._state_is_set = False
 
     @property
     def contact_mode(self) -> tuple[bool, bool]:
@@ -192,9 +303,7 @@ class WholeBodyModel:
     def difference(self, x_from: FloatArray, x_to: FloatArray) -> FloatArray:
         """Tangent vector ``dx`` (54) with ``integrate(x_from, dx) == x_to``."""
         dx = np.empty(self.nx)
-        R_from = _quaternion_to_matrix(x_from[:4])
-        R_to = _quaternion_to_matrix(x_to[:4])
-        dx[:3] = rotation_log(R_to @ R_from.T)
+        dx[:3] = _quaternion_difference(x_from[:4], x_to[:4])
         dx[3 : self.nv] = x_to[4 : self.nq] - x_from[4 : self.nq]
         dx[self.nv :] = x_to[self.nq :] - x_from[self.nq :]
         return dx
@@ -202,8 +311,7 @@ class WholeBodyModel:
     def integrate(self, x: FloatArray, dx: FloatArray) -> FloatArray:
         """The point ``x (+) dx``: rotate the pelvis by ``dx[:3]`` in the world frame."""
         out = np.array(x, dtype=float)
-        R = rotation_exp(dx[:3]) @ _quaternion_to_matrix(x[:4])
-        out[:4] = _matrix_to_quaternion(R)
+        out[:4] = _quaternion_integrate(x[:4], dx[:3])
         out[4 : self.nq] += dx[3 : self.nv]
         out[self.nq :] += dx[self.nv :]
         return out
@@ -217,7 +325,7 @@ class WholeBodyModel:
         """
         if not (np.all(np.isfinite(x)) and np.all(np.isfinite(u))):
             return np.full(self.nq + self.nv, np.nan)
-        self.plant.SetPositionsAndVelocities(self._plant_context, x)
+        self.set_state(x)
         self._actuation_port.FixValue(self._plant_context, u)
         try:
             update = self.plant.EvalUniquePeriodicDiscreteUpdate(self._plant_context)
@@ -278,8 +386,44 @@ class WholeBodyModel:
 
     # -- kinematics for the cost ------------------------------------------
     def set_state(self, x: FloatArray) -> None:
-        """Set the double plant's state (for the kinematic queries below)."""
-        self.plant.SetPositionsAndVelocities(self._plant_context, x)
+        """Set the double plant's state (for the kinematic queries below).
+
+        A state equal to the one already set is left alone, so that the
+        plant's cached kinematics survive (the cost at a knot and the step
+        from it share them).
+        """
+        if not (
+            self._state_is_set
+            and np.array_equal(self.plant.GetPositionsAndVelocities(self._plant_context), x)
+        ):
+            self.plant.SetPositionsAndVelocities(self._plant_context, x)
+            self._state_is_set = True
+
+    def kinematics(self, x: FloatArray, jacobian: bool = True) -> Kinematics:
+        """CoM and the poses of the :data:`KINEMATIC_FRAMES` at ``x`` (with Jacobians)."""
+        self.set_state(x)
+        plant, ctx, world = self.plant, self._plant_context, self._world
+        positions = np.empty((len(self._kinematic_frames), 3))
+        rotations = np.empty((len(self._kinematic_frames), 3, 3))
+        for i, frame in enumerate(self._kinematic_frames):
+            X = frame.CalcPoseInWorld(ctx).GetAsMatrix34()
+            rotations[i] = X[:, :3]
+            positions[i] = X[:, 3]
+        p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        if not jacobian:
+            v_com = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
+            return Kinematics(p_com, v_com, positions, rotations)
+        J_com = plant.CalcJacobianCenterOfMassTranslationalVelocity(
+            ctx, JacobianWrtVariable.kV, world, world
+        )
+        v_com = J_com @ x[self.nq :]
+        jacobians = np.empty((len(self._kinematic_frames), 6, self.nv))
+        origin = np.zeros(3)
+        for i, frame in enumerate(self._kinematic_frames):
+            jacobians[i] = plant.CalcJacobianSpatialVelocity(
+                ctx, JacobianWrtVariable.kV, frame, origin, world, world
+            )
+        return Kinematics(p_com, v_com, positions, rotations, J_com, jacobians)
 
     def com(self, jacobian: bool = True) -> tuple[FloatArray, FloatArray, FloatArray | None]:
         """CoM position (3), velocity (3), and the position Jacobian (3 x 27) or None."""
@@ -311,4 +455,13 @@ class WholeBodyModel:
         return self.frame_pose(self.humanoid.sole_frames[side], jacobian)
 
 
-__all__ = ["SIDES", "WholeBodyModel", "WholeBodyModelConfig", "rotation_exp", "rotation_log"]
+__all__ = [
+    "KINEMATIC_FRAMES",
+    "SIDES",
+    "Kinematics",
+    "WholeBodyModel",
+    "WholeBodyModelConfig",
+    "quaternion_to_matrix",
+    "rotation_exp",
+    "rotation_log",
+]

@@ -3,7 +3,11 @@
 Every term is a weighted squared residual ``0.5 * sum_i w_i r_i^2`` whose
 Jacobian with respect to the tangent state ``dx = [dq (27), dv (27)]`` comes
 from Drake's kinematic Jacobians (Gauss-Newton: the curvature of the residuals
-is dropped). The residuals, with the units of their weights:
+is dropped; an orientation residual ``log(R R_ref')`` takes the frame's angular
+velocity Jacobian as its Jacobian). The reference is evaluated once per knot
+(:class:`KnotTargets`), then residuals, gradients and Hessians of all knots are
+computed together in numpy. The residuals (:data:`RESIDUAL_BLOCKS`), with the
+units of their weights:
 
 * CoM position (m) and velocity (m/s) against the reference;
 * each sole's position (m) and orientation (rad, rotation vector) against the
@@ -17,14 +21,15 @@ is dropped). The residuals, with the units of their weights:
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from rwalk_drake.common.checks import finite_vector, non_negative
-from rwalk_drake.control.internal_model import WholeBodyModel, rotation_log
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.control.internal_model import Kinematics, WholeBodyModel, rotation_log
 from rwalk_drake.ilqg import CostTerms
 from rwalk_drake.robot.humanoid import SIDES, Side
 
@@ -94,8 +99,62 @@ class WholeBodyCostConfig:
                 non_negative(name, value)
 
 
+#: Rows of the state residual (72), in order, with their lengths.
+RESIDUAL_BLOCKS: tuple[tuple[str, int], ...] = (
+    ("com_position", 3),
+    ("com_velocity", 3),
+    ("left_sole_position", 3),
+    ("left_sole_rotation", 3),
+    ("right_sole_position", 3),
+    ("right_sole_rotation", 3),
+    ("torso_rotation", 3),
+    ("pelvis_rotation", 3),
+    ("posture", 21),
+    ("joint_velocity", 21),
+    ("base_velocity", 6),
+)
+# Rows 0:24 depend on the positions through Drake's Jacobians, rows 24:45 are
+# the joint angles, 45:72 the velocities.
+_KINEMATIC_ROWS = 24
+_POSTURE = slice(24, 45)
+_JOINT_VELOCITY = slice(45, 66)
+_BASE_VELOCITY = slice(66, 72)
+_RESIDUAL_SIZE = 72
+
+
+@dataclasses.dataclass(frozen=True)
+class KnotTargets:
+    """The reference and the weights at a sequence of knots, evaluated once.
+
+    Attributes:
+        com_position: CoM targets (n, 3), m.
+        com_velocity: CoM velocity targets (n, 3), m/s.
+        sole_positions: Sole-centre targets (n, 2, 3) (left, right), m.
+        rotations: Orientation targets (n, 4, 3, 3) of the left sole, right
+            sole, torso and pelvis (the last two: upright, heading midway
+            between the planned feet).
+        weights: Residual weights (n, 72), including the final scale.
+        contact: Planned contact (n, 2) (left, right) at each knot.
+    """
+
+    com_position: FloatArray
+    com_velocity: FloatArray
+    sole_positions: FloatArray
+    rotations: FloatArray
+    weights: FloatArray
+    contact: NDArray[np.bool_]
+
+    def __len__(self) -> int:
+        return int(self.com_position.shape[0])
+
+
 class WholeBodyCost:
-    """Evaluates the whole-body cost terms on a :class:`WholeBodyModel`.
+    """Evaluates the whole-body cost on a :class:`WholeBodyModel`, for many knots at once.
+
+    The reference is evaluated once per knot (:meth:`targets`); the residuals
+    and their Gauss-Newton derivatives are then computed for all knots together
+    in numpy (:meth:`derivatives`), and the value alone for one knot
+    (:meth:`value`, for the line search).
 
     Args:
         model: The controller's internal model (its double plant does the kinematics).
@@ -115,105 +174,219 @@ class WholeBodyCost:
         nv, nq = model.nv, model.nq
         humanoid = model.humanoid
         # Joint angles and velocities sit after the 6 base velocity coordinates.
-        self._joint_position_rows = np.array([j.velocity_start() for j in humanoid.actuated_joints])
-        self._joint_positions_q = np.array([j.position_start() for j in humanoid.actuated_joints])
+        self._joint_velocity_index = np.array(
+            [j.velocity_start() for j in humanoid.actuated_joints]
+        )
+        self._joint_position_index = np.array(
+            [j.position_start() for j in humanoid.actuated_joints]
+        )
         self.nominal_joints = np.asarray(nominal_joints, dtype=float)
         self._nv, self._nq = nv, nq
-        self._pelvis_frame = humanoid.pelvis.body_frame()
-        self._torso_frame = humanoid.torso.body_frame()
-        n_joints = len(self._joint_position_rows)
-        self._joint_selector = np.zeros((n_joints, nv))
-        self._joint_selector[np.arange(n_joints), self._joint_position_rows] = 1.0
-        self._base_selector = np.eye(6, nv)
 
+    @staticmethod
+    def _weights(c: WholeBodyCostConfig, stance: tuple[bool, bool]) -> FloatArray:
+        w = [np.asarray(c.com_position, dtype=float), np.asarray(c.com_velocity, dtype=float)]
+        for down in stance:
+            p = c.stance_foot_position if down else c.swing_foot_position
+            r = c.stance_foot_rotation if down else c.swing_foot_rotation
+            w += [np.full(3, p), np.full(3, r)]
+        w += [
+            np.full(3, c.torso_rotation),
+            np.full(3, c.pelvis_rotation),
+            np.full(21, c.posture),
+            np.full(21, c.joint_velocity),
+            np.full(6, c.base_velocity),
+        ]
+        return np.concatenate(w)
+
+    # -- reference ----------------------------------------------------------
+    def targets(
+        self, reference: TrackingReference, times: Sequence[float], final: Sequence[bool]
+    ) -> KnotTargets:
+        """Evaluate ``reference`` and the weights at ``times`` (s).
+
+        Args:
+            reference: What to track.
+            times: Knot times, s.
+            final: Per knot, whether it is a final knot (state terms scaled by
+                ``final_scale``).
+        """
+        n = len(times)
+        c = self.config
+        com_p = np.empty((n, 3))
+        com_v = np.empty((n, 3))
+        soles = np.empty((n, 2, 3))
+        rotations = np.empty((n, 4, 3, 3))
+        weights = np.empty((n, _RESIDUAL_SIZE))
+        contact = np.empty((n, 2), dtype=bool)
+        for i, t in enumerate(times):
+            com_p[i] = reference.com_position(t)
+            com_v[i] = reference.com_velocity(t)
+            sin_sum = cos_sum = 0.0
+            for j, side in enumerate(SIDES):
+                X = reference.foot_pose(side, t).GetAsMatrix34()
+                soles[i, j] = X[:, 3]
+                rotations[i, j] = X[:, :3]
+                yaw = RollPitchYaw(RotationMatrix(X[:, :3])).yaw_angle()
+                sin_sum += math.sin(yaw)
+                cos_sum += math.cos(yaw)
+                contact[i, j] = bool(reference.contact(side, t))
+            heading = math.atan2(sin_sum, cos_sum)
+            rotations[i, 2] = rotations[i, 3] = RotationMatrix.MakeZRotation(heading).matrix()
+            scale = c.final_scale if final[i] else 1.0
+            weights[i] = scale * self._weights(c, (bool(contact[i, 0]), bool(contact[i, 1])))
+        return KnotTargets(com_p, com_v, soles, rotations, weights, contact)
+
+    # -- residuals ----------------------------------------------------------
     def _residuals(
         self,
         x: FloatArray,
-        reference: TrackingReference,
-        t: float,
-        final: bool,
-        jacobians: bool = True,
-    ) -> tuple[list[FloatArray], list[FloatArray], list[FloatArray]]:
-        """Residuals, their state Jacobians (m x 54, if asked) and weights, in blocks."""
-        c = self.config
-        model = self.model
-        nv = self._nv
-        model.set_state(x)
-        residuals: list[FloatArray] = []
-        blocks: list[FloatArray] = []
-        weights: list[FloatArray] = []
-        scale = c.final_scale if final else 1.0
+        com_p: FloatArray,
+        com_v: FloatArray,
+        positions: FloatArray,
+        rotations: FloatArray,
+        targets: KnotTargets,
+        knots: slice,
+    ) -> FloatArray:
+        """State residuals (n, 72) of the points ``x`` (n, 55) against ``targets[knots]``."""
+        r = np.empty((x.shape[0], _RESIDUAL_SIZE))
+        r[:, 0:3] = com_p - targets.com_position[knots]
+        r[:, 3:6] = com_v - targets.com_velocity[knots]
+        # Orientation errors log(R R_ref') of the soles, torso and pelvis.
+        errors = rotation_log(rotations @ np.swapaxes(targets.rotations[knots], -1, -2))
+        soles = targets.sole_positions[knots]
+        r[:, 6:9] = positions[:, 0] - soles[:, 0]
+        r[:, 9:12] = errors[:, 0]
+        r[:, 12:15] = positions[:, 1] - soles[:, 1]
+        r[:, 15:18] = errors[:, 1]
+        r[:, 18:21] = errors[:, 2]
+        r[:, 21:24] = errors[:, 3]
+        r[:, _POSTURE] = x[:, self._joint_position_index] - self.nominal_joints
+        velocities = x[:, self._nq :]
+        r[:, _JOINT_VELOCITY] = velocities[:, self._joint_velocity_index]
+        r[:, _BASE_VELOCITY] = velocities[:, :6]
+        return r
 
-        def add(r: FloatArray, jq: FloatArray | None, jv: FloatArray | None, w) -> None:
-            residuals.append(r)
-            weights.append(np.broadcast_to(np.asarray(w, dtype=float) * scale, r.shape))
-            if jacobians:
-                J = np.zeros((r.shape[0], 2 * nv))
-                if jq is not None:
-                    J[:, :nv] = jq
-                if jv is not None:
-                    J[:, nv:] = jv
-                blocks.append(J)
+    def value(self, kinematics: Kinematics, x: FloatArray, u: FloatArray | None,
+              targets: KnotTargets, i: int) -> float:  # fmt: skip
+        """Cost of one knot: the state terms at knot ``i`` of ``targets``, plus the
+        torque term when ``u`` is given (a running knot)."""
+        k = kinematics
+        r = self._residuals(
+            x[None],
+            k.com_position[None],
+            k.com_velocity[None],
+            k.positions[None],
+            k.rotations[None],
+            targets,
+            slice(i, i + 1),
+        )[0]
+        value = 0.5 * float(targets.weights[i] @ (r * r))
+        if u is not None:
+            value += 0.5 * self.config.torque * float(u @ u)
+        return value
 
-        p, v, J_com = model.com(jacobian=jacobians)
-        add(p - reference.com_position(t), J_com, None, c.com_position)
-        add(v - reference.com_velocity(t), None, J_com, c.com_velocity)
-        headings = []
-        for side in SIDES:
-            X, J = model.sole_pose(side, jacobian=jacobians)
-            X_ref = reference.foot_pose(side, t)
-            headings.append(RollPitchYaw(X_ref.rotation()).yaw_angle())
-            stance = reference.contact(side, t)
-            w_p = c.stance_foot_position if stance else c.swing_foot_position
-            w_r = c.stance_foot_rotation if stance else c.swing_foot_rotation
-            add(X.translation() - X_ref.translation(), None if J is None else J[3:], None, w_p)
-            e = rotation_log(X.rotation().matrix() @ X_ref.rotation().matrix().T)
-            add(e, None if J is None else J[:3], None, w_r)
-        # Upright, heading midway between the planned feet.
-        heading = math.atan2(sum(math.sin(h) for h in headings), sum(math.cos(h) for h in headings))
-        upright = RotationMatrix.MakeZRotation(heading).matrix()
-        for body_frame, weight in (
-            (self._torso_frame, c.torso_rotation),
-            (self._pelvis_frame, c.pelvis_rotation),
-        ):
-            X_body, J_body = model.frame_pose(body_frame, jacobian=jacobians)
-            e = rotation_log(X_body.rotation().matrix() @ upright.T)
-            add(e, None if J_body is None else J_body[:3], None, weight)
-        add(x[self._joint_positions_q] - self.nominal_joints, self._joint_selector, None, c.posture)
-        velocities = x[self._nq :]
-        add(velocities[self._joint_position_rows], None, self._joint_selector, c.joint_velocity)
-        add(velocities[:6], None, self._base_selector, c.base_velocity)
-        return residuals, blocks, weights
+    def derivatives(
+        self,
+        kinematics: Sequence[Kinematics],
+        xs: FloatArray,
+        us: FloatArray,
+        targets: KnotTargets,
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Values, gradients and Gauss-Newton Hessians of the state terms at all knots.
 
+        Args:
+            kinematics: Per knot, with Jacobians (n of them).
+            xs: The points (n, 55).
+            us: Controls (m, nu) of the first m <= n knots (their torque terms
+                enter the values only; their control derivatives are constant).
+            targets: The n knots' targets.
+
+        Returns:
+            ``(values (n,), lx (n, 54), lxx (n, 54, 54))``.
+        """
+        n, nv = len(kinematics), self._nv
+        r = self._residuals(
+            xs,
+            np.array([k.com_position for k in kinematics]),
+            np.array([k.com_velocity for k in kinematics]),
+            np.array([k.positions for k in kinematics]),
+            np.array([k.rotations for k in kinematics]),
+            targets,
+            slice(None),
+        )
+        w = targets.weights
+        wr = w * r
+        values = 0.5 * np.einsum("ni,ni->n", wr, r)
+        values[: us.shape[0]] += 0.5 * self.config.torque * np.einsum("ni,ni->n", us, us)
+        # Position Jacobian of the kinematic rows 0:24 (rows 3:6, the CoM
+        # velocity, have none; they depend on v through the CoM Jacobian).
+        J = np.zeros((n, _KINEMATIC_ROWS, nv))
+        J_com = np.array([k.com_jacobian for k in kinematics])
+        frames = np.array([k.jacobians for k in kinematics])
+        J[:, 0:3] = J_com
+        J[:, 6:9] = frames[:, 0, 3:]
+        J[:, 9:12] = frames[:, 0, :3]
+        J[:, 12:15] = frames[:, 1, 3:]
+        J[:, 15:18] = frames[:, 1, :3]
+        J[:, 18:21] = frames[:, 2, :3]
+        J[:, 21:24] = frames[:, 3, :3]
+        lx = np.zeros((n, 2 * nv))
+        lxx = np.zeros((n, 2 * nv, 2 * nv))
+        k = _KINEMATIC_ROWS
+        lx[:, :nv] = np.einsum("nij,ni->nj", J, wr[:, :k])
+        lxx[:, :nv, :nv] = np.einsum("nij,nik->njk", J, w[:, :k, None] * J)
+        lx[:, nv:] = np.einsum("nij,ni->nj", J_com, wr[:, 3:6])
+        lxx[:, nv:, nv:] = np.einsum("nij,nik->njk", J_com, w[:, 3:6, None] * J_com)
+        # The joint and base terms are the coordinates themselves: diagonal.
+        q_rows = self._joint_velocity_index
+        v_rows = nv + self._joint_velocity_index
+        lx[:, q_rows] += wr[:, _POSTURE]
+        lxx[:, q_rows, q_rows] += w[:, _POSTURE]
+        lx[:, v_rows] += wr[:, _JOINT_VELOCITY]
+        lxx[:, v_rows, v_rows] += w[:, _JOINT_VELOCITY]
+        lx[:, nv : nv + 6] += wr[:, _BASE_VELOCITY]
+        base = np.arange(nv, nv + 6)
+        lxx[:, base, base] += w[:, _BASE_VELOCITY]
+        return values, lx, lxx
+
+    def control_terms(self, u: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``(lu, luu, lux)`` of the torque term at control ``u`` (21)."""
+        nu = u.shape[0]
+        return (
+            self.config.torque * u,
+            self.config.torque * np.eye(nu),
+            np.zeros((nu, 2 * self._nv)),
+        )
+
+    # -- one knot, from the reference (convenience; the problem uses targets) --
     def running(
         self, x: FloatArray, u: FloatArray, reference: TrackingReference, t: float
     ) -> CostTerms:
         """Running cost at time ``t`` with derivatives (Gauss-Newton)."""
-        r, J, w = self._residuals(x, reference, t, final=False)
-        nu = u.shape[0]
-        r.append(np.asarray(u, dtype=float))
-        J.append(np.zeros((nu, 2 * self._nv)))
-        w.append(np.full(nu, self.config.torque))
-        residual = np.concatenate(r)
-        r_x = np.vstack(J)
-        r_u = np.zeros((residual.shape[0], nu))
-        r_u[-nu:] = np.eye(nu)
-        return CostTerms.gauss_newton(residual, r_x, r_u, np.concatenate(w))
+        targets = self.targets(reference, [t], [False])
+        values, lx, lxx = self.derivatives(
+            [self.model.kinematics(x, jacobian=True)], x[None], u[None], targets
+        )
+        lu, luu, lux = self.control_terms(np.asarray(u, dtype=float))
+        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0], lu=lu, luu=luu, lux=lux)
 
     def final(self, x: FloatArray, reference: TrackingReference, t: float) -> CostTerms:
         """Final cost at time ``t`` with derivatives (Gauss-Newton)."""
-        r, J, w = self._residuals(x, reference, t, final=True)
-        return CostTerms.gauss_newton(np.concatenate(r), np.vstack(J), None, np.concatenate(w))
+        targets = self.targets(reference, [t], [True])
+        values, lx, lxx = self.derivatives(
+            [self.model.kinematics(x, jacobian=True)], x[None], np.zeros((0, 0)), targets
+        )
+        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0])
 
     def running_value(
         self, x: FloatArray, u: FloatArray, reference: TrackingReference, t: float
     ) -> float:
         """Running cost value only (for the line search)."""
-        r, _, w = self._residuals(x, reference, t, final=False, jacobians=False)
-        value = sum(0.5 * float(wi @ (ri * ri)) for ri, wi in zip(r, w, strict=True))
-        return value + 0.5 * self.config.torque * float(u @ u)
+        targets = self.targets(reference, [t], [False])
+        return self.value(self.model.kinematics(x, jacobian=False), x, u, targets, 0)
 
     def final_value(self, x: FloatArray, reference: TrackingReference, t: float) -> float:
         """Final cost value only."""
-        r, _, w = self._residuals(x, reference, t, final=True, jacobians=False)
-        return sum(0.5 * float(wi @ (ri * ri)) for ri, wi in zip(r, w, strict=True))
+        targets = self.targets(reference, [t], [True])
+        return self.value(self.model.kinematics(x, jacobian=False), x, None, targets, 0)

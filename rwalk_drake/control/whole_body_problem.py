@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from rwalk_drake.common.checks import integer_at_least, non_negative
 from rwalk_drake.control.internal_model import WholeBodyModel
-from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost
+from rwalk_drake.control.tracking_cost import KnotTargets, TrackingReference, WholeBodyCost
 from rwalk_drake.ilqg import CostTerms, IlqgProblem, Linearization
 from rwalk_drake.robot.humanoid import SIDES
 
@@ -115,6 +115,15 @@ class WholeBodyProblem(IlqgProblem):
         self.relinearization = relinearization
         self.force_full = force_full
         self._index0 = round(t0 / model.time_step)
+        times = [self.time_of(k) for k in range(horizon + 1)]
+        # The reference at every knot, evaluated once for all rollouts and derivatives.
+        self.targets = cost.targets(reference, times, [False] * horizon + [True])
+        after = [tuple(bool(reference.contact(side, self.time_of(horizon + 1))) for side in SIDES)]
+        contact = [tuple(bool(c) for c in row) for row in self.targets.contact] + after
+        self._modes = [
+            (contact[k][0] or contact[k + 1][0], contact[k][1] or contact[k + 1][1])
+            for k in range(horizon)
+        ]
 
     def time_of(self, k: int) -> float:
         """Absolute time of knot ``k``, s."""
@@ -126,16 +135,14 @@ class WholeBodyProblem(IlqgProblem):
         A foot is allowed contact if the plan has it on the ground at either
         end of the step, so lift-off and touch-down fall inside a contact step.
         """
-        t0, t1 = self.time_of(k), self.time_of(k + 1)
-        ref = self.reference
-        return tuple(ref.contact(side, t0) or ref.contact(side, t1) for side in SIDES)
+        return self._modes[k]
 
     def step(self, x: FloatArray, u: FloatArray, k: int) -> FloatArray:
-        self.model.set_contact_mode(*self.contact_mode(k))
+        self.model.set_contact_mode(*self._modes[k])
         return self.model.step(x, u)
 
     def step_derivatives(self, x: FloatArray, u: FloatArray, k: int):
-        self.model.set_contact_mode(*self.contact_mode(k))
+        self.model.set_contact_mode(*self._modes[k])
         _, fx, fu = self.model.step_derivatives(x, u)
         return fx, fu
 
@@ -184,14 +191,42 @@ class WholeBodyProblem(IlqgProblem):
         fu = np.stack([self.cache.entries[self._index0 + k].fu for k in range(n)])
         return Linearization(fx, fu)
 
+    def quadratize(self, xs: FloatArray, us: FloatArray) -> tuple[list[CostTerms], CostTerms]:
+        """Cost derivatives of all knots at once (one kinematics query per knot)."""
+        n = self.horizon
+        kinematics = [self.model.kinematics(xs[k], jacobian=True) for k in range(n + 1)]
+        values, lx, lxx = self.cost.derivatives(kinematics, xs, us, self.targets)
+        running = []
+        for k in range(n):
+            lu, luu, lux = self.cost.control_terms(us[k])
+            running.append(
+                CostTerms(value=float(values[k]), lx=lx[k], lxx=lxx[k], lu=lu, luu=luu, lux=lux)
+            )
+        return running, CostTerms(value=float(values[n]), lx=lx[n], lxx=lxx[n])
+
     def running_cost(self, x: FloatArray, u: FloatArray, k: int) -> CostTerms:
-        return self.cost.running(x, u, self.reference, self.time_of(k))
+        kinematics = [self.model.kinematics(x, jacobian=True)]
+        values, lx, lxx = self.cost.derivatives(
+            kinematics, x[None], u[None], _knot_targets(self.targets, k)
+        )
+        lu, luu, lux = self.cost.control_terms(u)
+        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0], lu=lu, luu=luu, lux=lux)
 
     def final_cost(self, x: FloatArray) -> CostTerms:
-        return self.cost.final(x, self.reference, self.time_of(self.horizon))
+        kinematics = [self.model.kinematics(x, jacobian=True)]
+        values, lx, lxx = self.cost.derivatives(
+            kinematics, x[None], np.zeros((0, self.nu)), _knot_targets(self.targets, self.horizon)
+        )
+        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0])
 
     def running_cost_value(self, x: FloatArray, u: FloatArray, k: int) -> float:
-        return self.cost.running_value(x, u, self.reference, self.time_of(k))
+        return self.cost.value(self.model.kinematics(x, jacobian=False), x, u, self.targets, k)
 
     def final_cost_value(self, x: FloatArray) -> float:
-        return self.cost.final_value(x, self.reference, self.time_of(self.horizon))
+        kinematics = self.model.kinematics(x, jacobian=False)
+        return self.cost.value(kinematics, x, None, self.targets, self.horizon)
+
+
+def _knot_targets(targets: KnotTargets, k: int) -> KnotTargets:
+    """Knot ``k`` of ``targets`` alone."""
+    return KnotTargets(*(getattr(targets, f.name)[k : k + 1] for f in dataclasses.fields(targets)))

@@ -1,0 +1,153 @@
+"""The vectorised tracking cost equals the per-term reference on random states.
+
+:class:`ReferenceWholeBodyCost` (tests/reference_tracking_cost.py) is the cost
+as first written, one term and one knot at a time with Drake's angle-axis
+logarithm; the vectorised :class:`WholeBodyCost` and the problem's batch
+``quadratize`` must give the same values, gradients and Gauss-Newton Hessians.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from reference_tracking_cost import ReferenceWholeBodyCost
+from reference_tracking_cost import rotation_log as drake_rotation_log
+from rwalk_drake.control.internal_model import WholeBodyModel, rotation_exp, rotation_log
+from rwalk_drake.control.tracking_cost import WholeBodyCost, WholeBodyCostConfig
+from rwalk_drake.control.whole_body_problem import (
+    LinearizationCache,
+    RelinearizationConfig,
+    WholeBodyProblem,
+)
+
+HORIZON = 6
+DT = 0.01
+
+
+class SwingingReference:
+    """A reference that moves: CoM drifting, right foot in swing from 0.02 s to
+    0.05 s, feet turned by different yaws (so the torso heading is midway)."""
+
+    def com_position(self, t: float) -> np.ndarray:
+        return np.array([0.02 + 0.3 * t, 0.01 * math.sin(10 * t), 0.78])
+
+    def com_velocity(self, t: float) -> np.ndarray:
+        return np.array([0.3, 0.1 * math.cos(10 * t), 0.0])
+
+    def foot_pose(self, side: str, t: float) -> RigidTransform:
+        if side == "left":
+            return RigidTransform(RotationMatrix.MakeZRotation(0.1), [0.0, 0.1, 0.0])
+        lift = 0.05 * max(0.0, math.sin(math.pi * (t - 0.02) / 0.03)) if 0.02 < t < 0.05 else 0.0
+        return RigidTransform(RotationMatrix.MakeZRotation(-0.2 + t), [0.1 * t, -0.1, lift])
+
+    def contact(self, side: str, t: float) -> bool:
+        return side == "left" or not (0.02 < t < 0.05)
+
+
+@pytest.fixture(scope="module")
+def model() -> WholeBodyModel:
+    return WholeBodyModel()
+
+
+@pytest.fixture(scope="module")
+def costs(model):
+    config = WholeBodyCostConfig()
+    nominal = model.humanoid.actuated_positions(model.humanoid.standing_positions())
+    return WholeBodyCost(model, config, nominal), ReferenceWholeBodyCost(model, config, nominal)
+
+
+def random_states(model, n, seed):
+    rng = np.random.default_rng(seed)
+    x = np.concatenate([model.humanoid.standing_positions(), np.zeros(model.nv)])
+    dx = [
+        np.concatenate([0.2 * rng.standard_normal(model.nv), 0.5 * rng.standard_normal(model.nv)])
+        for _ in range(n)
+    ]
+    us = 20.0 * rng.standard_normal((n, model.nu))
+    return np.array([model.integrate(x, d) for d in dx]), us
+
+
+def assert_terms_equal(new, old, label):
+    scale = max(abs(old.value), 1.0)
+    assert new.value == pytest.approx(old.value, rel=1e-12, abs=1e-12 * scale), label
+    for name in ("lx", "lxx", "lu", "luu", "lux"):
+        a, b = getattr(new, name), getattr(old, name)
+        if b is None:
+            assert a is None, f"{label}: {name}"
+            continue
+        tolerance = 1e-11 * max(np.abs(b).max(), 1.0)
+        np.testing.assert_allclose(a, b, rtol=0, atol=tolerance, err_msg=f"{label}: {name}")
+
+
+@pytest.mark.parametrize("t", [0.0, 0.03])
+def test_one_knot_matches_the_per_term_reference(model, costs, t):
+    new, old = costs
+    reference = SwingingReference()
+    xs, us = random_states(model, 4, seed=int(100 * t) + 3)
+    for x, u in zip(xs, us, strict=True):
+        assert_terms_equal(
+            new.running(x, u, reference, t), old.running(x, u, reference, t), f"running t={t}"
+        )
+        assert_terms_equal(new.final(x, reference, t), old.final(x, reference, t), f"final t={t}")
+        assert new.running_value(x, u, reference, t) == pytest.approx(
+            old.running_value(x, u, reference, t), rel=1e-12
+        )
+        assert new.final_value(x, reference, t) == pytest.approx(
+            old.final_value(x, reference, t), rel=1e-12
+        )
+
+
+def test_batch_quadratize_matches_the_per_term_reference_at_every_knot(model, costs):
+    new, old = costs
+    reference = SwingingReference()
+    problem = WholeBodyProblem(
+        model, new, reference, 0.0, HORIZON, LinearizationCache(), RelinearizationConfig()
+    )
+    xs, us = random_states(model, HORIZON + 1, seed=7)
+    us = us[:HORIZON]
+    running, final = problem.quadratize(xs, us)
+    assert len(running) == HORIZON
+    swing_seen = False
+    for k in range(HORIZON):
+        t = k * DT
+        swing_seen |= not reference.contact("right", t)
+        assert_terms_equal(running[k], old.running(xs[k], us[k], reference, t), f"knot {k}")
+        assert problem.running_cost_value(xs[k], us[k], k) == pytest.approx(
+            old.running_value(xs[k], us[k], reference, t), rel=1e-12
+        )
+    assert swing_seen, "the horizon should contain a swing knot"
+    assert_terms_equal(final, old.final(xs[HORIZON], reference, HORIZON * DT), "final")
+    assert problem.final_cost_value(xs[HORIZON]) == pytest.approx(
+        old.final_value(xs[HORIZON], reference, HORIZON * DT), rel=1e-12
+    )
+
+
+def test_contact_modes_allow_contact_at_either_end_of_a_step(model, costs):
+    new, _ = costs
+    reference = SwingingReference()
+    problem = WholeBodyProblem(
+        model, new, reference, 0.0, HORIZON, LinearizationCache(), RelinearizationConfig()
+    )
+    for k in range(HORIZON):
+        t0, t1 = k * DT, (k + 1) * DT
+        expected = tuple(
+            reference.contact(side, t0) or reference.contact(side, t1)
+            for side in ("left", "right")
+        )
+        assert problem.contact_mode(k) == expected
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-5, 0.3, 2.0, math.pi - 1e-2, math.pi - 1e-6])
+def test_batch_rotation_log_matches_drake_angle_axis(angle):
+    rng = np.random.default_rng(int(angle * 1e3) + 11)
+    axes = rng.standard_normal((5, 3))
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    R = np.array([rotation_exp(angle * a) for a in axes])
+    logs = rotation_log(R)
+    for i in range(5):
+        np.testing.assert_allclose(logs[i], drake_rotation_log(R[i]), atol=1e-9)
+        np.testing.assert_allclose(logs[i], angle * axes[i], atol=1e-9)
