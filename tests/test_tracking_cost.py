@@ -13,9 +13,9 @@ import math
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
-
 from reference_tracking_cost import ReferenceWholeBodyCost
 from reference_tracking_cost import rotation_log as drake_rotation_log
+
 from rwalk_drake.control.internal_model import WholeBodyModel, rotation_exp, rotation_log
 from rwalk_drake.control.tracking_cost import WholeBodyCost, WholeBodyCostConfig
 from rwalk_drake.control.whole_body_problem import (
@@ -135,8 +135,7 @@ def test_contact_modes_allow_contact_at_either_end_of_a_step(model, costs):
     for k in range(HORIZON):
         t0, t1 = k * DT, (k + 1) * DT
         expected = tuple(
-            reference.contact(side, t0) or reference.contact(side, t1)
-            for side in ("left", "right")
+            reference.contact(side, t0) or reference.contact(side, t1) for side in ("left", "right")
         )
         assert problem.contact_mode(k) == expected
 
