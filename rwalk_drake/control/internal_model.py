@@ -77,20 +77,25 @@ def rotation_log(R: FloatArray) -> FloatArray:
         ``RotationMatrix(R).ToAngleAxis()`` angle times axis.
     """
     R = np.asarray(R, dtype=float)
-    cos = np.clip(0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0), -1.0, 1.0)
+    shape = R.shape[:-2]
+    R = R.reshape(-1, 3, 3)
+    trace = R[..., 0, 0] + R[..., 1, 1] + R[..., 2, 2]
+    cos = np.minimum(np.maximum(0.5 * (trace - 1.0), -1.0), 1.0)
     angle = np.arccos(cos)
     # 2 sin(angle) axis, from the skew-symmetric part.
-    s = np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]],
-        axis=-1,
-    )
-    sin = np.sin(angle)
+    s = np.empty((*R.shape[:-2], 3))
+    s[..., 0] = R[..., 2, 1] - R[..., 1, 2]
+    s[..., 1] = R[..., 0, 2] - R[..., 2, 0]
+    s[..., 2] = R[..., 1, 0] - R[..., 0, 1]
+    # angle / (2 sin angle), with its Taylor series near 0 (sin is then ~angle).
     small = angle < 1e-4
-    # angle / (2 sin angle), with its Taylor series near 0.
-    scale = np.where(small, 0.5 + angle * angle / 12.0, 0.5 * angle / np.where(small, 1.0, sin))
+    sin = np.sin(angle)
+    sin[small] = 1.0
+    scale = 0.5 * angle / sin
+    scale[small] = 0.5 + angle[small] ** 2 / 12.0
     w = scale[..., None] * s
     near_pi = angle > math.pi - 1e-3
-    if np.any(near_pi):
+    if near_pi.any():
         # sin(angle) ~ 0: the axis from the symmetric part (1 - cos) a a' instead.
         Rp = R[near_pi]
         B = 0.5 * (Rp + np.swapaxes(Rp, -1, -2)) - cos[near_pi][:, None, None] * np.eye(3)
@@ -100,7 +105,7 @@ def rotation_log(R: FloatArray) -> FloatArray:
         axis = column / np.linalg.norm(column, axis=-1, keepdims=True)
         sign = np.where(np.einsum("ni,ni->n", axis, s[near_pi]) < 0.0, -1.0, 1.0)
         w[near_pi] = (sign * angle[near_pi])[:, None] * axis
-    return w
+    return w.reshape(*shape, 3)
 
 
 def rotation_exp(w: FloatArray) -> FloatArray:

@@ -120,6 +120,11 @@ _POSTURE = slice(24, 45)
 _JOINT_VELOCITY = slice(45, 66)
 _BASE_VELOCITY = slice(66, 72)
 _RESIDUAL_SIZE = 72
+# The value alone (line search) takes the residuals that are differences of
+# vectors (60: CoM, sole positions, joints, base velocity) in one piece, and an
+# orientation residual's squared norm as its squared angle, from a trace.
+_LINEAR_ROWS = np.r_[0:9, 12:15, 24:72]
+_ROTATION_ROWS = np.array([9, 15, 18, 21])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -135,6 +140,11 @@ class KnotTargets:
             between the planned feet).
         weights: Residual weights (n, 72), including the final scale.
         contact: Planned contact (n, 2) (left, right) at each knot.
+        linear_targets: Targets (n, 60) of the vector residuals, in the order
+            CoM position and velocity, left and right sole positions, joint
+            angles, joint velocities (0), base velocity (0).
+        linear_weights: Their weights (n, 60).
+        rotation_weights: Weights (n, 4) of the four orientation residuals.
     """
 
     com_position: FloatArray
@@ -143,6 +153,9 @@ class KnotTargets:
     rotations: FloatArray
     weights: FloatArray
     contact: NDArray[np.bool_]
+    linear_targets: FloatArray
+    linear_weights: FloatArray
+    rotation_weights: FloatArray
 
     def __len__(self) -> int:
         return int(self.com_position.shape[0])
@@ -182,6 +195,10 @@ class WholeBodyCost:
         )
         self.nominal_joints = np.asarray(nominal_joints, dtype=float)
         self._nv, self._nq = nv, nq
+        # Entries of x in the vector residuals: joint angles, joint and base velocities.
+        self._value_index = np.concatenate(
+            [self._joint_position_index, nq + self._joint_velocity_index, nq + np.arange(6)]
+        )
 
     @staticmethod
     def _weights(c: WholeBodyCostConfig, stance: tuple[bool, bool]) -> FloatArray:
@@ -235,7 +252,27 @@ class WholeBodyCost:
             rotations[i, 2] = rotations[i, 3] = RotationMatrix.MakeZRotation(heading).matrix()
             scale = c.final_scale if final[i] else 1.0
             weights[i] = scale * self._weights(c, (bool(contact[i, 0]), bool(contact[i, 1])))
-        return KnotTargets(com_p, com_v, soles, rotations, weights, contact)
+        linear = np.concatenate(
+            [
+                com_p,
+                com_v,
+                soles.reshape(n, 6),
+                np.broadcast_to(self.nominal_joints, (n, self.nominal_joints.size)),
+                np.zeros((n, _RESIDUAL_SIZE - _POSTURE.stop)),
+            ],
+            axis=1,
+        )
+        return KnotTargets(
+            com_p,
+            com_v,
+            soles,
+            rotations,
+            weights,
+            contact,
+            linear,
+            weights[:, _LINEAR_ROWS],
+            weights[:, _ROTATION_ROWS],
+        )
 
     # -- residuals ----------------------------------------------------------
     def _residuals(
@@ -267,21 +304,26 @@ class WholeBodyCost:
         r[:, _BASE_VELOCITY] = velocities[:, :6]
         return r
 
-    def value(self, kinematics: Kinematics, x: FloatArray, u: FloatArray | None,
-              targets: KnotTargets, i: int) -> float:  # fmt: skip
+    def value(
+        self,
+        kinematics: Kinematics,
+        x: FloatArray,
+        u: FloatArray | None,
+        targets: KnotTargets,
+        i: int,
+    ) -> float:
         """Cost of one knot: the state terms at knot ``i`` of ``targets``, plus the
         torque term when ``u`` is given (a running knot)."""
         k = kinematics
-        r = self._residuals(
-            x[None],
-            k.com_position[None],
-            k.com_velocity[None],
-            k.positions[None],
-            k.rotations[None],
-            targets,
-            slice(i, i + 1),
-        )[0]
-        value = 0.5 * float(targets.weights[i] @ (r * r))
+        measured = np.concatenate(
+            [k.com_position, k.com_velocity, k.positions[:2].reshape(6), x[self._value_index]]
+        )
+        e = measured - targets.linear_targets[i]
+        # |log(R R_ref')|^2 = angle^2, cos(angle) = (trace(R R_ref') - 1) / 2.
+        traces = np.einsum("bij,bij->b", k.rotations, targets.rotations[i])
+        angles = np.arccos(np.minimum(np.maximum(0.5 * (traces - 1.0), -1.0), 1.0))
+        value = 0.5 * float(targets.linear_weights[i] @ (e * e))
+        value += 0.5 * float(targets.rotation_weights[i] @ (angles * angles))
         if u is not None:
             value += 0.5 * self.config.torque * float(u @ u)
         return value

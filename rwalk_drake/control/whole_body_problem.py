@@ -1,11 +1,19 @@
 """The iLQG problem of the whole-body controller: internal model, cost, reference.
 
-Jacobians cost about 12 ms per knot (AutoDiffXd of the SAP step), so
+Jacobians cost about 6 ms per knot (AutoDiffXd of the SAP step), so
 :meth:`WholeBodyProblem.linearize` keeps those of earlier solves in a
-:class:`LinearizationCache` keyed by absolute knot time, and recomputes only
-the knots that need it: those never linearised (always, so all of them at
-start-up), knot 0 (the measured state), and, up to ``max_jacobians`` per call
-in all, those whose nominal moved most since their Jacobians were computed.
+:class:`LinearizationCache` keyed by absolute knot time (so they survive the
+shift of the horizon), and computes at most ``max_jacobians`` per call, like
+MuJoCo MPC's derivative skipping:
+
+* a knot that was never linearised (the new last knot after a shift) borrows
+  the Jacobians of the nearest cached knot in the same contact mode, marked
+  provisional; only when there is none (at start-up, or the first knot of a
+  new contact mode) is it computed at once, beyond the budget;
+* the budget then goes, in this order, to knot 0 if its state moved beyond the
+  tolerances (the gains applied next come from it), to provisional knots
+  (nearest first), and to the knots whose nominal moved most since their
+  Jacobians were computed.
 """
 
 import dataclasses
@@ -30,16 +38,21 @@ class RelinearizationConfig:
 
     Args:
         max_jacobians: At most this many knots are relinearised per call (>= 1);
-            knots that have no cached Jacobian are always computed.
+            knots that have no cached Jacobian and no cached neighbour in the
+            same contact mode are computed beyond it.
         state_tolerance: A cached Jacobian is reused while the knot's nominal
             state is within this distance of where it was computed (Euclidean
             norm of the tangent difference, rad, m, rad/s, m/s mixed).
         control_tolerance: Same for the control, N m.
+        borrow: Let a knot never linearised borrow the Jacobians of the
+            nearest cached knot in the same contact mode (False: compute it
+            at once, beyond the budget).
     """
 
     max_jacobians: int = 3
     state_tolerance: float = 0.05
     control_tolerance: float = 20.0
+    borrow: bool = True
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
@@ -55,6 +68,8 @@ class _CachedJacobian:
     u: FloatArray
     fx: FloatArray
     fu: FloatArray
+    mode: tuple[bool, bool]
+    provisional: bool = False
 
 
 @dataclasses.dataclass
@@ -156,40 +171,65 @@ class WholeBodyProblem(IlqgProblem):
         """Jacobians along ``(xs, us)``, reusing cached ones where still close."""
         n = self.horizon
         config = self.relinearization
+        entries = self.cache.entries
         self.cache.drop_before(self._index0)
-        deviation = np.full(n, math.inf)
+        if self.force_full:
+            for k in range(n):
+                entries.pop(self._index0 + k, None)
+        todo: list[int] = []
         for k in range(n):
-            entry = self.cache.entries.get(self._index0 + k)
-            if entry is None or self.force_full:
+            if self._index0 + k in entries:
+                continue
+            donor = self._nearest_cached(k) if config.borrow else None
+            if donor is None:
+                todo.append(k)
+            else:
+                entries[self._index0 + k] = dataclasses.replace(
+                    donor, x=xs[k].copy(), u=us[k].copy(), provisional=True
+                )
+        deviation = np.zeros(n)
+        provisional = []
+        for k in range(n):
+            if k in todo:
+                continue
+            entry = entries[self._index0 + k]
+            if entry.provisional:
+                provisional.append(k)
                 continue
             dx = float(np.linalg.norm(self.model.difference(entry.x, xs[k])))
             du = float(np.linalg.norm(us[k] - entry.u))
-            if dx <= config.state_tolerance and du <= config.control_tolerance:
-                deviation[k] = 0.0
-            else:
+            if dx > config.state_tolerance or du > config.control_tolerance:
                 deviation[k] = dx / max(config.state_tolerance, 1e-12) + du / max(
                     config.control_tolerance, 1e-12
                 )
-        missing = [
-            k
-            for k in range(n)
-            if self.cache.entries.get(self._index0 + k) is None or self.force_full
-        ]
-        stale = [k for k in np.argsort(-deviation) if 0 < deviation[k] < math.inf]
-        todo = list(dict.fromkeys([0, *missing, *stale]))
-        budget = max(config.max_jacobians, len(missing) + 1)
-        todo = todo[:budget]
+        ranked = [0] if deviation[0] > 0 else []
+        ranked += provisional
+        ranked += [int(k) for k in np.argsort(-deviation, kind="stable") if deviation[k] > 0]
+        ranked = [k for k in dict.fromkeys(ranked) if k not in todo]
+        todo += ranked[: max(config.max_jacobians - len(todo), 0)]
         start = time.perf_counter()
         for k in todo:
             fx, fu = self.step_derivatives(xs[k], us[k], k)
-            self.cache.entries[self._index0 + k] = _CachedJacobian(
-                xs[k].copy(), us[k].copy(), fx, fu
+            entries[self._index0 + k] = _CachedJacobian(
+                xs[k].copy(), us[k].copy(), fx, fu, self._modes[k]
             )
         self.cache.computed += len(todo)
         self.cache.seconds += time.perf_counter() - start
-        fx = np.stack([self.cache.entries[self._index0 + k].fx for k in range(n)])
-        fu = np.stack([self.cache.entries[self._index0 + k].fu for k in range(n)])
+        fx = np.stack([entries[self._index0 + k].fx for k in range(n)])
+        fu = np.stack([entries[self._index0 + k].fu for k in range(n)])
         return Linearization(fx, fu)
+
+    def _nearest_cached(self, k: int) -> _CachedJacobian | None:
+        """The cached, computed (not provisional) entry nearest to knot ``k`` in
+        the same contact mode, within the horizon; None if there is none."""
+        mode = self._modes[k]
+        for distance in range(1, self.horizon):
+            for j in (k - distance, k + distance):
+                entry = self.cache.entries.get(self._index0 + j)
+                if 0 <= j < self.horizon and entry is not None:
+                    if entry.mode == mode and not entry.provisional:
+                        return entry
+        return None
 
     def quadratize(self, xs: FloatArray, us: FloatArray) -> tuple[list[CostTerms], CostTerms]:
         """Cost derivatives of all knots at once (one kinematics query per knot)."""
