@@ -42,7 +42,14 @@ from rwalk_drake.robot.humanoid import SIDES
 
 
 def _default_mpc_settings() -> IlqgSettings:
-    return IlqgSettings(max_iterations=1, regularisation_initial=1e-3)
+    # One iteration per update on the previous solution as it is (no separate
+    # rollout of the warm start), one line-search trial: one rollout per update.
+    return IlqgSettings(
+        max_iterations=1,
+        regularisation_initial=1e-3,
+        warm_start_rollout=False,
+        line_search_alphas=[1.0],
+    )
 
 
 def _default_startup_settings() -> IlqgSettings:
@@ -234,6 +241,8 @@ class IlqgController(LeafSystem):
             settings = dataclasses.replace(
                 config.mpc_solver, regularisation_initial=max(memory.regularisation, 1e-6)
             )
+            if elapsed > 0 and not settings.warm_start_rollout:
+                warm = self._extend(problem, warm, elapsed)
         start = time.perf_counter()
         finite_state = bool(np.all(np.isfinite(x0)))
         result = solve(problem, x0, warm, settings, t0=t0) if finite_state else None
@@ -254,6 +263,23 @@ class IlqgController(LeafSystem):
             new_memory.regularisation = float(result.regularisation)
             new_memory.last_status = str(result.status)
         state.get_mutable_abstract_state(self._memory_index).set_value(new_memory)
+
+    @staticmethod
+    def _extend(problem: WholeBodyProblem, policy: IlqgPolicy, elapsed: int) -> IlqgPolicy:
+        """A shifted policy whose last ``elapsed`` states are simulated, not repeated.
+
+        :meth:`IlqgPolicy.shifted` pads the end by repeating the last state;
+        taken as the nominal as it is (``warm_start_rollout`` False), the
+        padded knots must follow the model.
+        """
+        xs = np.array(policy.xs, dtype=float)
+        n = problem.horizon
+        for k in range(n - elapsed, n):
+            x_next = problem.step(xs[k], np.asarray(policy.us[k], dtype=float), k)
+            if not np.all(np.isfinite(x_next)):
+                break
+            xs[k + 1] = x_next
+        return dataclasses.replace(policy, xs=xs)
 
     # -- output ---------------------------------------------------------------
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:

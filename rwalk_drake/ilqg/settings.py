@@ -127,6 +127,14 @@ class IlqgSettings:
             when the regularisation is below this, because a large
             regularisation shrinks the feedforward ``k`` artificially.
         box_qp: Settings of the per-knot box QP.
+        warm_start_rollout: With an :class:`IlqgPolicy` warm start, roll it
+            out from ``x0`` to get the first nominal (True). False takes the
+            policy's own states and controls as the first nominal, one rollout
+            fewer per solve (a real-time iteration scheme): the nominal then
+            starts at the policy's ``xs[0]``, not at ``x0``, the first backward
+            pass's feedback closes that gap, and the first line search accepts
+            the first trial that costs less than the nominal, whatever the
+            predicted reduction (the prediction does not see the gap).
     """
 
     max_iterations: int = 100
@@ -141,6 +149,7 @@ class IlqgSettings:
     gradient_tolerance: float = 1e-4
     gradient_check_regularisation: float = 1e-5
     box_qp: BoxQpSettings = dataclasses.field(default_factory=BoxQpSettings)
+    warm_start_rollout: bool = True
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the first field out of range."""
@@ -186,6 +195,10 @@ class IlqgSettings:
         in_range(
             f"{owner}.gradient_check_regularisation", self.gradient_check_regularisation, low=0.0
         )
+        if not isinstance(self.warm_start_rollout, bool):
+            raise _fail(
+                owner, "warm_start_rollout", "must be true or false", self.warm_start_rollout
+            )
         if not isinstance(self.box_qp, BoxQpSettings):
             raise _fail(owner, "box_qp", "must be a BoxQpSettings", self.box_qp)
         self.box_qp.validate()

@@ -240,6 +240,20 @@ def _rollout(
     return _Rollout(xs, us, float(cost))
 
 
+def _evaluate(problem: IlqgProblem, xs: FloatArray, us: FloatArray) -> _Rollout:
+    """The cost of a given nominal ``(xs, us)``, without simulating it."""
+    if xs.ndim != 2 or xs.shape[0] != problem.horizon + 1 or not np.isfinite(xs).all():
+        raise SolverError(
+            f"warm-start policy states have shape {xs.shape} (expected "
+            f"({problem.horizon + 1}, n)) or are not finite"
+        )
+    cost = sum(problem.running_cost_value(xs[k], us[k], k) for k in range(problem.horizon))
+    cost += problem.final_cost_value(xs[problem.horizon])
+    if not math.isfinite(cost):
+        return _Rollout(xs.copy(), us.copy(), math.inf, IlqgStatus.NAN_COST, None)
+    return _Rollout(xs.copy(), us.copy(), float(cost))
+
+
 def _gradient_norm(feedforward: FloatArray, us: FloatArray) -> float:
     return float(np.mean(np.max(np.abs(feedforward) / (np.abs(us) + 1.0), axis=1)))
 
@@ -321,7 +335,12 @@ def solve(
             f"dimension ({nx},); override difference() for non-vector states"
         )
     us_nominal, init_policy = _initial_controls(problem, us_init)
-    if init_policy is not None:
+    # A nominal that does not start at x0 (warm start taken as it is).
+    gap = init_policy is not None and not settings.warm_start_rollout
+    if gap:
+        rollout = _evaluate(problem, np.asarray(init_policy.xs, dtype=float), us_nominal)
+        feedforward_warm = np.asarray(init_policy.feedforward, dtype=float)
+    elif init_policy is not None:
         rollout = _rollout(
             problem, x0, us_nominal, np.asarray(init_policy.xs, dtype=float), init_policy.gains
         )
@@ -456,7 +475,11 @@ def solve(
 
         # 3. Gradient test.
         gradient = _gradient_norm(feedforward, us)
-        if gradient < settings.gradient_tolerance and lam < settings.gradient_check_regularisation:
+        if (
+            not gap
+            and gradient < settings.gradient_tolerance
+            and lam < settings.gradient_check_regularisation
+        ):
             regulariser.decrease()
             diagnostics.append(record(new_cost=cost, regularisation=lam, gradient_norm=gradient))
             status = IlqgStatus.CONVERGED
@@ -479,7 +502,8 @@ def solve(
             actual = cost - trial.cost
             expected = bp.expected_reduction(alpha)
             ratio = actual / expected if expected > 0.0 else math.copysign(1.0, actual)
-            if actual > 0.0 and ratio > settings.acceptance_ratio:
+            # Across a gap the predicted reduction does not hold: any decrease will do.
+            if actual > 0.0 and (gap or ratio > settings.acceptance_ratio):
                 accepted = trial
                 break
         seconds_fw = time.perf_counter() - tic
@@ -510,7 +534,8 @@ def solve(
                 alpha,
                 lam,
             )
-            if actual < settings.cost_tolerance * abs(old_cost):
+            closed_gap, gap = gap, False
+            if not closed_gap and actual < settings.cost_tolerance * abs(old_cost):
                 status = IlqgStatus.CONVERGED
                 message = (
                     f"relative cost change {actual / max(abs(old_cost), 1e-300):.3g} < "
