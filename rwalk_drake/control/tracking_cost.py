@@ -26,7 +26,7 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform
 
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.control.internal_model import Kinematics, WholeBodyModel, rotation_log
@@ -195,6 +195,7 @@ class WholeBodyCost:
         )
         self.nominal_joints = np.asarray(nominal_joints, dtype=float)
         self._nv, self._nq = nv, nq
+        self._weight_table: dict[tuple[bool, bool, bool], FloatArray] = {}
         # Entries of x in the vector residuals: joint angles, joint and base velocities.
         self._value_index = np.concatenate(
             [self._joint_position_index, nq + self._joint_velocity_index, nq + np.arange(6)]
@@ -244,14 +245,19 @@ class WholeBodyCost:
                 X = reference.foot_pose(side, t).GetAsMatrix34()
                 soles[i, j] = X[:, 3]
                 rotations[i, j] = X[:, :3]
-                yaw = RollPitchYaw(RotationMatrix(X[:, :3])).yaw_angle()
+                # The yaw of RollPitchYaw (the planned soles are level).
+                yaw = math.atan2(X[1, 0], X[0, 0])
                 sin_sum += math.sin(yaw)
                 cos_sum += math.cos(yaw)
                 contact[i, j] = bool(reference.contact(side, t))
             heading = math.atan2(sin_sum, cos_sum)
-            rotations[i, 2] = rotations[i, 3] = RotationMatrix.MakeZRotation(heading).matrix()
-            scale = c.final_scale if final[i] else 1.0
-            weights[i] = scale * self._weights(c, (bool(contact[i, 0]), bool(contact[i, 1])))
+            ch, sh = math.cos(heading), math.sin(heading)
+            rotations[i, 2] = rotations[i, 3] = ((ch, -sh, 0.0), (sh, ch, 0.0), (0.0, 0.0, 1.0))
+            key = (bool(contact[i, 0]), bool(contact[i, 1]), bool(final[i]))
+            if key not in self._weight_table:
+                scale = c.final_scale if key[2] else 1.0
+                self._weight_table[key] = scale * self._weights(c, key[:2])
+            weights[i] = self._weight_table[key]
         linear = np.concatenate(
             [
                 com_p,
