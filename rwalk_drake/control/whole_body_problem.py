@@ -1,19 +1,17 @@
 """The iLQG problem of the whole-body controller: internal model, cost, reference.
 
-Jacobians cost about 6 ms per knot (AutoDiffXd of the SAP step), so
-:meth:`WholeBodyProblem.linearize` keeps those of earlier solves in a
-:class:`LinearizationCache` keyed by absolute knot time (so they survive the
-shift of the horizon), and computes at most ``max_jacobians`` per call, like
-MuJoCo MPC's derivative skipping:
-
-* a knot that was never linearised (the new last knot after a shift) borrows
-  the Jacobians of the nearest cached knot in the same contact mode, marked
-  provisional; only when there is none (at start-up, or the first knot of a
-  new contact mode) is it computed at once, beyond the budget;
-* the budget then goes, in this order, to knot 0 if its state moved beyond the
-  tolerances (the gains applied next come from it), to provisional knots
-  (nearest first), and to the knots whose nominal moved most since their
-  Jacobians were computed.
+Jacobians cost about 5 ms per knot (AutoDiffXd of the SAP step), so
+:meth:`WholeBodyProblem.linearize` computes at most ``max_jacobians`` of them
+per call and takes the others from a library of earlier ones, like MuJoCo
+MPC's derivative skipping but by state rather than by time: every computed
+Jacobian is kept with its state, control and contact mode for ``history``
+seconds (a walking gait repeats, so the Jacobians of the previous stride are
+good candidates); each knot takes the Jacobians of the entry nearest to its
+nominal in the same contact mode, by a distance that ignores the horizontal
+position of the robot (flat ground: the step's Jacobians do not depend on
+it); the knots whose nearest entry is farthest are computed afresh, within
+the budget, and so are, beyond it, the knots that have no entry in their
+contact mode (at start-up, or the first knots of a new contact mode).
 """
 
 import dataclasses
@@ -36,40 +34,47 @@ FloatArray = NDArray[np.float64]
 class RelinearizationConfig:
     """Which knots get fresh Jacobians in each linearisation.
 
+    The distance between a knot ``(x, u)`` and a library entry ``(x', u')`` is
+    ``sqrt(|dq|^2 + (velocity_weight |dv|)^2 + (control_weight |du|)^2)``
+    with ``dq`` the tangent difference of the positions without the pelvis's
+    horizontal position (rad, m), ``dv`` of the velocities, ``du`` of the
+    torques.
+
     Args:
         max_jacobians: At most this many knots are relinearised per call (>= 1);
-            knots that have no cached Jacobian and no cached neighbour in the
-            same contact mode are computed beyond it.
-        state_tolerance: A cached Jacobian is reused while the knot's nominal
-            state is within this distance of where it was computed (Euclidean
-            norm of the tangent difference, rad, m, rad/s, m/s mixed).
-        control_tolerance: Same for the control, N m.
-        borrow: Let a knot never linearised borrow the Jacobians of the
-            nearest cached knot in the same contact mode (False: compute it
-            at once, beyond the budget).
+            knots without a library entry in their contact mode are computed
+            beyond it.
+        tolerance: A knot whose nearest entry is within this distance is
+            never recomputed (rad or m).
+        history: Computed Jacobians are kept this long as candidates for
+            later knots, s (>= 0; 0 keeps only those of the current horizon).
+        velocity_weight: Weight of the velocity difference in the distance, s.
+        control_weight: Weight of the torque difference, rad / (N m).
     """
 
-    max_jacobians: int = 3
-    state_tolerance: float = 0.05
-    control_tolerance: float = 20.0
-    borrow: bool = True
+    max_jacobians: int = 1
+    tolerance: float = 0.01
+    history: float = 1.3
+    velocity_weight: float = 0.1
+    control_weight: float = 0.005
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        prefix = "controller.relinearization"
-        integer_at_least(f"{prefix}.max_jacobians", self.max_jacobians, 1)
-        non_negative(f"{prefix}.state_tolerance", self.state_tolerance)
-        non_negative(f"{prefix}.control_tolerance", self.control_tolerance, "N m")
+        if not (isinstance(self.max_jacobians, int) and self.max_jacobians >= 1):
+            raise ConfigError(f"max_jacobians must be an integer >= 1, got {self.max_jacobians}")
+        for name in ("tolerance", "history", "velocity_weight", "control_weight"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ConfigError(f"{name} must be finite and >= 0, got {value}")
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class _CachedJacobian:
     x: FloatArray
     u: FloatArray
     fx: FloatArray
     fu: FloatArray
     mode: tuple[bool, bool]
-    provisional: bool = False
 
 
 @dataclasses.dataclass
@@ -77,7 +82,8 @@ class LinearizationCache:
     """Jacobians of earlier linearisations, keyed by the knot's time index.
 
     Attributes:
-        entries: ``round(t / dt)`` -> the state, control and Jacobians there.
+        entries: ``round(t / dt)`` -> the state, control, contact mode and
+            Jacobians computed there (never modified: copies share them).
         computed: Jacobians computed so far (for benchmarks).
         seconds: Wall time spent computing them, s.
     """
@@ -167,69 +173,60 @@ class WholeBodyProblem(IlqgProblem):
     def integrate(self, x: FloatArray, dx: FloatArray) -> FloatArray:
         return self.model.integrate(x, dx)
 
+    def _features(self, xs: FloatArray, us: FloatArray) -> FloatArray:
+        """Weighted coordinates whose Euclidean distances are the library distance."""
+        config = self.relinearization
+        nq = self.model.nq
+        quaternion = xs[:, :4] * np.where(xs[:, :1] < 0.0, -1.0, 1.0)
+        return np.concatenate(
+            [
+                2.0 * quaternion,  # |2 dq| ~ the rotation angle for small angles
+                xs[:, 6:nq],  # pelvis height and joint angles (not x, y)
+                config.velocity_weight * xs[:, nq:],
+                config.control_weight * us,
+            ],
+            axis=1,
+        )
+
     def linearize(self, xs: FloatArray, us: FloatArray) -> Linearization:
-        """Jacobians along ``(xs, us)``, reusing cached ones where still close."""
+        """Jacobians along ``(xs, us)``: the nearest library entry's, or fresh ones."""
         n = self.horizon
         config = self.relinearization
         entries = self.cache.entries
-        self.cache.drop_before(self._index0)
+        self.cache.drop_before(self._index0 - round(config.history / self.dt))
         if self.force_full:
             for k in range(n):
                 entries.pop(self._index0 + k, None)
-        todo: list[int] = []
-        for k in range(n):
-            if self._index0 + k in entries:
-                continue
-            donor = self._nearest_cached(k) if config.borrow else None
-            if donor is None:
-                todo.append(k)
-            else:
-                entries[self._index0 + k] = dataclasses.replace(
-                    donor, x=xs[k].copy(), u=us[k].copy(), provisional=True
-                )
-        deviation = np.zeros(n)
-        provisional = []
-        for k in range(n):
-            if k in todo:
-                continue
-            entry = entries[self._index0 + k]
-            if entry.provisional:
-                provisional.append(k)
-                continue
-            dx = float(np.linalg.norm(self.model.difference(entry.x, xs[k])))
-            du = float(np.linalg.norm(us[k] - entry.u))
-            if dx > config.state_tolerance or du > config.control_tolerance:
-                deviation[k] = dx / max(config.state_tolerance, 1e-12) + du / max(
-                    config.control_tolerance, 1e-12
-                )
-        ranked = [0] if deviation[0] > 0 else []
-        ranked += provisional
-        ranked += [int(k) for k in np.argsort(-deviation, kind="stable") if deviation[k] > 0]
-        ranked = [k for k in dict.fromkeys(ranked) if k not in todo]
+        keys = list(entries)
+        distance = np.full((n, len(keys)), math.inf)
+        if keys:
+            library = [entries[key] for key in keys]
+            a = self._features(xs[:n], us)
+            b = self._features(np.array([e.x for e in library]), np.array([e.u for e in library]))
+            squared = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+            distance = np.sqrt(np.maximum(squared, 0.0))
+            modes = np.array([self._modes[k] for k in range(n)])
+            library_modes = np.array([e.mode for e in library])
+            same = (modes[:, None, :] == library_modes[None, :, :]).all(axis=2)
+            distance[~same] = math.inf
+        nearest = np.argmin(distance, axis=1) if keys else np.zeros(n, dtype=int)
+        gap = distance[np.arange(n), nearest] if keys else np.full(n, math.inf)
+        todo = [k for k in range(n) if not math.isfinite(gap[k])]
+        ranked = [int(k) for k in np.argsort(-gap, kind="stable") if gap[k] > config.tolerance]
+        ranked = [k for k in ranked if k not in todo]
         todo += ranked[: max(config.max_jacobians - len(todo), 0)]
+        chosen = [entries[keys[nearest[k]]] if keys else None for k in range(n)]
         start = time.perf_counter()
         for k in todo:
             fx, fu = self.step_derivatives(xs[k], us[k], k)
-            entries[self._index0 + k] = _CachedJacobian(
-                xs[k].copy(), us[k].copy(), fx, fu, self._modes[k]
-            )
+            entry = _CachedJacobian(xs[k].copy(), us[k].copy(), fx, fu, self._modes[k])
+            entries[self._index0 + k] = entry
+            chosen[k] = entry
         self.cache.computed += len(todo)
         self.cache.seconds += time.perf_counter() - start
-        fx = np.stack([entries[self._index0 + k].fx for k in range(n)])
-        fu = np.stack([entries[self._index0 + k].fu for k in range(n)])
+        fx = np.stack([entry.fx for entry in chosen])
+        fu = np.stack([entry.fu for entry in chosen])
         return Linearization(fx, fu)
-
-    def _nearest_cached(self, k: int) -> _CachedJacobian | None:
-        """The cached, computed (not provisional) entry nearest to knot ``k`` in
-        the same contact mode, within the horizon; None if there is none."""
-        mode = self._modes[k]
-        for distance in range(1, self.horizon):
-            for j in (k - distance, k + distance):
-                entry = self.cache.entries.get(self._index0 + j)
-                if 0 <= j < self.horizon and entry is not None:
-                    if entry.mode == mode and not entry.provisional:
-                        return entry
-        return None
 
     def quadratize(self, xs: FloatArray, us: FloatArray) -> tuple[list[CostTerms], CostTerms]:
         """Cost derivatives of all knots at once (one kinematics query per knot)."""
