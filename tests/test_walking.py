@@ -80,7 +80,14 @@ def test_metrics_json_agrees_with_the_arrays(short_walk):
     # Distance, steps and RMSE recomputed from the arrays.
     com = arrays["com_position"]
     assert metrics["distance_m"] == pytest.approx(com[-1, 0] - com[0, 0])
-    assert metrics["steps"] == len(arrays["footstep_index"])
+    assert metrics["steps"] == len(arrays["touchdown_time"])
+    assert metrics["steps_planned"] == len(arrays["footstep_index"])
+    assert metrics["steps"] >= metrics["steps_planned"] - 1
+    lags = arrays["touchdown_time"] - arrays["touchdown_planned_time"]
+    assert metrics["touchdown_lag_median_s"] == pytest.approx(np.nanmedian(lags))
+    assert metrics["touchdown_lag_max_s"] == pytest.approx(np.nanmax(np.abs(lags)))
+    assert arrays["q"].shape == (arrays["time"].size, 28)
+    assert arrays["v"].shape == (arrays["time"].size, 27)
     first_touchdown = arrays["footstep_time"][0]
     after = arrays["time"] > first_touchdown
     error = arrays["com_velocity"][after, :2] - arrays["desired_velocity"]

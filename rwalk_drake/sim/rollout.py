@@ -27,6 +27,7 @@ from rwalk_drake.robot.humanoid import SIDES
 from rwalk_drake.sim.diagram import WalkConfig, WalkingDiagram, build_walking_diagram
 from rwalk_drake.sim.objective import objective, samples_in
 from rwalk_drake.sim.plan_sampler import PLAN_SAMPLE_FIELDS
+from rwalk_drake.sim.touchdowns import find_touchdowns
 
 _PLAN = {name: i for i, name in enumerate(PLAN_SAMPLE_FIELDS)}
 
@@ -46,13 +47,21 @@ ROLLOUT_ARRAYS: dict[str, str] = {
     "planned_footsteps": "(k, 2) where the plan put the footstep at touch-down [m]",
     "realised_footsteps": "(k, 2) sole centre 0.05 s after touch-down [m]",
     "desired_velocity": "(2,) desired CoM velocity [m/s]",
+    "q": "(n, 28) plant positions (pelvis quaternion w x y z, pelvis xyz, joints) [rad, m]",
+    "v": "(n, 27) plant velocities (pelvis angular, linear in the world; joints) [rad/s, m/s]",
+    "touchdown_time": "(m,) real touch-down times, from the sole corner heights [s]",
+    "touchdown_side": "(m,) 0 = left, 1 = right",
+    "touchdown_position": "(m, 2) sole centre at the real touch-down [m]",
+    "touchdown_planned_time": "(m,) the matched planned touch-down (NaN if none) [s]",
+    "touchdown_planned_position": "(m, 2) the matched planned footstep (NaN if none) [m]",
 }
 
 #: The keys of ``metrics.json`` that other tools rely on (shared/DESIGN.md).
 METRICS_KEYS: tuple[str, ...] = (
     "cost", "fell", "sim_time_s", "wall_time_s", "distance_m", "steps",
     "com_height_final_m", "velocity_rmse_mps", "controller_step_ms_median",
-    "qp_solve_ms_median",
+    "qp_solve_ms_median", "steps_planned", "touchdown_lag_median_s", "touchdown_lag_max_s",
+    "footstep_error_max_m",
 )  # fmt: skip
 
 #: Time after a planned touch-down at which the realised footstep is measured, s.
@@ -304,7 +313,7 @@ def _score(
     if parts["fell"] and not fell:  # A non-finite velocity sample the monitor missed.
         fell, reason = True, "nan_state"
 
-    # Footsteps completed: planned touch-downs before the end.
+    # Footsteps completed: planned touch-downs before the end (steps_planned).
     gait = walking.pattern_generator.gait
     end = root.get_time()
     steps = []
@@ -332,6 +341,29 @@ def _score(
         else:
             realised_steps[j] = np.nan
 
+    # Real touch-downs, from the plant state, matched to all planned ones so far.
+    planned_k = []
+    k = 1
+    while math.isfinite(gait.touchdown_time(k)) and gait.touchdown_time(k) <= end + 1e-9:
+        planned_k.append(k)
+        k += 1
+    planned_time = np.array([gait.touchdown_time(k) for k in planned_k])
+    planned_side = np.array(
+        [0 if gait.footstep_side(k) == "left" else 1 for k in planned_k], dtype=np.int64
+    )
+    planned_position = np.full((len(planned_k), 2), np.nan)
+    for j, side_index in enumerate(planned_side):
+        i_plan = min(int(np.searchsorted(times, planned_time[j] - 1e-9)), n - 1)
+        column = _PLAN["left_x"] if side_index == 0 else _PLAN["right_x"]
+        planned_position[j] = plans[i_plan, column : column + 2]
+    touchdowns = find_touchdowns(humanoid, times, states, planned_time, planned_side)
+    matched = touchdowns.planned_index >= 0
+    touchdown_planned_time = np.full(touchdowns.time.shape, np.nan)
+    touchdown_planned_time[matched] = planned_time[touchdowns.planned_index[matched]]
+    touchdown_planned_position = np.full(touchdowns.position.shape, np.nan)
+    touchdown_planned_position[matched] = planned_position[touchdowns.planned_index[matched]]
+    nq = plant.num_positions()
+
     arrays = {
         "time": times,
         "com_position": com,
@@ -347,6 +379,13 @@ def _score(
         "planned_footsteps": planned_steps,
         "realised_footsteps": realised_steps,
         "desired_velocity": desired,
+        "q": states[:, :nq],
+        "v": states[:, nq:],
+        "touchdown_time": touchdowns.time,
+        "touchdown_side": touchdowns.side,
+        "touchdown_position": touchdowns.position,
+        "touchdown_planned_time": touchdown_planned_time,
+        "touchdown_planned_position": touchdown_planned_position,
     }
     metrics = compute_metrics(arrays, gait.first_step_time + gait.step_period)
     metrics.update(
@@ -397,10 +436,15 @@ def compute_metrics(arrays: dict[str, np.ndarray], first_step_end: float) -> dic
             counts samples after it.
 
     Returns:
-        ``distance_m`` (forward CoM travel), ``steps`` (footsteps completed),
-        ``velocity_rmse_mps`` (horizontal CoM velocity against the desired
-        one, after the first step), ``pelvis_height_min_m`` / ``_max_m``,
-        ``footstep_error_max_m`` (planned against realised).
+        ``distance_m`` (forward CoM travel), ``steps`` (real touch-downs, from
+        the plant's sole contacts), ``steps_planned`` (planned touch-downs
+        completed), ``velocity_rmse_mps`` (horizontal CoM velocity against the
+        desired one, after the first step), ``pelvis_height_min_m`` /
+        ``_max_m``, ``touchdown_lag_median_s`` (real minus planned touch-down
+        time, median; positive is late), ``touchdown_lag_max_s`` (largest
+        absolute lag), ``touchdown_unmatched`` (real touch-downs with no
+        planned one near), ``footstep_error_max_m`` / ``_mean_m`` (sole
+        centre at the real touch-down against the planned footstep).
     """
     t = arrays["time"]
     com = arrays["com_position"]
@@ -417,14 +461,22 @@ def compute_metrics(arrays: dict[str, np.ndarray], first_step_end: float) -> dic
         rmse = float(np.sqrt(np.mean(np.sum((v[after, :2] - desired) ** 2, axis=1))))
     else:
         rmse = math.nan
-    errors = np.linalg.norm(arrays["realised_footsteps"] - arrays["planned_footsteps"], axis=1)
+    matched = np.isfinite(arrays["touchdown_planned_time"])
+    lags = (arrays["touchdown_time"] - arrays["touchdown_planned_time"])[matched]
+    errors = np.linalg.norm(
+        (arrays["touchdown_position"] - arrays["touchdown_planned_position"])[matched], axis=1
+    )
     pelvis = arrays["pelvis_height"]
     return {
         "distance_m": distance,
-        "steps": int(arrays["footstep_index"].shape[0]),
+        "steps": int(arrays["touchdown_time"].shape[0]),
+        "steps_planned": int(arrays["footstep_index"].shape[0]),
         "velocity_rmse_mps": rmse,
         "pelvis_height_min_m": float(np.nanmin(pelvis)) if pelvis.size else math.nan,
         "pelvis_height_max_m": float(np.nanmax(pelvis)) if pelvis.size else math.nan,
+        "touchdown_lag_median_s": float(np.median(lags)) if lags.size else math.nan,
+        "touchdown_lag_max_s": float(np.max(np.abs(lags))) if lags.size else math.nan,
+        "touchdown_unmatched": int(np.count_nonzero(~matched)),
         "footstep_error_max_m": float(np.nanmax(errors)) if errors.size else math.nan,
         "footstep_error_mean_m": float(np.nanmean(errors)) if errors.size else math.nan,
     }
