@@ -42,8 +42,11 @@ def main() -> None:
         m = rollout.metrics
         walls.append(float(m["wall_time_s"]))
         outcomes.append(
-            {"fell": m["fell"], "distance_m": m["distance_m"], "steps": m["steps"],
-             "controller_step_ms_median": m["controller_step_ms_median"]}
+            {key: m[key] for key in (
+                "fell", "cost", "distance_m", "steps", "steps_planned", "velocity_rmse_mps",
+                "touchdown_lag_median_s", "touchdown_lag_max_s", "footstep_error_max_m",
+                "controller_step_ms_median", "controller_step_ms_p95",
+            )}
         )  # fmt: skip
     median = statistics.median(walls)
     plant_step_s = 0.5 * (plant_step_before + plant_step_seconds())
