@@ -8,6 +8,7 @@ logarithm; the vectorised :class:`WholeBodyCost` and the problem's batch
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -150,3 +151,18 @@ def test_batch_rotation_log_matches_drake_angle_axis(angle):
     for i in range(5):
         np.testing.assert_allclose(logs[i], drake_rotation_log(R[i]), atol=1e-9)
         np.testing.assert_allclose(logs[i], angle * axes[i], atol=1e-9)
+
+
+def test_remembered_reference_values_equal_fresh_ones_after_a_shift(costs):
+    new, _ = costs
+    reference = SwingingReference()
+    times = [k * DT for k in range(HORIZON + 1)]
+    final = [False] * HORIZON + [True]
+    new.targets(reference, times, final, keys=list(range(HORIZON + 1)))
+    shifted = [(k + 1) * DT for k in range(HORIZON + 1)]
+    remembered = new.targets(reference, shifted, final, keys=list(range(1, HORIZON + 2)))
+    fresh = new.targets(reference, shifted, final)
+    for field in dataclasses.fields(fresh):
+        np.testing.assert_allclose(
+            getattr(remembered, field.name), getattr(fresh, field.name), rtol=1e-14, atol=1e-15
+        )

@@ -196,6 +196,8 @@ class WholeBodyCost:
         self.nominal_joints = np.asarray(nominal_joints, dtype=float)
         self._nv, self._nq = nv, nq
         self._weight_table: dict[tuple[bool, bool, bool], FloatArray] = {}
+        self._memo_reference: object | None = None
+        self._memo: dict[int, tuple] = {}
         # Entries of x in the vector residuals: joint angles, joint and base velocities.
         self._value_index = np.concatenate(
             [self._joint_position_index, nq + self._joint_velocity_index, nq + np.arange(6)]
@@ -219,18 +221,29 @@ class WholeBodyCost:
 
     # -- reference ----------------------------------------------------------
     def targets(
-        self, reference: TrackingReference, times: Sequence[float], final: Sequence[bool]
+        self,
+        reference: TrackingReference,
+        times: Sequence[float],
+        final: Sequence[bool],
+        keys: Sequence[int] | None = None,
     ) -> KnotTargets:
         """Evaluate ``reference`` and the weights at ``times`` (s).
 
         Args:
-            reference: What to track.
+            reference: What to track. It is taken as immutable: with ``keys``,
+                the values of a knot already evaluated on the same object are
+                reused.
             times: Knot times, s.
             final: Per knot, whether it is a final knot (state terms scaled by
                 ``final_scale``).
+            keys: Per knot, an integer naming its time (e.g. ``round(t / dt)``)
+                under which its reference values are remembered for the next
+                call with the same reference; None evaluates every knot.
         """
         n = len(times)
         c = self.config
+        if keys is not None and self._memo_reference is not reference:
+            self._memo_reference, self._memo = reference, {}
         com_p = np.empty((n, 3))
         com_v = np.empty((n, 3))
         soles = np.empty((n, 2, 3))
@@ -238,26 +251,21 @@ class WholeBodyCost:
         weights = np.empty((n, _RESIDUAL_SIZE))
         contact = np.empty((n, 2), dtype=bool)
         for i, t in enumerate(times):
-            com_p[i] = reference.com_position(t)
-            com_v[i] = reference.com_velocity(t)
-            sin_sum = cos_sum = 0.0
-            for j, side in enumerate(SIDES):
-                X = reference.foot_pose(side, t).GetAsMatrix34()
-                soles[i, j] = X[:, 3]
-                rotations[i, j] = X[:, :3]
-                # The yaw of RollPitchYaw (the planned soles are level).
-                yaw = math.atan2(X[1, 0], X[0, 0])
-                sin_sum += math.sin(yaw)
-                cos_sum += math.cos(yaw)
-                contact[i, j] = bool(reference.contact(side, t))
-            heading = math.atan2(sin_sum, cos_sum)
-            ch, sh = math.cos(heading), math.sin(heading)
-            rotations[i, 2] = rotations[i, 3] = ((ch, -sh, 0.0), (sh, ch, 0.0), (0.0, 0.0, 1.0))
+            row = self._memo.get(keys[i]) if keys is not None else None
+            if row is None:
+                row = self._reference_at(reference, t)
+                if keys is not None:
+                    self._memo[keys[i]] = row
+            com_p[i], com_v[i], soles[i], rotations[i], contact[i] = row
             key = (bool(contact[i, 0]), bool(contact[i, 1]), bool(final[i]))
             if key not in self._weight_table:
                 scale = c.final_scale if key[2] else 1.0
                 self._weight_table[key] = scale * self._weights(c, key[:2])
             weights[i] = self._weight_table[key]
+        if keys is not None:
+            first = min(keys)
+            for old in [k for k in self._memo if k < first]:
+                del self._memo[old]
         linear = np.concatenate(
             [
                 com_p,
@@ -279,6 +287,28 @@ class WholeBodyCost:
             weights[:, _LINEAR_ROWS],
             weights[:, _ROTATION_ROWS],
         )
+
+    @staticmethod
+    def _reference_at(reference: TrackingReference, t: float) -> tuple:
+        """CoM position and velocity, sole positions (2, 3), orientation targets
+        (4, 3, 3) and contact (2) of ``reference`` at ``t``."""
+        soles = np.empty((2, 3))
+        rotations = np.empty((4, 3, 3))
+        contact = np.empty(2, dtype=bool)
+        sin_sum = cos_sum = 0.0
+        for j, side in enumerate(SIDES):
+            X = reference.foot_pose(side, t).GetAsMatrix34()
+            soles[j] = X[:, 3]
+            rotations[j] = X[:, :3]
+            # The yaw of RollPitchYaw (the planned soles are level).
+            yaw = math.atan2(X[1, 0], X[0, 0])
+            sin_sum += math.sin(yaw)
+            cos_sum += math.cos(yaw)
+            contact[j] = bool(reference.contact(side, t))
+        heading = math.atan2(sin_sum, cos_sum)
+        ch, sh = math.cos(heading), math.sin(heading)
+        rotations[2] = rotations[3] = ((ch, -sh, 0.0), (sh, ch, 0.0), (0.0, 0.0, 1.0))
+        return reference.com_position(t), reference.com_velocity(t), soles, rotations, contact
 
     # -- residuals ----------------------------------------------------------
     def _residuals(

@@ -50,6 +50,8 @@ class RelinearizationConfig:
             later knots, s (>= 0; 0 keeps only those of the current horizon).
         velocity_weight: Weight of the velocity difference in the distance, s.
         control_weight: Weight of the torque difference, rad / (N m).
+        every: The budget applies at every ``every``-th call only (>= 1); the
+            calls in between compute only knots without an entry in their mode.
     """
 
     max_jacobians: int = 1
@@ -57,11 +59,14 @@ class RelinearizationConfig:
     history: float = 1.3
     velocity_weight: float = 0.1
     control_weight: float = 0.005
+    every: int = 1
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
         if not (isinstance(self.max_jacobians, int) and self.max_jacobians >= 1):
             raise ConfigError(f"max_jacobians must be an integer >= 1, got {self.max_jacobians}")
+        if not (isinstance(self.every, int) and self.every >= 1):
+            raise ConfigError(f"every must be an integer >= 1, got {self.every}")
         for name in ("tolerance", "history", "velocity_weight", "control_weight"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
@@ -86,15 +91,17 @@ class LinearizationCache:
             Jacobians computed there (never modified: copies share them).
         computed: Jacobians computed so far (for benchmarks).
         seconds: Wall time spent computing them, s.
+        calls: Linearisations so far.
     """
 
     entries: dict[int, _CachedJacobian] = dataclasses.field(default_factory=dict)
     computed: int = 0
     seconds: float = 0.0
+    calls: int = 0
 
     def copy(self) -> "LinearizationCache":
         """A copy with its own table (the cached entries themselves are shared)."""
-        return LinearizationCache(dict(self.entries), self.computed, self.seconds)
+        return LinearizationCache(dict(self.entries), self.computed, self.seconds, self.calls)
 
     def drop_before(self, index: int) -> None:
         """Forget the entries of knots before time index ``index``."""
@@ -138,7 +145,12 @@ class WholeBodyProblem(IlqgProblem):
         self._index0 = round(t0 / model.time_step)
         times = [self.time_of(k) for k in range(horizon + 1)]
         # The reference at every knot, evaluated once for all rollouts and derivatives.
-        self.targets = cost.targets(reference, times, [False] * horizon + [True])
+        self.targets = cost.targets(
+            reference,
+            times,
+            [False] * horizon + [True],
+            keys=[self._index0 + k for k in range(horizon + 1)],
+        )
         after = [tuple(bool(reference.contact(side, self.time_of(horizon + 1))) for side in SIDES)]
         contact = [tuple(bool(c) for c in row) for row in self.targets.contact] + after
         self._modes = [
@@ -214,7 +226,9 @@ class WholeBodyProblem(IlqgProblem):
         todo = [k for k in range(n) if not math.isfinite(gap[k])]
         ranked = [int(k) for k in np.argsort(-gap, kind="stable") if gap[k] > config.tolerance]
         ranked = [k for k in ranked if k not in todo]
-        todo += ranked[: max(config.max_jacobians - len(todo), 0)]
+        budget = config.max_jacobians if self.cache.calls % config.every == 0 else 0
+        self.cache.calls += 1
+        todo += ranked[: max(budget - len(todo), 0)]
         chosen = [entries[keys[nearest[k]]] if keys else None for k in range(n)]
         start = time.perf_counter()
         for k in todo:
