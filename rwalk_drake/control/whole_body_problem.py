@@ -59,7 +59,7 @@ class RelinearizationConfig:
     history: float = 1.3
     velocity_weight: float = 0.1
     control_weight: float = 0.005
-    every: int = 1
+    every: int = 2
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
