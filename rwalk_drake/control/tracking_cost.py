@@ -72,6 +72,9 @@ class WholeBodyCostConfig:
         base_velocity: Pelvis velocity weight (angular, linear), 1/(unit/s)^2.
         torque: Torque weight, 1/(N m)^2.
         final_scale: Multiplier of the state terms at the final knot.
+        swing_lead: A swing sole tracks the plan this far ahead of the knot's
+            time, s (>= 0), so that it lands on time rather than late behind
+            a target that slows to zero at the planned touchdown.
     """
 
     com_position: list[float] = dataclasses.field(default_factory=lambda: [2e3, 2e3, 2e3])
@@ -87,6 +90,7 @@ class WholeBodyCostConfig:
     base_velocity: float = 0.1
     torque: float = 1e-3
     final_scale: float = 5.0
+    swing_lead: float = 0.0
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a weight is negative or not finite."""
@@ -288,8 +292,7 @@ class WholeBodyCost:
             weights[:, _ROTATION_ROWS],
         )
 
-    @staticmethod
-    def _reference_at(reference: TrackingReference, t: float) -> tuple:
+    def _reference_at(self, reference: TrackingReference, t: float) -> tuple:
         """CoM position and velocity, sole positions (2, 3), orientation targets
         (4, 3, 3) and contact (2) of ``reference`` at ``t``."""
         soles = np.empty((2, 3))
@@ -297,14 +300,15 @@ class WholeBodyCost:
         contact = np.empty(2, dtype=bool)
         sin_sum = cos_sum = 0.0
         for j, side in enumerate(SIDES):
-            X = reference.foot_pose(side, t).GetAsMatrix34()
+            contact[j] = bool(reference.contact(side, t))
+            lead = 0.0 if contact[j] else self.config.swing_lead
+            X = reference.foot_pose(side, t + lead).GetAsMatrix34()
             soles[j] = X[:, 3]
             rotations[j] = X[:, :3]
             # The yaw of RollPitchYaw (the planned soles are level).
             yaw = math.atan2(X[1, 0], X[0, 0])
             sin_sum += math.sin(yaw)
             cos_sum += math.cos(yaw)
-            contact[j] = bool(reference.contact(side, t))
         heading = math.atan2(sin_sum, cos_sum)
         ch, sh = math.cos(heading), math.sin(heading)
         rotations[2] = rotations[3] = ((ch, -sh, 0.0), (sh, ch, 0.0), (0.0, 0.0, 1.0))
