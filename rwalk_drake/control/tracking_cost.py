@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from pydrake.math import RigidTransform
 
-from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.checks import finite_vector, non_negative
 from rwalk_drake.control.internal_model import Kinematics, WholeBodyModel, rotation_log
 from rwalk_drake.ilqg import CostTerms
 from rwalk_drake.robot.humanoid import SIDES, Side

@@ -63,14 +63,13 @@ class RelinearizationConfig:
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
-        if not (isinstance(self.max_jacobians, int) and self.max_jacobians >= 1):
-            raise ConfigError(f"max_jacobians must be an integer >= 1, got {self.max_jacobians}")
-        if not (isinstance(self.every, int) and self.every >= 1):
-            raise ConfigError(f"every must be an integer >= 1, got {self.every}")
-        for name in ("tolerance", "history", "velocity_weight", "control_weight"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ConfigError(f"{name} must be finite and >= 0, got {value}")
+        prefix = "controller.relinearization"
+        integer_at_least(f"{prefix}.max_jacobians", self.max_jacobians, 1)
+        integer_at_least(f"{prefix}.every", self.every, 1)
+        non_negative(f"{prefix}.tolerance", self.tolerance)
+        non_negative(f"{prefix}.history", self.history, "s")
+        non_negative(f"{prefix}.velocity_weight", self.velocity_weight, "s")
+        non_negative(f"{prefix}.control_weight", self.control_weight, "rad / (N m)")
 
 
 @dataclasses.dataclass(frozen=True)
