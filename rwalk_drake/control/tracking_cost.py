@@ -81,7 +81,7 @@ class WholeBodyCostConfig:
     com_velocity: list[float] = dataclasses.field(default_factory=lambda: [200.0, 200.0, 200.0])
     stance_foot_position: float = 2e3
     stance_foot_rotation: float = 2e2
-    swing_foot_position: float = 2e3
+    swing_foot_position: float = 1e4
     swing_foot_rotation: float = 1e2
     torso_rotation: float = 2e2
     pelvis_rotation: float = 1e2
