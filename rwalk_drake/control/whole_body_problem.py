@@ -1,11 +1,17 @@
 """The iLQG problem of the whole-body controller: internal model, cost, reference.
 
-Jacobians cost about 12 ms per knot (AutoDiffXd of the SAP step), so
-:meth:`WholeBodyProblem.linearize` keeps those of earlier solves in a
-:class:`LinearizationCache` keyed by absolute knot time, and recomputes only
-the knots that need it: those never linearised (always, so all of them at
-start-up), knot 0 (the measured state), and, up to ``max_jacobians`` per call
-in all, those whose nominal moved most since their Jacobians were computed.
+Jacobians cost about 5 ms per knot (AutoDiffXd of the SAP step), so
+:meth:`WholeBodyProblem.linearize` computes at most ``max_jacobians`` of them
+per call and takes the others from a library of earlier ones, like MuJoCo
+MPC's derivative skipping but by state rather than by time: every computed
+Jacobian is kept with its state, control and contact mode for ``history``
+seconds (a walking gait repeats, so the Jacobians of the previous stride are
+good candidates); each knot takes the Jacobians of the entry nearest to its
+nominal in the same contact mode, by a distance that ignores the horizontal
+position of the robot (flat ground: the step's Jacobians do not depend on
+it); the knots whose nearest entry is farthest are computed afresh, within
+the budget, and so are, beyond it, the knots that have no entry in their
+contact mode (at start-up, or the first knots of a new contact mode).
 """
 
 import dataclasses
@@ -17,7 +23,7 @@ from numpy.typing import NDArray
 
 from rwalk_drake.common.checks import integer_at_least, non_negative
 from rwalk_drake.control.internal_model import WholeBodyModel
-from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost
+from rwalk_drake.control.tracking_cost import KnotTargets, TrackingReference, WholeBodyCost
 from rwalk_drake.ilqg import CostTerms, IlqgProblem, Linearization
 from rwalk_drake.robot.humanoid import SIDES
 
@@ -28,33 +34,51 @@ FloatArray = NDArray[np.float64]
 class RelinearizationConfig:
     """Which knots get fresh Jacobians in each linearisation.
 
+    The distance between a knot ``(x, u)`` and a library entry ``(x', u')`` is
+    ``sqrt(|dq|^2 + (velocity_weight |dv|)^2 + (control_weight |du|)^2)``
+    with ``dq`` the tangent difference of the positions without the pelvis's
+    horizontal position (rad, m), ``dv`` of the velocities, ``du`` of the
+    torques.
+
     Args:
         max_jacobians: At most this many knots are relinearised per call (>= 1);
-            knots that have no cached Jacobian are always computed.
-        state_tolerance: A cached Jacobian is reused while the knot's nominal
-            state is within this distance of where it was computed (Euclidean
-            norm of the tangent difference, rad, m, rad/s, m/s mixed).
-        control_tolerance: Same for the control, N m.
+            knots without a library entry in their contact mode are computed
+            beyond it.
+        tolerance: A knot whose nearest entry is within this distance is
+            never recomputed (rad or m).
+        history: Computed Jacobians are kept this long as candidates for
+            later knots, s (>= 0; 0 keeps only those of the current horizon).
+        velocity_weight: Weight of the velocity difference in the distance, s.
+        control_weight: Weight of the torque difference, rad / (N m).
+        every: The budget applies at every ``every``-th call only (>= 1); the
+            calls in between compute only knots without an entry in their mode.
     """
 
-    max_jacobians: int = 3
-    state_tolerance: float = 0.05
-    control_tolerance: float = 20.0
+    max_jacobians: int = 1
+    tolerance: float = 0.01
+    history: float = 1.3
+    velocity_weight: float = 0.1
+    control_weight: float = 0.005
+    every: int = 2
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
         prefix = "controller.relinearization"
         integer_at_least(f"{prefix}.max_jacobians", self.max_jacobians, 1)
-        non_negative(f"{prefix}.state_tolerance", self.state_tolerance)
-        non_negative(f"{prefix}.control_tolerance", self.control_tolerance, "N m")
+        integer_at_least(f"{prefix}.every", self.every, 1)
+        non_negative(f"{prefix}.tolerance", self.tolerance)
+        non_negative(f"{prefix}.history", self.history, "s")
+        non_negative(f"{prefix}.velocity_weight", self.velocity_weight, "s")
+        non_negative(f"{prefix}.control_weight", self.control_weight, "rad / (N m)")
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(frozen=True)
 class _CachedJacobian:
     x: FloatArray
     u: FloatArray
     fx: FloatArray
     fu: FloatArray
+    mode: tuple[bool, bool]
 
 
 @dataclasses.dataclass
@@ -62,18 +86,21 @@ class LinearizationCache:
     """Jacobians of earlier linearisations, keyed by the knot's time index.
 
     Attributes:
-        entries: ``round(t / dt)`` -> the state, control and Jacobians there.
+        entries: ``round(t / dt)`` -> the state, control, contact mode and
+            Jacobians computed there (never modified: copies share them).
         computed: Jacobians computed so far (for benchmarks).
         seconds: Wall time spent computing them, s.
+        calls: Linearisations so far.
     """
 
     entries: dict[int, _CachedJacobian] = dataclasses.field(default_factory=dict)
     computed: int = 0
     seconds: float = 0.0
+    calls: int = 0
 
     def copy(self) -> "LinearizationCache":
         """A copy with its own table (the cached entries themselves are shared)."""
-        return LinearizationCache(dict(self.entries), self.computed, self.seconds)
+        return LinearizationCache(dict(self.entries), self.computed, self.seconds, self.calls)
 
     def drop_before(self, index: int) -> None:
         """Forget the entries of knots before time index ``index``."""
@@ -115,6 +142,20 @@ class WholeBodyProblem(IlqgProblem):
         self.relinearization = relinearization
         self.force_full = force_full
         self._index0 = round(t0 / model.time_step)
+        times = [self.time_of(k) for k in range(horizon + 1)]
+        # The reference at every knot, evaluated once for all rollouts and derivatives.
+        self.targets = cost.targets(
+            reference,
+            times,
+            [False] * horizon + [True],
+            keys=[self._index0 + k for k in range(horizon + 1)],
+        )
+        after = [tuple(bool(reference.contact(side, self.time_of(horizon + 1))) for side in SIDES)]
+        contact = [tuple(bool(c) for c in row) for row in self.targets.contact] + after
+        self._modes = [
+            (contact[k][0] or contact[k + 1][0], contact[k][1] or contact[k + 1][1])
+            for k in range(horizon)
+        ]
 
     def time_of(self, k: int) -> float:
         """Absolute time of knot ``k``, s."""
@@ -126,16 +167,14 @@ class WholeBodyProblem(IlqgProblem):
         A foot is allowed contact if the plan has it on the ground at either
         end of the step, so lift-off and touch-down fall inside a contact step.
         """
-        t0, t1 = self.time_of(k), self.time_of(k + 1)
-        ref = self.reference
-        return tuple(ref.contact(side, t0) or ref.contact(side, t1) for side in SIDES)
+        return self._modes[k]
 
     def step(self, x: FloatArray, u: FloatArray, k: int) -> FloatArray:
-        self.model.set_contact_mode(*self.contact_mode(k))
+        self.model.set_contact_mode(*self._modes[k])
         return self.model.step(x, u)
 
     def step_derivatives(self, x: FloatArray, u: FloatArray, k: int):
-        self.model.set_contact_mode(*self.contact_mode(k))
+        self.model.set_contact_mode(*self._modes[k])
         _, fx, fu = self.model.step_derivatives(x, u)
         return fx, fu
 
@@ -145,53 +184,99 @@ class WholeBodyProblem(IlqgProblem):
     def integrate(self, x: FloatArray, dx: FloatArray) -> FloatArray:
         return self.model.integrate(x, dx)
 
+    def _features(self, xs: FloatArray, us: FloatArray) -> FloatArray:
+        """Weighted coordinates whose Euclidean distances are the library distance."""
+        config = self.relinearization
+        nq = self.model.nq
+        quaternion = xs[:, :4] * np.where(xs[:, :1] < 0.0, -1.0, 1.0)
+        return np.concatenate(
+            [
+                2.0 * quaternion,  # |2 dq| ~ the rotation angle for small angles
+                xs[:, 6:nq],  # pelvis height and joint angles (not x, y)
+                config.velocity_weight * xs[:, nq:],
+                config.control_weight * us,
+            ],
+            axis=1,
+        )
+
     def linearize(self, xs: FloatArray, us: FloatArray) -> Linearization:
-        """Jacobians along ``(xs, us)``, reusing cached ones where still close."""
+        """Jacobians along ``(xs, us)``: the nearest library entry's, or fresh ones."""
         n = self.horizon
         config = self.relinearization
-        self.cache.drop_before(self._index0)
-        deviation = np.full(n, math.inf)
-        for k in range(n):
-            entry = self.cache.entries.get(self._index0 + k)
-            if entry is None or self.force_full:
-                continue
-            dx = float(np.linalg.norm(self.model.difference(entry.x, xs[k])))
-            du = float(np.linalg.norm(us[k] - entry.u))
-            if dx <= config.state_tolerance and du <= config.control_tolerance:
-                deviation[k] = 0.0
-            else:
-                deviation[k] = dx / max(config.state_tolerance, 1e-12) + du / max(
-                    config.control_tolerance, 1e-12
-                )
-        missing = [
-            k
-            for k in range(n)
-            if self.cache.entries.get(self._index0 + k) is None or self.force_full
-        ]
-        stale = [k for k in np.argsort(-deviation) if 0 < deviation[k] < math.inf]
-        todo = list(dict.fromkeys([0, *missing, *stale]))
-        budget = max(config.max_jacobians, len(missing) + 1)
-        todo = todo[:budget]
+        entries = self.cache.entries
+        self.cache.drop_before(self._index0 - round(config.history / self.dt))
+        if self.force_full:
+            for k in range(n):
+                entries.pop(self._index0 + k, None)
+        keys = list(entries)
+        distance = np.full((n, len(keys)), math.inf)
+        if keys:
+            library = [entries[key] for key in keys]
+            a = self._features(xs[:n], us)
+            b = self._features(np.array([e.x for e in library]), np.array([e.u for e in library]))
+            squared = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+            distance = np.sqrt(np.maximum(squared, 0.0))
+            modes = np.array([self._modes[k] for k in range(n)])
+            library_modes = np.array([e.mode for e in library])
+            same = (modes[:, None, :] == library_modes[None, :, :]).all(axis=2)
+            distance[~same] = math.inf
+        nearest = np.argmin(distance, axis=1) if keys else np.zeros(n, dtype=int)
+        gap = distance[np.arange(n), nearest] if keys else np.full(n, math.inf)
+        todo = [k for k in range(n) if not math.isfinite(gap[k])]
+        ranked = [int(k) for k in np.argsort(-gap, kind="stable") if gap[k] > config.tolerance]
+        ranked = [k for k in ranked if k not in todo]
+        budget = config.max_jacobians if self.cache.calls % config.every == 0 else 0
+        self.cache.calls += 1
+        todo += ranked[: max(budget - len(todo), 0)]
+        chosen = [entries[keys[nearest[k]]] if keys else None for k in range(n)]
         start = time.perf_counter()
         for k in todo:
             fx, fu = self.step_derivatives(xs[k], us[k], k)
-            self.cache.entries[self._index0 + k] = _CachedJacobian(
-                xs[k].copy(), us[k].copy(), fx, fu
-            )
+            entry = _CachedJacobian(xs[k].copy(), us[k].copy(), fx, fu, self._modes[k])
+            entries[self._index0 + k] = entry
+            chosen[k] = entry
         self.cache.computed += len(todo)
         self.cache.seconds += time.perf_counter() - start
-        fx = np.stack([self.cache.entries[self._index0 + k].fx for k in range(n)])
-        fu = np.stack([self.cache.entries[self._index0 + k].fu for k in range(n)])
+        fx = np.stack([entry.fx for entry in chosen])
+        fu = np.stack([entry.fu for entry in chosen])
         return Linearization(fx, fu)
 
+    def quadratize(self, xs: FloatArray, us: FloatArray) -> tuple[list[CostTerms], CostTerms]:
+        """Cost derivatives of all knots at once (one kinematics query per knot)."""
+        n = self.horizon
+        kinematics = [self.model.kinematics(xs[k], jacobian=True) for k in range(n + 1)]
+        values, lx, lxx = self.cost.derivatives(kinematics, xs, us, self.targets)
+        running = []
+        for k in range(n):
+            lu, luu, lux = self.cost.control_terms(us[k])
+            running.append(
+                CostTerms(value=float(values[k]), lx=lx[k], lxx=lxx[k], lu=lu, luu=luu, lux=lux)
+            )
+        return running, CostTerms(value=float(values[n]), lx=lx[n], lxx=lxx[n])
+
     def running_cost(self, x: FloatArray, u: FloatArray, k: int) -> CostTerms:
-        return self.cost.running(x, u, self.reference, self.time_of(k))
+        kinematics = [self.model.kinematics(x, jacobian=True)]
+        values, lx, lxx = self.cost.derivatives(
+            kinematics, x[None], u[None], _knot_targets(self.targets, k)
+        )
+        lu, luu, lux = self.cost.control_terms(u)
+        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0], lu=lu, luu=luu, lux=lux)
 
     def final_cost(self, x: FloatArray) -> CostTerms:
-        return self.cost.final(x, self.reference, self.time_of(self.horizon))
+        kinematics = [self.model.kinematics(x, jacobian=True)]
+        values, lx, lxx = self.cost.derivatives(
+            kinematics, x[None], np.zeros((0, self.nu)), _knot_targets(self.targets, self.horizon)
+        )
+        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0])
 
     def running_cost_value(self, x: FloatArray, u: FloatArray, k: int) -> float:
-        return self.cost.running_value(x, u, self.reference, self.time_of(k))
+        return self.cost.value(self.model.kinematics(x, jacobian=False), x, u, self.targets, k)
 
     def final_cost_value(self, x: FloatArray) -> float:
-        return self.cost.final_value(x, self.reference, self.time_of(self.horizon))
+        kinematics = self.model.kinematics(x, jacobian=False)
+        return self.cost.value(kinematics, x, None, self.targets, self.horizon)
+
+
+def _knot_targets(targets: KnotTargets, k: int) -> KnotTargets:
+    """Knot ``k`` of ``targets`` alone."""
+    return KnotTargets(*(getattr(targets, f.name)[k : k + 1] for f in dataclasses.fields(targets)))
