@@ -18,6 +18,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.tuning import loop
 from rwalk_drake.tuning import tuner as tuning
 from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.tuner import (
@@ -311,7 +312,7 @@ def _tune_parser() -> argparse.ArgumentParser:
 
 
 def test_tune_command(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(tuning, "default_objective", lambda: objectives.bowl)
+    monkeypatch.setattr(loop, "default_objective", lambda: objectives.bowl)
     yaml = tmp_path / "tuning.yaml"
     yaml.write_text("acq_func: EI\nacq_optimizer: sampling\ninitial_points: 2\n")
     argv = [
@@ -358,7 +359,7 @@ def test_tune_command_bad_input(tmp_path, argv, match):
 
 
 def test_unreachable_scheduler_fails_fast(tmp_path, monkeypatch):
-    monkeypatch.setattr(tuning, "default_objective", lambda: objectives.bowl)
+    monkeypatch.setattr(loop, "default_objective", lambda: objectives.bowl)
     args = _tune_parser().parse_args(
         [
             "tune",

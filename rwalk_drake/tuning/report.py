@@ -1,0 +1,128 @@
+"""What a tuning run leaves behind: ``result.json`` and its figures.
+
+``result.json`` holds ``best_<weight>`` for each searched weight,
+``best_cost``, ``best_call``, ``best_fell``, ``best_weights``, ``calls``,
+``calls_to_settle``, ``falls`` and the run's settings; ``convergence.png`` is
+the paper's Fig. 3 and ``surrogate.png`` the surrogate's mean over the weights.
+"""
+
+import dataclasses as dc
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.journal import RESULT_NAME, write_json
+from rwalk_drake.tuning.optimizer import surrogate_mean
+
+CONVERGENCE_NAME = "convergence.png"
+SURROGATE_NAME = "surrogate.png"
+REPLAY_NAME = "best_replay.html"
+
+#: The relative improvement of the best cost below which the tuning counts as settled.
+SETTLE_TOLERANCE = 0.01
+
+Replay = Callable[[dict[str, float], Path], None]
+
+
+@dc.dataclass
+class TuningResult:
+    """What :func:`tune` found.
+
+    Args:
+        best_weights: the searched weights of the lowest cost (name -> value).
+        best_cost: the lowest cost J.
+        best_call: the 1-based call that found it.
+        calls: evaluations in the history.
+        calls_to_settle: the first call after which the best cost improves by
+            less than 1% to the end.
+        history: the evaluation records in call order (as in evaluations.jsonl).
+        out_dir: the output folder.
+    """
+
+    best_weights: dict[str, float]
+    best_cost: float
+    best_call: int
+    calls: int
+    calls_to_settle: int
+    history: list[dict]
+    out_dir: Path
+
+
+def calls_to_settle(costs: Sequence[float], tolerance: float = SETTLE_TOLERANCE) -> int:
+    """The first (1-based) call after which the best cost improves by less than ``tolerance``.
+
+    That is the smallest i with ``best_i - best_N <= tolerance * |best_i|``,
+    best_i being the running minimum after call i.
+    """
+    if len(costs) == 0:
+        raise ValueError("calls_to_settle needs at least one cost")
+    best = np.minimum.accumulate(np.asarray(costs, dtype=float))
+    final = best[-1]
+    for i, value in enumerate(best):
+        if value - final <= tolerance * abs(value):
+            return i + 1
+    return len(costs)  # not reached: the last call always qualifies
+
+
+def finish(
+    config: TuningConfig,
+    out: Path,
+    records: list[dict],
+    optimizer,
+    replay: Replay | None,
+    plots: bool,
+) -> TuningResult:
+    costs = [float(r["cost"]) for r in records]
+    best_index = int(np.argmin(costs))
+    best = records[best_index]
+    best_weights = {name: float(best[name]) for name in config.names}
+    settle = calls_to_settle(costs)
+    summary: dict = {f"best_{name}": value for name, value in best_weights.items()}
+    summary.update(
+        {
+            "best_cost": costs[best_index],
+            "best_call": int(best["call"]),
+            "best_fell": bool(best["fell"]),
+            "best_weights": {"alpha": float(config.alpha), **best_weights},
+            "calls": len(records),
+            "calls_to_settle": settle,
+            "falls": sum(1 for r in records if r["fell"]),
+            "scenario": config.scenario,
+            "seed": int(config.seed),
+            "duration": None if config.duration is None else float(config.duration),
+            "workers": int(config.workers),
+            "evaluation_wall_time_s": float(np.nansum([r["wall_time_s"] for r in records])),
+        }
+    )
+    write_json(out / RESULT_NAME, summary)
+    if plots:
+        from rwalk_drake.plotting import tuning as plots_tuning
+
+        plots_tuning.plot_convergence(
+            costs,
+            [bool(r["fell"]) for r in records],
+            out / CONVERGENCE_NAME,
+            title=f"scenario '{config.scenario}'",
+        )
+        plots_tuning.plot_surrogate(
+            surrogate_mean(config, records, optimizer),
+            names=config.names,
+            bounds=[(d.low, d.high) for d in config.dimensions],
+            points=np.array([[float(r[name]) for name in config.names] for r in records]),
+            costs=np.array(costs),
+            best=np.array([best_weights[name] for name in config.names]),
+            path=out / SURROGATE_NAME,
+        )
+    if replay is not None:
+        replay({"alpha": float(config.alpha), **best_weights}, out / REPLAY_NAME)
+    return TuningResult(
+        best_weights=best_weights,
+        best_cost=costs[best_index],
+        best_call=int(best["call"]),
+        calls=len(records),
+        calls_to_settle=settle,
+        history=records,
+        out_dir=out,
+    )
