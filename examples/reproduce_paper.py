@@ -2,17 +2,20 @@
 
 For each scenario (none, push, friction, push_friction) this runs the Bayesian
 optimisation (``rwalk_drake.tuning.tuner.tune``: 30 calls from (1000, 1000), 5 s
-walks, seed 0), then measures the initial weights (1000, 1000) and the tuned
-ones on held-out randomised disturbances of the scenario
-(``rwalk_drake.tuning.robustness.validate``, seeds derived from 1000, never used by the
-tuning). Every evaluation is logged as it finishes under OUT/tuning/<scenario>/
-and OUT/validation/<scenario>-<initial|tuned>/, and a rerun resumes what is
-there. At the end it writes OUT/results.md (tables beside the paper's numbers)
-and the convergence figures OUT/convergence_<scenario>.png; the text of
+walks, seed 0, each call scored on K = ``--disturbances`` disturbances drawn from
+the scenario's ranges; K = 1 is the paper's nominal disturbance), then measures
+the initial weights (1000, 1000) and the tuned ones on the same held-out
+randomised disturbances of the scenario
+(``rwalk_drake.tuning.robustness.measure_robustness``: seeds of the held-out
+stream of 1000, disjoint from the tuning's). Every evaluation is logged as it
+finishes under OUT/tuning/<scenario>/ and OUT/validation/<scenario>-<initial|tuned>/,
+and a rerun resumes what is there. At the end it writes OUT/results.md (tables
+beside the paper's numbers) and the convergence figures OUT/convergence_<scenario>.png; the text of
 OUT/results_discussion.md, if present, is appended to results.md.
 
     python examples/reproduce_paper.py --out docs             # the full run
-    python examples/reproduce_paper.py --calls 3 --trials 1 --duration 1 --out /tmp/r  # tiny
+    python examples/reproduce_paper.py --calls 3 --trials 1 --disturbances 1 --duration 1 \
+        --out /tmp/r  # tiny
 """
 
 import argparse
@@ -22,7 +25,7 @@ import shutil
 import time
 
 from rwalk_drake.experiment.scenarios import SCENARIOS, packaged_scenarios
-from rwalk_drake.tuning.robustness import validate
+from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness
 from rwalk_drake.tuning.tuner import TuningConfig, tune
 
 #: The paper's reported optima and calls to settle (shared/paper/formulation.md).
@@ -82,13 +85,14 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     if summary_path.is_file():
         summary = json.loads(summary_path.read_text())
         same = (
-            summary.get("trials") == args.trials
+            "fall_rate_ci95" in summary
+            and summary.get("trials") == args.trials
             and summary.get("duration") == args.duration
             and all(summary.get("weights", {}).get(k) == v for k, v in weights.items())
         )
         if same:
             return summary
-    return validate(
+    return measure_robustness(
         {"alpha": 1.0, **weights},
         scenario,
         args.trials,
@@ -105,7 +109,12 @@ def main() -> None:
     )
     parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
     parser.add_argument("--calls", type=int, default=30, help="tuning calls per scenario")
-    parser.add_argument("--trials", type=int, default=5, help="validation trials per setting")
+    parser.add_argument(
+        "--trials", type=int, default=DEFAULT_TRIALS, help="validation trials per setting"
+    )
+    parser.add_argument(
+        "--disturbances", type=int, default=4, help="disturbances per tuning call (K)"
+    )
     parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
@@ -115,8 +124,8 @@ def main() -> None:
     for s in scenarios:
         if s not in SCENARIOS:
             parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
-    if args.calls < 1 or args.trials < 1 or args.workers < 1 or args.duration <= 0:
-        parser.error("--calls, --trials, --workers must be >= 1 and --duration > 0")
+    if min(args.calls, args.trials, args.workers, args.disturbances) < 1 or args.duration <= 0:
+        parser.error("--calls, --trials, --workers, --disturbances must be >= 1 and --duration > 0")
 
     start = time.perf_counter()
     rows, validation_rows, timings = [], [], {}
@@ -129,6 +138,7 @@ def main() -> None:
             seed=args.seed,
             workers=args.workers,
             duration=args.duration,
+            disturbances=args.disturbances,
         )
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
         log = folder / "evaluations.jsonl"
@@ -182,14 +192,21 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         "# The paper's four cases, reproduced",
         "",
         "Written by `examples/reproduce_paper.py "
-        f"--calls {args.calls} --trials {args.trials} --duration {args.duration:g} "
+        f"--calls {args.calls} --trials {args.trials} --disturbances {args.disturbances} "
+        f"--duration {args.duration:g} "
         f"--workers {args.workers} --seed {args.seed}` on this project's 2-core "
         f"machine; the steps' wall times are at the end (this invocation took "
         f"{total / 60:.1f} min, resuming what was there).",
         "",
-        f"Each tuning call is one full-body rollout of a {args.duration:g} s walk at 0.3 m/s "
-        "under the "
-        "scenario's nominal disturbance (docs/scenarios.md); J is the paper's objective "
+        f"Each tuning call is the mean over {args.disturbances} full-body rollout(s) of a "
+        f"{args.duration:g} s walk at 0.3 m/s under "
+        + (
+            "the scenario's nominal disturbance"
+            if args.disturbances == 1
+            else f"{args.disturbances} disturbances drawn from the scenario's ranges, the "
+            "same for every call"
+        )
+        + " (docs/scenarios.md); J is the paper's objective "
         "(sum of squared CoM velocity errors every 0.01 s, plus 1000 times the height "
         "penalty; a fall charges every remaining sample the error of standing still and "
         "the largest penalty).",
@@ -213,19 +230,23 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         "",
         "## Validation on held-out randomised disturbances",
         "",
-        f"{args.trials} trials per setting, disturbances drawn with seeds derived from "
-        f"{VALIDATION_SEED} (the tuning used the nominal disturbance). Ranges:",
+        f"{args.trials} trials per setting, the same disturbances for both settings, drawn "
+        f"with seeds of the held-out stream of {VALIDATION_SEED} (disjoint from the "
+        "tuning's disturbance seeds). Ranges:",
         "",
         *[f"- {CASE[s]} {s}: {_describe(s)}" for s in dict.fromkeys(r[0] for r in validation_rows)],
         "",
-        "| case | weights | beta, gamma | falls / trials | fall rate | mean J | std J |",
+        "| case | weights | beta, gamma | falls / trials | fall rate (95%) | mean J (95%) "
+        "| std J |",
         "|---|---|---|---|---|---|---|",
     ]
     for scenario, label, w, s in validation_rows:
         lines.append(
             f"| {CASE[scenario]} {scenario} | {label} | {w['beta']:.1f}, {w['gamma']:.1f} | "
-            f"{s['falls']} / {s['trials']} | {s['fall_rate']:.2f} | {s['cost_mean']:.2f} | "
-            f"{s['cost_std']:.2f} |"
+            f"{s['falls']} / {s['trials']} | {s['fall_rate']:.2f} "
+            f"[{s['fall_rate_ci95'][0]:.2f}, {s['fall_rate_ci95'][1]:.2f}] | "
+            f"{s['cost_mean']:.2f} [{s['cost_mean_ci95'][0]:.2f}, "
+            f"{s['cost_mean_ci95'][1]:.2f}] | {s['cost_std']:.2f} |"
         )
     lines += ["", "## Convergence", "", *CONVERGENCE_CAPTION, ""]
     for r in rows:

@@ -16,7 +16,7 @@ import json
 import pathlib
 import time
 
-from rwalk_drake.experiment.evaluation import evaluate
+from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
 from rwalk_drake.experiment.scenarios import SCENARIOS, load_experiment
 from rwalk_drake.plotting.scenario_maps import plot_scenario_maps, push_direction_words
 from rwalk_drake.tuning.executors import make_executor, stop_executor
@@ -79,16 +79,16 @@ def main() -> None:
     todo = [(s, b, g) for s in scenarios for g in grid for b in grid if (s, b, g) not in done]
     print(f"{len(done)} points logged, {len(todo)} to evaluate", flush=True)
     start = time.perf_counter()
+    experiment = load_experiment(args.config)
     executor = make_executor("local", args.workers)
     try:
         futures = {
             executor.submit(
-                evaluate, {"beta": b, "gamma": g}, s, args.duration, SEED, args.config
-            ): (
-                s,
-                b,
-                g,
-            )
+                evaluate,
+                EvaluationRequest(
+                    {"beta": b, "gamma": g}, s, args.duration, seed=SEED, experiment=experiment
+                ),
+            ): (s, b, g)
             for s, b, g in todo
         }
         for k, future in enumerate(cf.as_completed(futures), 1):

@@ -137,7 +137,7 @@ def no_simulation(monkeypatch):
     monkeypatch.setattr(rollout, "run_rollout", simulated)
     monkeypatch.setattr(standing, "simulate_standing", simulated)
     monkeypatch.setattr(cli_tuning, "tune", simulated)
-    monkeypatch.setattr(robustness, "validate", simulated)
+    monkeypatch.setattr(robustness, "measure_robustness", simulated)
 
 
 def _main_fails_fast(argv: list[str], capsys) -> str:
@@ -265,7 +265,6 @@ def test_a_yaml_only_scenario_runs_from_the_command_line(tmp_path, capsys):
 
 
 def test_tune_fixes_the_weights_it_does_not_search(tmp_path, monkeypatch, capsys):
-    from pydrake.common.yaml import yaml_load_typed
 
     from rwalk_drake.cli import tuning as cli_tuning
     from rwalk_drake.experiment.scenarios import ExperimentConfig
@@ -276,10 +275,11 @@ def test_tune_fixes_the_weights_it_does_not_search(tmp_path, monkeypatch, capsys
     assert main([*argv, "--set", "walk: {log_period: 0.02}", "--out", str(out)]) == 2
     config = seen["args"][0]
     assert config.names == ["beta"] and config.alpha == 2.0
-    assert config.config_file == str(out / "experiment.yaml")
-    written = yaml_load_typed(schema=ExperimentConfig, filename=config.config_file)
-    assert written.walk.pattern_generator.gamma == 7.0
-    assert written.walk.log_period == 0.02
+    # The loaded configuration travels with every evaluation request.
+    experiment = seen["kwargs"]["experiment"]
+    assert isinstance(experiment, ExperimentConfig)
+    assert experiment.walk.pattern_generator.gamma == 7.0
+    assert experiment.walk.log_period == 0.02
     # A searched weight cannot also be fixed.
     capsys.readouterr()
     line = _main_fails_fast(["tune", "--beta", "3", "--out", str(out)], capsys)
@@ -289,13 +289,13 @@ def test_tune_fixes_the_weights_it_does_not_search(tmp_path, monkeypatch, capsys
 def test_validate_takes_the_same_weight_options(tmp_path, monkeypatch):
     from rwalk_drake.tuning import robustness
 
-    seen = _capture(monkeypatch, robustness, "validate")
+    seen = _capture(monkeypatch, robustness, "measure_robustness")
     out = tmp_path / "out"
     argv = ["validate", "--beta", "3", "--weight", "gamma_x=5", "--trials", "2"]
     assert main([*argv, "--set", "walk: {log_period: 0.02}", "--out", str(out)]) == 2
     weights = seen["args"][0]
     assert weights == {"alpha": 1.0, "beta": 3.0, "gamma_x": 5.0}
-    assert seen["kwargs"]["config_file"] == str(out / "experiment.yaml")
+    assert seen["kwargs"]["experiment"].walk.log_period == 0.02
 
 
 def test_help_lists_the_packaged_scenarios(capsys):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from rwalk_drake.experiment.evaluation import evaluate
+from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
 from rwalk_drake.sim.rollout import METRICS_KEYS
 from rwalk_drake.tuning.tuner import TuningConfig, tune
 
@@ -35,9 +35,10 @@ def test_three_calls_of_a_short_walk(tmp_path):
 
 @pytest.mark.slow
 def test_same_seed_same_disturbance_same_cost():
-    a = evaluate({"beta": 1.0, "gamma": 1.0}, "push_friction", 0.6, 5, randomised=True)
-    b = evaluate({"beta": 1.0, "gamma": 1.0}, "push_friction", 0.6, 5, randomised=True)
-    c = evaluate({"beta": 1.0, "gamma": 1.0}, "push_friction", 0.6, 6, randomised=True)
+    weights = {"beta": 1.0, "gamma": 1.0}
+    a = evaluate(EvaluationRequest(weights, "push_friction", 0.6, seed=5, randomised=True))
+    b = evaluate(EvaluationRequest(weights, "push_friction", 0.6, seed=5, randomised=True))
+    c = evaluate(EvaluationRequest(weights, "push_friction", 0.6, seed=6, randomised=True))
     assert a["cost"] == b["cost"]
     assert a["disturbance"] == b["disturbance"]
     assert a["disturbance"] != c["disturbance"]

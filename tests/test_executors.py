@@ -4,14 +4,22 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import json
 import os
+import select
+import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pytest
-import tuning_objectives as objectives
+import tuning_evaluators as evaluators
 from distributed import Client, LocalCluster
 
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.experiment.evaluation import EvaluationRequest, experiment_fingerprint
+from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.executors import DaskExecutor, InlineExecutor, make_executor
 from rwalk_drake.tuning.tuner import TuningConfig, tune
 
@@ -25,7 +33,7 @@ def history_of(result):
 def test_inline_executor_delivers_results_and_errors():
     executor = InlineExecutor()
     assert executor.submit(pow, 2, 10).result() == 1024
-    failed = executor.submit(objectives.failing, {"beta": 0.0}, "none", 1.0, 0, None)
+    failed = executor.submit(evaluators.failing, EvaluationRequest({"beta": 0.0}))
     assert isinstance(failed.exception(), RuntimeError)
     executor.shutdown()
     with pytest.raises(RuntimeError, match="after shutdown"):
@@ -59,7 +67,7 @@ def test_processes_and_a_dask_cluster_give_the_inline_history(tmp_path):
     inline = tune(
         CONFIG,
         tmp_path / "inline",
-        objectives.bowl,
+        evaluators.bowl,
         executor=InlineExecutor(),
         plots=False,
         progress=None,
@@ -70,13 +78,13 @@ def test_processes_and_a_dask_cluster_give_the_inline_history(tmp_path):
     with pool:
         pids = {
             pool.submit(
-                objectives.pid_objective, {"beta": 1.0, "gamma": 1.0}, "none", 1.0, 0, None
+                evaluators.pid_bowl, EvaluationRequest({"beta": 1.0, "gamma": 1.0})
             ).result()["pid"]
             for _ in range(2)
         }
         assert os.getpid() not in pids
         local = tune(
-            CONFIG, tmp_path / "local", objectives.bowl, executor=pool, plots=False, progress=None
+            CONFIG, tmp_path / "local", evaluators.bowl, executor=pool, plots=False, progress=None
         )
     assert history_of(local) == history_of(inline)
 
@@ -86,7 +94,141 @@ def test_processes_and_a_dask_cluster_give_the_inline_history(tmp_path):
         ) as cluster,
     ):
         config = dataclasses.replace(CONFIG, executor="dask", scheduler=cluster.scheduler_address)
-        on_dask = tune(config, tmp_path / "dask", objectives.bowl, plots=False, progress=None)
+        on_dask = tune(config, tmp_path / "dask", evaluators.bowl, plots=False, progress=None)
         with Client(cluster.scheduler_address) as client:
             assert len(client.scheduler_info()["workers"]) == 2
     assert history_of(on_dask) == history_of(inline)
+
+
+ROOT = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
+
+CLUSTER = """
+import sys
+from distributed import LocalCluster
+
+with LocalCluster(
+    n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+) as cluster:
+    print(cluster.scheduler_address, flush=True)
+    sys.stdin.read()
+"""
+
+
+def _read_line(stream, seconds: float) -> str:
+    ready, _, _ = select.select([stream], [], [], seconds)
+    return stream.readline().strip() if ready else ""
+
+
+def test_dask_workers_in_another_folder_get_the_loaded_configuration(tmp_path, monkeypatch):
+    """A cluster of worker processes started elsewhere: the configuration travels in the request."""
+    cluster_dir = tmp_path / "cluster"
+    submit_dir = tmp_path / "submit"
+    cluster_dir.mkdir()
+    submit_dir.mkdir()
+    path = os.pathsep.join(filter(None, [str(ROOT), str(TESTS), os.environ.get("PYTHONPATH")]))
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CLUSTER],
+        cwd=cluster_dir,
+        env={**os.environ, "PYTHONPATH": path},
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
+    try:
+        address = _read_line(proc.stdout, 120.0)
+        assert address.startswith("tcp://"), f"no scheduler address from the cluster: {address!r}"
+        monkeypatch.chdir(submit_dir)
+        Path("experiment.yaml").write_text(
+            "walk: {duration: 3.5}\nscenarios: {friction: {low_friction: 0.2}}\n"
+        )
+        experiment = load_experiment("experiment.yaml")  # a relative path, only here
+        config = dataclasses.replace(
+            CONFIG, executor="dask", scheduler=address, scheduler_timeout=60.0
+        )
+        result = tune(
+            config,
+            submit_dir / "out",
+            evaluators.where_and_what,
+            experiment=experiment,
+            plots=False,
+            progress=None,
+        )
+    finally:
+        proc.stdin.close()
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    fingerprint = experiment_fingerprint(experiment)
+    assert fingerprint != experiment_fingerprint(ExperimentConfig())
+    assert len(result.history) == CONFIG.calls
+    for record in result.history:
+        assert Path(record["cwd"]).resolve() == cluster_dir.resolve()
+        assert record["pid"] != os.getpid()
+        assert record["walk_duration"] == 3.5
+        assert record["low_friction"] == 0.2
+        assert record["experiment_sha256"] == fingerprint
+    run = json.loads((submit_dir / "out" / "run.json").read_text())
+    assert run["fingerprint"]["experiment_sha256"] == fingerprint
+
+
+KILLED_TUNING = """
+import sys
+sys.path[:0] = [sys.argv[2]]
+import tuning_evaluators as e
+from rwalk_drake.tuning.tuner import TuningConfig, tune
+tune(
+    TuningConfig(calls=40, workers=2, duration=0.5, acq_func="EI", acq_optimizer="sampling"),
+    sys.argv[1], e.pid_slow_bowl, progress=None, plots=False,
+)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie waiting for its reaper counts as dead)."""
+    stat = Path(f"/proc/{pid}/stat")
+    if Path("/proc/self/stat").exists():
+        try:
+            state = stat.read_text().rpartition(")")[2].split()[0]
+        except (FileNotFoundError, ProcessLookupError):
+            return False
+        return state not in ("Z", "X")
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def test_workers_exit_when_the_tuning_is_killed(tmp_path):
+    pids = tmp_path / "pids"
+    pids.mkdir()
+    proc = subprocess.Popen(
+        [sys.executable, "-c", KILLED_TUNING, str(tmp_path / "out"), str(TESTS)],
+        env={**os.environ, evaluators.PID_FOLDER_VARIABLE: str(pids)},
+    )
+    deadline = time.monotonic() + 90.0
+    try:
+        while len(list(pids.iterdir())) < 2:
+            if proc.poll() is not None:
+                pytest.fail(f"the tuning process ended early with status {proc.returncode}")
+            if time.monotonic() > deadline:
+                pytest.fail("the two workers did not start within 90 s")
+            time.sleep(0.05)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    workers = [int(p.name) for p in pids.iterdir()]
+    assert proc.pid not in workers
+    deadline = time.monotonic() + 10.0
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    survivors = [pid for pid in workers if _alive(pid)]
+    for pid in survivors:  # do not leave them behind if the test fails
+        os.kill(pid, signal.SIGKILL)
+    assert not survivors, f"workers {survivors} outlived their killed parent"

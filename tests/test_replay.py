@@ -157,18 +157,20 @@ def test_tune_meshcat_hands_a_live_viewer_to_the_best_rollout(tmp_path, monkeypa
 
     from rwalk_drake.cli import tuning as cli_tuning
     from rwalk_drake.experiment import evaluation
+    from rwalk_drake.experiment.scenarios import ExperimentConfig
     from rwalk_drake.tuning.tuner import TuningConfig
 
     seen = {}
 
-    def fake_evaluate(weights, scenario, duration, seed, config_file=None, **kwargs):
-        seen.update(kwargs)
+    def fake_evaluate(request, **kwargs):
+        seen.update(kwargs, request=request)
         return {}
 
     monkeypatch.setattr(evaluation, "evaluate", fake_evaluate)
     args = argparse.Namespace(command="tune", meshcat=True)
-    replay = cli_tuning._replay_writer(TuningConfig(), args)
+    replay = cli_tuning._replay_writer(TuningConfig(), ExperimentConfig(), args)
     replay({"alpha": 1.0, "beta": 0.0, "gamma": 0.0}, tmp_path / "best_replay.html")
     assert seen["html"] == tmp_path / "best_replay.html"
     assert seen["meshcat"] is not None
+    assert seen["request"].weights == {"alpha": 1.0, "beta": 0.0, "gamma": 0.0}
     assert seen["meshcat"].web_url() in capsys.readouterr().out

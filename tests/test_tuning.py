@@ -1,10 +1,12 @@
-"""The Bayesian optimisation of the weights on cheap analytic objectives (no simulation)."""
+"""The Bayesian optimisation of the weights on cheap analytic evaluators (no simulation)."""
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import json
+import os
+import re
 import signal
 import subprocess
 import sys
@@ -13,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tuning_objectives as objectives
+import tuning_evaluators as evaluators
 from pydrake.common.yaml import yaml_load_typed
 
 from rwalk_drake.cli import tuning as cli_tuning
@@ -21,6 +23,7 @@ from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.tuning import loop
 from rwalk_drake.tuning import tuner as tuning
 from rwalk_drake.tuning.executors import InlineExecutor
+from rwalk_drake.tuning.seeds import tuning_seeds
 from rwalk_drake.tuning.tuner import (
     LOG_NAME,
     SPLIT_DIMENSIONS,
@@ -30,6 +33,7 @@ from rwalk_drake.tuning.tuner import (
     WeightDimension,
     calls_to_settle,
     dimensions_for,
+    disturbance_plan,
     tune,
 )
 
@@ -60,7 +64,6 @@ def read_lines(path: Path):
         ({"calls": 0}, r"calls must be an integer >= 1; got 0"),
         ({"workers": 0}, r"workers must be an integer >= 1; got 0"),
         ({"seed": -1}, r"seed must be"),
-        ({"scenario": "ice"}, r"Scenario 'ice' not known. Valid names are: \['none'"),
         ({"executor": "ray"}, r"Executor 'ray' not known"),
         ({"executor": "dask"}, r"needs a scheduler address"),
         ({"scheduler": "tcp://x:1"}, r"only used with executor 'dask'"),
@@ -93,11 +96,11 @@ def test_config_loads_from_yaml_with_split_dimensions():
     assert TuningConfig().calls == 30
 
 
-def test_scenarios_and_the_default_objective_are_the_walking_ones():
+def test_scenarios_and_the_default_evaluator_are_the_walking_ones():
     from rwalk_drake.experiment import evaluation, scenarios
 
     assert scenarios.SCENARIOS == tuning.SCENARIOS
-    assert tuning.default_objective() is evaluation.evaluate
+    assert tuning.default_evaluator() is evaluation.evaluate
 
 
 def test_calls_to_settle():
@@ -112,18 +115,19 @@ def test_calls_to_settle():
 
 
 def test_finds_the_bowl_minimum_in_20_calls(tmp_path):
+    """The paper's tuner (linear space, raw J) on a bowl that is quadratic in w."""
     replays = []
     start = time.perf_counter()
     result = tune(
-        TuningConfig(calls=20, workers=2),
+        TuningConfig(calls=20, workers=2, search_space="linear", cost_transform="raw"),
         tmp_path,
-        objectives.bowl,
+        evaluators.bowl,
         executor=InlineExecutor(),
         replay=lambda weights, path: replays.append((weights, path)),
         progress=None,
     )
     wall = time.perf_counter() - start
-    minimum = np.array(list(objectives.BOWL_MINIMUM.values()))
+    minimum = np.array(list(evaluators.BOWL_MINIMUM.values()))
     best = np.array([result.best_weights["beta"], result.best_weights["gamma"]])
     assert np.linalg.norm(best - minimum) < 60.0, (best, wall)
     assert result.best_cost < 4e-3
@@ -135,7 +139,7 @@ def test_finds_the_bowl_minimum_in_20_calls(tmp_path):
     assert sorted(r["call"] for r in lines) == list(range(1, 21))
     for key in ("beta", "gamma", "alpha", "cost", "fell", "fall_reason", "wall_time_s"):
         assert key in lines[0]
-    assert lines[0]["scenario_seen"] == "none"  # the objective's own keys are kept
+    assert lines[0]["scenario_seen"] == "none"  # the evaluator's own keys are kept
     summary = json.loads((tmp_path / "result.json").read_text())
     assert summary["best_beta"] == result.best_weights["beta"]
     assert summary["best_gamma"] == result.best_weights["gamma"]
@@ -150,7 +154,7 @@ def test_finds_the_bowl_minimum_in_20_calls(tmp_path):
 
 def test_split_dimensions_start_at_the_upper_bounds(tmp_path):
     config = fast_config(calls=6, dimensions=dimensions_for(SPLIT_DIMENSIONS))
-    result = tune(config, tmp_path, objectives.split_bowl, progress=None)
+    result = tune(config, tmp_path, evaluators.split_bowl, progress=None)
     first = result.history[0]
     assert [first[name] for name in SPLIT_DIMENSIONS] == [1000.0] * 4
     assert all(0.0 <= r[n] <= 1000.0 for r in result.history for n in SPLIT_DIMENSIONS)
@@ -160,11 +164,18 @@ def test_split_dimensions_start_at_the_upper_bounds(tmp_path):
 
 
 def test_progress_lines(tmp_path):
+    """One line per call in completion order, which the workers decide: no order assumed."""
     lines = []
-    tune(fast_config(calls=3), tmp_path, objectives.bowl, progress=lines.append)
-    assert lines[0].startswith("[1/3] call 1  beta= 1000.00  gamma= 1000.00  J=0.58 (fell)")
-    assert "best=" in lines[1] and "elapsed" in lines[1] and "left ~" in lines[1]
-    assert lines[-1].startswith("best J=")
+    tune(fast_config(calls=3), tmp_path, evaluators.bowl, progress=lines.append)
+    calls, summary = lines[:-1], lines[-1]
+    assert len(calls) == 3
+    assert sorted(line[: line.index("]") + 1] for line in calls) == ["[1/3]", "[2/3]", "[3/3]"]
+    first = [line for line in calls if " call 1  " in line]
+    assert len(first) == 1, calls
+    assert re.match(r"\[\d/3\] call 1  beta= 1000.00  gamma= 1000.00  J=0.58 \(fell\)", first[0])
+    for line in calls:
+        assert "best=" in line and "elapsed" in line and "left ~" in line, line
+    assert summary.startswith("best J=")
 
 
 # ---------------------------------------------------------------------------
@@ -173,10 +184,10 @@ def test_progress_lines(tmp_path):
 
 def test_same_seed_and_workers_give_the_same_history(tmp_path):
     config = fast_config(calls=10, workers=3, seed=7)
-    a = tune(config, tmp_path / "a", objectives.bowl, executor=InlineExecutor(), progress=None)
-    b = tune(config, tmp_path / "b", objectives.bowl, executor=InlineExecutor(), progress=None)
+    a = tune(config, tmp_path / "a", evaluators.bowl, executor=InlineExecutor(), progress=None)
+    b = tune(config, tmp_path / "b", evaluators.bowl, executor=InlineExecutor(), progress=None)
     assert history_of(a.history) == history_of(b.history)
-    c = tune(dataclasses.replace(config, seed=8), tmp_path / "c", objectives.bowl, progress=None)
+    c = tune(dataclasses.replace(config, seed=8), tmp_path / "c", evaluators.bowl, progress=None)
     assert history_of(c.history) != history_of(a.history)
 
 
@@ -184,7 +195,7 @@ def test_resume_after_a_truncated_line_matches_an_uninterrupted_run(tmp_path):
     config = fast_config(calls=10, workers=2, seed=3)
     inline = InlineExecutor()
     reference = tune(
-        config, tmp_path / "ref", objectives.bowl, executor=inline, plots=False, progress=None
+        config, tmp_path / "ref", evaluators.bowl, executor=inline, plots=False, progress=None
     )
     # Interrupted after k = 5 evaluations, the 6th killed while being written
     # (in completion order: call 5 done, call 6 of the same batch in flight).
@@ -198,7 +209,7 @@ def test_resume_after_a_truncated_line_matches_an_uninterrupted_run(tmp_path):
 
     with pytest.warns(TuningWarning, match="last line is incomplete"):
         resumed = tune(
-            config, run, objectives.bowl, resume=True, executor=inline, plots=False, progress=None
+            config, run, evaluators.bowl, resume=True, executor=inline, plots=False, progress=None
         )
 
     lines = read_lines(run / LOG_NAME)
@@ -211,11 +222,11 @@ def test_resume_after_a_truncated_line_matches_an_uninterrupted_run(tmp_path):
 
 def test_resume_extends_a_finished_run(tmp_path):
     config = fast_config(calls=4, workers=2)
-    tune(config, tmp_path, objectives.bowl, plots=False, progress=None)
+    tune(config, tmp_path, evaluators.bowl, plots=False, progress=None)
     longer = tune(
         dataclasses.replace(config, calls=7),
         tmp_path,
-        objectives.bowl,
+        evaluators.bowl,
         resume=True,
         plots=False,
         progress=None,
@@ -228,7 +239,7 @@ def test_kill_then_resume(tmp_path):
     """SIGKILL a real tuning process mid-run; the resumed log has N distinct calls."""
     script = (
         "import sys, dataclasses; sys.path.insert(0, sys.argv[2]);"
-        "import tuning_objectives as o; from rwalk_drake.tuning.tuner import TuningConfig, tune;"
+        "import tuning_evaluators as o; from rwalk_drake.tuning.tuner import TuningConfig, tune;"
         "tune(TuningConfig(calls=12, duration=0.25, acq_func='EI', acq_optimizer='sampling',"
         " initial_points=4), sys.argv[1], o.slow_bowl, progress=None, plots=False)"
     )
@@ -254,9 +265,9 @@ def test_kill_then_resume(tmp_path):
         calls=12, duration=0.01, acq_func="EI", acq_optimizer="sampling", initial_points=4
     )
     with pytest.raises(ConfigError, match=r"duration=0.25"):  # another run's log
-        tune(config, tmp_path, objectives.slow_bowl, resume=True, progress=None)
+        tune(config, tmp_path, evaluators.slow_bowl, resume=True, progress=None)
     config.duration = 0.25
-    resumed = tune(config, tmp_path, objectives.slow_bowl, resume=True, progress=None, plots=False)
+    resumed = tune(config, tmp_path, evaluators.slow_bowl, resume=True, progress=None, plots=False)
     after = read_lines(log)
     assert after[:k] == before
     assert sorted(r["call"] for r in after) == list(range(1, 13))
@@ -269,33 +280,33 @@ def test_kill_then_resume(tmp_path):
 
 def test_a_folder_with_a_log_needs_resume_and_the_same_run(tmp_path):
     config = fast_config(calls=2)
-    tune(config, tmp_path, objectives.bowl, plots=False, progress=None)
+    tune(config, tmp_path, evaluators.bowl, plots=False, progress=None)
     with pytest.raises(ConfigError, match="already holds evaluations of this run; pass --resume"):
-        tune(config, tmp_path, objectives.bowl, plots=False, progress=None)
+        tune(config, tmp_path, evaluators.bowl, plots=False, progress=None)
     other = dataclasses.replace(config, scenario="push")
     with pytest.raises(ConfigError, match=r"another run's evaluations \(scenario='none'"):
-        tune(other, tmp_path, objectives.bowl, plots=False, progress=None)
-    with pytest.raises(ConfigError, match=r"another run's evaluations.*objective="):
-        tune(config, tmp_path, objectives.split_bowl, resume=True, progress=None)
+        tune(other, tmp_path, evaluators.bowl, plots=False, progress=None)
+    with pytest.raises(ConfigError, match=r"another run's evaluations.*evaluator="):
+        tune(config, tmp_path, evaluators.split_bowl, resume=True, progress=None)
     # A log without its run.json cannot be matched.
     (tmp_path / "run.json").unlink()
     with pytest.raises(ConfigError, match=r"without a readable run.json"):
-        tune(config, tmp_path, objectives.bowl, resume=True, progress=None)
+        tune(config, tmp_path, evaluators.bowl, resume=True, progress=None)
 
 
 def test_a_corrupt_line_inside_the_log_is_an_error(tmp_path):
     config = fast_config(calls=3)
-    tune(config, tmp_path, objectives.bowl, plots=False, progress=None)
+    tune(config, tmp_path, evaluators.bowl, plots=False, progress=None)
     lines = (tmp_path / LOG_NAME).read_text().splitlines()
     lines[1] = lines[1][:10]
     (tmp_path / LOG_NAME).write_text("\n".join(lines) + "\n")
     with pytest.raises(TuningError, match="line 2 is not an evaluation record"):
-        tune(config, tmp_path, objectives.bowl, resume=True, progress=None)
+        tune(config, tmp_path, evaluators.bowl, resume=True, progress=None)
 
 
-def test_a_failing_objective_keeps_what_finished(tmp_path):
-    with pytest.raises(TuningError, match=r"objective failed at call 2.*simulation exploded"):
-        tune(fast_config(calls=4), tmp_path, objectives.failing, progress=None)
+def test_a_failing_evaluator_keeps_what_finished(tmp_path):
+    with pytest.raises(TuningError, match=r"evaluator failed at call 2.*simulation exploded"):
+        tune(fast_config(calls=4), tmp_path, evaluators.failing, progress=None)
     lines = read_lines(tmp_path / LOG_NAME)
     assert [r["call"] for r in lines] == [1]
 
@@ -312,7 +323,7 @@ def _tune_parser() -> argparse.ArgumentParser:
 
 
 def test_tune_command(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(loop, "default_objective", lambda: objectives.bowl)
+    monkeypatch.setattr(loop, "default_evaluator", lambda: evaluators.bowl)
     yaml = tmp_path / "tuning.yaml"
     yaml.write_text("acq_func: EI\nacq_optimizer: sampling\ninitial_points: 2\n")
     argv = [
@@ -359,7 +370,7 @@ def test_tune_command_bad_input(tmp_path, argv, match):
 
 
 def test_unreachable_scheduler_fails_fast(tmp_path, monkeypatch):
-    monkeypatch.setattr(loop, "default_objective", lambda: objectives.bowl)
+    monkeypatch.setattr(loop, "default_evaluator", lambda: evaluators.bowl)
     args = _tune_parser().parse_args(
         [
             "tune",
@@ -379,3 +390,205 @@ def test_unreachable_scheduler_fails_fast(tmp_path, monkeypatch):
     ):
         cli_tuning.run_tune_command(args)
     assert time.perf_counter() - start < 5.0
+
+
+# ---------------------------------------------------------------------------
+# The search space and the cost transform
+
+
+def test_the_log_space_tuner_finds_a_valley_at_small_weights_in_20_calls(tmp_path):
+    """The walking cost's shape: a minimum at w = 5 and falls at large weights."""
+    results = {}
+    for space, transform in (("log", "log"), ("linear", "raw")):
+        config = TuningConfig(calls=20, seed=0, search_space=space, cost_transform=transform)
+        results[space] = tune(
+            config,
+            tmp_path / space,
+            evaluators.log_valley,
+            executor=InlineExecutor(),
+            plots=False,
+            progress=None,
+        )
+    log = results["log"]
+    assert log.history[0]["beta"] == log.history[0]["gamma"] == 1000.0  # as in the paper
+    assert log.best_cost <= 1.1 * 5.0, log.best_weights
+    for name in ("beta", "gamma"):
+        assert 2.0 <= log.best_weights[name] <= 10.0, log.best_weights
+    # The paper's linear space, kept as the comparison: far from the minimum after 20 calls.
+    assert results["linear"].best_cost > 1.5 * log.best_cost
+    assert all(0.0 <= r[n] <= 1000.0 for r in log.history for n in ("beta", "gamma"))
+
+
+def test_the_surrogate_is_in_units_of_j(tmp_path):
+    from rwalk_drake.tuning.optimizer import WeightOptimizer, surrogate_mean
+
+    config = TuningConfig(cost_transform="log", initial_points=1)
+    points = [[1000.0, 1000.0], [5.0, 5.0], [100.0, 3.0], [0.0, 50.0], [20.0, 20.0]]
+    costs = [800.0, 5.0, 40.0, 30.0, 12.0]
+    optimizer = WeightOptimizer(config, n_initial_points=1)
+    optimizer.tell(points, costs)
+    mean = optimizer.mean()
+    assert mean(np.array(points)) == pytest.approx(costs, rel=0.05)
+    records = [{"beta": p[0], "gamma": p[1], "cost": c} for p, c in zip(points, costs, strict=True)]
+    assert surrogate_mean(config, records)(np.array(points)) == pytest.approx(costs, rel=0.05)
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"search_space": "sqrt"}, r"search_space 'sqrt' not known. Valid names are: \['log'"),
+        ({"cost_transform": "rank"}, r"cost_transform 'rank' not known"),
+        ({"cost_cap": 0.0}, r"cost_cap must be a positive number"),
+        ({"disturbances": 0}, r"disturbances must be an integer >= 1; got 0"),
+    ],
+)
+def test_bad_search_settings_are_named(changes, match):
+    with pytest.raises(ConfigError, match=match):
+        dataclasses.replace(TuningConfig(), **changes).validate()
+
+
+# ---------------------------------------------------------------------------
+# The robust objective: K disturbances per call
+
+
+def test_every_call_meets_the_same_k_disturbances(tmp_path):
+    config = fast_config(calls=6, workers=2, seed=4, disturbances=3)
+    result = tune(
+        config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None
+    )
+    seeds = tuning_seeds(4, 3)
+    assert disturbance_plan(config) == [(s, True) for s in seeds]
+    lines = read_lines(tmp_path / LOG_NAME)
+    assert len(lines) == 6
+    for record in lines:
+        entries = record["disturbances"]
+        assert [e["seed"] for e in entries] == seeds
+        assert [e["seed_seen"] for e in entries] == seeds
+        assert all(e["randomised_seen"] for e in entries)
+        assert record["cost"] == pytest.approx(np.mean([e["cost"] for e in entries]))
+        assert record["falls"] == sum(e["fell"] for e in entries)
+        assert record["fell"] == (record["falls"] > 0)
+        for e in entries:
+            assert {"cost", "fell", "fall_reason", "wall_time_s"} <= set(e)
+    # The disturbances' own part of the cost is the same for every call: the
+    # differences between calls are the weights' (common random numbers).
+    offsets = np.mean([(s % 1000) / 1000.0 for s in seeds])
+    for record in lines:
+        assert record["cost"] == pytest.approx(
+            evaluators.bowl_cost(record["beta"], record["gamma"]) + offsets
+        )
+    summary = json.loads((tmp_path / "result.json").read_text())
+    assert summary["disturbances"] == 3
+    assert result.best_cost == min(r["cost"] for r in lines)
+
+
+def test_one_disturbance_is_the_nominal_one(tmp_path):
+    config = fast_config(calls=2, seed=9)
+    assert disturbance_plan(config) == [(9, False)]
+    tune(config, tmp_path, evaluators.disturbed_bowl, progress=None, plots=False)
+    for record in read_lines(tmp_path / LOG_NAME):
+        assert record["seed_seen"] == 9 and record["randomised_seen"] is False
+        assert "disturbances" not in record and record["falls"] == int(record["fell"])
+
+
+def test_kill_in_the_middle_of_a_call_then_resume(tmp_path):
+    """SIGKILL while some of a call's K rollouts are done: resume redoes that call whole."""
+    config = fast_config(calls=6, workers=2, seed=2, duration=0.3, disturbances=3)
+    reference = tune(
+        config,
+        tmp_path / "ref",
+        evaluators.slow_disturbed_bowl,
+        executor=InlineExecutor(),
+        plots=False,
+        progress=None,
+    )
+    run = tmp_path / "run"
+    rollouts = tmp_path / "rollouts"
+    rollouts.mkdir()
+    script = (
+        "import sys; sys.path.insert(0, sys.argv[2]);"
+        "import tuning_evaluators as e; from rwalk_drake.tuning.tuner import TuningConfig, tune;"
+        "tune(TuningConfig(calls=6, workers=2, seed=2, duration=0.3, disturbances=3,"
+        " acq_func='EI', acq_optimizer='sampling', initial_points=4), sys.argv[1],"
+        " e.slow_disturbed_bowl, progress=None, plots=False)"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script, str(run), str(TESTS)],
+        env={**os.environ, evaluators.ROLLOUT_FOLDER_VARIABLE: str(rollouts)},
+    )
+    log = run / LOG_NAME
+
+    def logged() -> int:
+        return len(log.read_text().splitlines()) if log.exists() else 0
+
+    deadline = time.monotonic() + 90.0
+    try:
+        # Wait for a finished call and a rollout of a call that is not finished.
+        while not (logged() >= 1 and len(list(rollouts.iterdir())) > 3 * logged()):
+            if proc.poll() is not None:
+                pytest.fail(f"the tuning process ended early with status {proc.returncode}")
+            if time.monotonic() > deadline:
+                pytest.fail("no call logged within 90 s")
+            time.sleep(0.01)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    before = read_lines(log)
+    k = len(before)
+    assert 1 <= k < 6
+    assert len(list(rollouts.iterdir())) > 3 * k  # finished rollouts that no line holds
+    assert all(len(r["disturbances"]) == 3 for r in before)
+    resumed = tune(
+        config,
+        run,
+        evaluators.slow_disturbed_bowl,
+        resume=True,
+        executor=InlineExecutor(),
+        plots=False,
+        progress=None,
+    )
+    after = read_lines(log)
+    assert after[:k] == before
+    assert sorted(r["call"] for r in after) == list(range(1, 7))
+    assert history_of(resumed.history) == history_of(reference.history)
+
+
+# ---------------------------------------------------------------------------
+# The robust objective from the command line
+
+
+def test_tune_command_with_disturbances(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(loop, "default_evaluator", lambda: evaluators.disturbed_bowl)
+    argv = ["tune", "--calls", "2", "--disturbances", "2", "--search-space", "linear"]
+    argv += ["--cost-transform", "capped", "--out", str(tmp_path), "--no-replay"]
+    assert cli_tuning.run_tune_command(_tune_parser().parse_args(argv)) == 0
+    assert "(2 disturbances each)" in capsys.readouterr().out
+    run = json.loads((tmp_path / "run.json").read_text())
+    assert run["fingerprint"]["disturbances"] == 2
+    assert run["fingerprint"]["search_space"] == "linear"
+    assert run["fingerprint"]["cost_transform"] == "capped"
+    assert all(len(r["disturbances"]) == 2 for r in read_lines(tmp_path / LOG_NAME))
+
+
+@pytest.mark.slow
+def test_tune_command_on_the_real_objective_with_two_disturbances(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "rwalk_drake.cli.main", "tune", "--scenario", "push",
+         "--disturbances", "2", "--calls", "3", "--duration", "1", "--out", str(tmp_path),
+         "--no-replay"],
+        capture_output=True, text=True, check=False, timeout=1200,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = read_lines(tmp_path / LOG_NAME)
+    assert len(lines) == 3
+    seeds = tuning_seeds(0, 2)
+    for record in lines:
+        assert [e["seed"] for e in record["disturbances"]] == seeds
+        assert record["cost"] == pytest.approx(np.mean([e["cost"] for e in record["disturbances"]]))
+        assert record["cost"] > 0 and "falls" in record
+    # Common random numbers: every call met the same two pushes.
+    pushes = [[e["disturbance"] for e in r["disturbances"]] for r in lines]
+    assert pushes[0] == pushes[1] == pushes[2]
+    assert pushes[0][0] != pushes[0][1]
+    summary = json.loads((tmp_path / "result.json").read_text())
+    assert summary["calls"] == 3 and summary["disturbances"] == 2

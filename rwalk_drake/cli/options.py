@@ -23,14 +23,13 @@ from pathlib import Path
 
 from rwalk_drake.common import checks
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.experiment.scenarios import (
     SCENARIOS,
     ExperimentConfig,
-    check_weight,
     load_experiment,
     packaged_scenarios,
 )
-from rwalk_drake.planning.config import MAX_WEIGHT, TUNABLE_WEIGHTS
 
 #: Name of the merged experiment configuration a command writes into its
 #: output folder when ``--set`` or weight options changed it (its workers read it).
@@ -118,7 +117,7 @@ def add_weight_options(parser: argparse.ArgumentParser, what: str) -> None:
         action="append",
         default=[],
         metavar="NAME=VALUE",
-        help=f"any weight of {', '.join(TUNABLE_WEIGHTS)}, e.g. beta_x=400 (repeatable)",
+        help=f"any weight of {', '.join(WEIGHTS.names)}, e.g. beta_x=400 (repeatable)",
     )
 
 
@@ -137,11 +136,8 @@ def weights_from_args(args: argparse.Namespace) -> dict[str, float]:
     given.extend(args.weight)
     weights: dict[str, float] = {}
     for name, value in given:
-        checks.one_of("weight", name, TUNABLE_WEIGHTS)
-        if name == "alpha":
-            checks.in_range(name, value, 0.0, MAX_WEIGHT)
-        else:
-            check_weight(name, value)
+        checks.one_of("weight", name, WEIGHTS.names)
+        WEIGHTS.check(name, value)
         if name in weights and weights[name] != value:
             raise ConfigError(f"weight {name} given twice: {weights[name]:g} and {value:g}")
         weights[name] = float(value)

@@ -22,10 +22,13 @@ from pathlib import Path
 from rwalk_drake.cli import options
 from rwalk_drake.cli.viewer import keep_viewer, live_meshcat
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.experiment.scenarios import ExperimentConfig
 from rwalk_drake.experiment.yaml_loading import load_typed
 from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
+from rwalk_drake.tuning.robustness import DEFAULT_TRIALS
 from rwalk_drake.tuning.tuner import (
-    LOG_NAME,
+    COST_TRANSFORMS,
+    SEARCH_SPACES,
     WEIGHT_NAMES,
     TuningConfig,
     dimensions_for,
@@ -45,6 +48,16 @@ def _number(text: str) -> float:
 
 def _names(text: str) -> list[str]:
     return [name.strip() for name in text.split(",") if name.strip()]
+
+
+def _weight_list(text: str) -> dict[str, float]:
+    weights = {}
+    for part in text.split(","):
+        name, sep, value = part.partition("=")
+        if not sep or not name.strip():
+            raise argparse.ArgumentTypeError(f"expected NAME=VALUE,..., got '{text}'")
+        weights[name.strip()] = _number(value)
+    return weights
 
 
 @contextlib.contextmanager
@@ -125,6 +138,27 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="show the best weights' rollout live in Drake's Meshcat on localhost (URL printed)",
     )
+    parser.add_argument(
+        "--disturbances",
+        type=int,
+        default=None,
+        metavar="K",
+        help="score every weight setting on K disturbances drawn from the scenario's "
+        "ranges, the same K for the whole run, J their mean (default: 1, the nominal "
+        "disturbance: the paper's setting)",
+    )
+    parser.add_argument(
+        "--search-space",
+        choices=SEARCH_SPACES,
+        default=None,
+        help="the surrogate's coordinates: log10(1 + w) or w (default: log)",
+    )
+    parser.add_argument(
+        "--cost-transform",
+        choices=COST_TRANSFORMS,
+        default=None,
+        help="what the surrogate models: log(1 + J), min(J, cap) or J (default: log)",
+    )
 
 
 def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
@@ -146,7 +180,9 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
         "scheduler": args.scheduler,
         "scheduler_timeout": args.scheduler_timeout,
         "duration": args.duration,
-        "config_file": args.config,
+        "disturbances": args.disturbances,
+        "search_space": args.search_space,
+        "cost_transform": args.cost_transform,
     }
     config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
     if args.dimensions is not None:
@@ -155,43 +191,42 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
     return config
 
 
-def _replay_writer(config: TuningConfig, args: argparse.Namespace):
-    """``replay(weights, path)``: one rollout of the best weights recorded to HTML.
+def _replay_writer(config: TuningConfig, experiment: ExperimentConfig, args: argparse.Namespace):
+    """``replay(weights, path)``: one rollout of the best weights (nominal disturbance) to HTML.
 
     With ``--meshcat`` the rollout is also drawn live in a Meshcat on loopback.
     """
 
     def replay(weights: dict[str, float], path: Path) -> None:
-        from rwalk_drake.experiment.evaluation import evaluate
+        from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
 
         print(f"rwalk tune: recording the best weights' rollout to {path} ...")
+        request = EvaluationRequest(
+            weights=weights,
+            scenario=config.scenario,
+            duration=config.duration,
+            seed=config.seed,
+            experiment=experiment,
+        )
         meshcat = live_meshcat(args)
-        evaluate(
-            weights, config.scenario, config.duration, config.seed, config.config_file,
-            html=path, meshcat=meshcat,
-        )  # fmt: skip
+        evaluate(request, html=path, meshcat=meshcat)
         keep_viewer(args, meshcat)
 
     return replay
 
 
-def _experiment_file(args: argparse.Namespace, out: Path, fixed: dict[str, float]) -> str | None:
-    """The experiment file the evaluations read: ``--config`` as given, or, when
-    ``--set`` or fixed weights change it, the merged configuration written to
-    ``out/experiment.yaml``. Loads and checks it first (before anything runs)."""
+def _experiment(args: argparse.Namespace, fixed: dict[str, float]) -> ExperimentConfig:
+    """The experiment of ``--config`` and ``--set`` with the fixed weights, loaded and
+    checked here, before anything runs; every evaluation request carries it."""
     experiment = options.experiment_from_args(args, fixed)
     if args.scenario is not None:
         experiment.scenario(args.scenario)
-    if not (args.overrides or fixed):
-        return args.config
-    log = out / LOG_NAME
-    has_run = log.exists() and log.stat().st_size > 0
-    return str(options.write_experiment(experiment, out, replace=not has_run))
+    return experiment
 
 
 def _fixed_weights(args: argparse.Namespace, config: TuningConfig) -> dict[str, float]:
     """The weights given on the command line for ``tune``: alpha sets the
-    objective's fixed alpha, the others are fixed in the pattern generator; a
+    fixed alpha of every evaluation, the others are fixed in the pattern generator; a
     searched weight cannot be fixed."""
     weights = options.weights_from_args(args)
     if "alpha" in weights:
@@ -211,18 +246,25 @@ def run_tune_command(args: argparse.Namespace) -> int:
     fixed = _fixed_weights(args, config)
     config.validate()
     out = options.writable_folder(args.out)
-    config.config_file = _experiment_file(args, out, fixed)
+    experiment = _experiment(args, fixed)
     names = ", ".join(config.names)
+    scored = (
+        "the nominal disturbance"
+        if config.disturbances == 1
+        else f"{config.disturbances} disturbances"
+    )
     print(
-        f"rwalk tune: {config.calls} calls over ({names}) on scenario '{config.scenario}', "
-        f"{config.workers} at once ({config.executor}), seed {config.seed}, into {out}"
+        f"rwalk tune: {config.calls} calls over ({names}) on scenario '{config.scenario}' "
+        f"({scored} each), {config.workers} at once ({config.executor}), seed "
+        f"{config.seed}, into {out}"
     )
     with _warnings_as_lines("tune"):
         result = tune(
             config,
             out,
+            experiment=experiment,
             resume=args.resume,
-            replay=None if args.no_replay else _replay_writer(config, args),
+            replay=None if args.no_replay else _replay_writer(config, experiment, args),
         )
     print(
         f"rwalk tune: best J={result.best_cost:.4g}; wrote {out / 'result.json'}, "
@@ -235,14 +277,25 @@ def add_validate_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``rwalk validate`` on its sub-parser."""
     options.add_weight_options(parser, "the weights to validate")
     parser.add_argument(
-        "--trials", type=int, default=10, help="randomised disturbances (default: 10)"
+        "--trials",
+        type=int,
+        default=DEFAULT_TRIALS,
+        help=f"held-out randomised disturbances (default: {DEFAULT_TRIALS})",
+    )
+    parser.add_argument(
+        "--compare",
+        type=_weight_list,
+        default=None,
+        metavar="NAME=VALUE,...",
+        help="also evaluate these weights (e.g. beta=1000,gamma=1000) on the same "
+        "disturbances and report the paired difference",
     )
     _add_common(parser, "out/validate")
 
 
 def run_validate_command(args: argparse.Namespace) -> int:
     """Runs ``rwalk validate``; returns the exit status."""
-    from rwalk_drake.tuning.robustness import VALIDATION_NAME, validate
+    from rwalk_drake.tuning.robustness import VALIDATION_NAME, measure_robustness
 
     weights = options.weights_from_args(args)
     if not weights:
@@ -252,27 +305,48 @@ def run_validate_command(args: argparse.Namespace) -> int:
     if executor == "dask" and not args.scheduler:
         raise ConfigError("--executor dask needs --scheduler ADDRESS.")
     out = options.writable_folder(args.out)
-    config_file = _experiment_file(args, out, {})
+    experiment = _experiment(args, {})
+    against = None if args.compare is None else {"alpha": 1.0, **args.compare}
     print(
         f"rwalk validate: {args.trials} randomised trials of {weights} on scenario "
         f"'{scenario}' into {out}"
     )
-    summary = validate(
+    summary = measure_robustness(
         {"alpha": 1.0, **weights},
         scenario,
         args.trials,
+        against=against,
         seed=0 if args.seed is None else args.seed,
         workers=2 if args.workers is None else args.workers,
         executor=executor,
         scheduler=args.scheduler or "",
         scheduler_timeout=args.scheduler_timeout or DEFAULT_SCHEDULER_TIMEOUT,
         duration=5.0 if args.duration is None else args.duration,
-        config_file=config_file,
+        experiment=experiment,
         out_dir=out,
     )
-    print(
-        f"rwalk validate: {summary['falls']}/{summary['trials']} falls "
-        f"(rate {summary['fall_rate']:.2f}), J = {summary['cost_mean']:.4g} "
-        f"+- {summary['cost_std']:.4g}; wrote {out / VALIDATION_NAME}"
-    )
+    print(f"rwalk validate: {_describe(weights, summary)}")
+    if against is not None:
+        other = summary["comparison"]
+        paired = other["paired"]
+        low, high = paired["cost_difference_ci95"]
+        print(f"rwalk validate: {_describe(args.compare, other)}")
+        print(
+            f"rwalk validate: paired difference of J (first minus second) "
+            f"{paired['cost_difference_mean']:.4g} [{low:.4g}, {high:.4g}]; falls only with "
+            f"the first {paired['falls_only_these']}, only with the second "
+            f"{paired['falls_only_other']}, both {paired['falls_both']}"
+        )
+    print(f"rwalk validate: wrote {out / VALIDATION_NAME}")
     return 0
+
+
+def _describe(weights: dict[str, float], summary: dict) -> str:
+    shown = ", ".join(f"{k} {v:g}" for k, v in weights.items() if k != "alpha")
+    rate_low, rate_high = summary["fall_rate_ci95"]
+    cost_low, cost_high = summary["cost_mean_ci95"]
+    return (
+        f"{shown}: {summary['falls']}/{summary['trials']} falls (rate "
+        f"{summary['fall_rate']:.2f}, 95% [{rate_low:.2f}, {rate_high:.2f}]), mean J "
+        f"{summary['cost_mean']:.4g} (95% [{cost_low:.4g}, {cost_high:.4g}])"
+    )

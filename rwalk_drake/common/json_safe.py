@@ -19,3 +19,19 @@ def json_safe(value):
     if isinstance(value, np.integer):
         return int(value)
     return value
+
+
+def write_json(path, data) -> None:
+    """Writes ``json_safe(data)`` as strict, indented JSON to ``path`` atomically.
+
+    The text goes to ``path`` + ``.tmp`` first, which is then renamed over
+    ``path``: a reader (or a kill) never sees half a file.
+    """
+    import json
+    import os
+    from pathlib import Path
+
+    path = Path(path)
+    temporary = path.with_name(path.name + ".tmp")
+    temporary.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
+    os.replace(temporary, path)

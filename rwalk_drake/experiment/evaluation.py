@@ -1,23 +1,38 @@
-"""The objective of the Bayesian optimisation: one rollout of a weight setting.
+"""One evaluation of a weight setting: the request a worker receives, and the rollout it runs.
 
-:func:`evaluate` and :func:`evaluate_randomised` are module-level functions
-(they pickle, so process pools and Dask workers can run them). Each builds the
-walking diagram for the weights and the scenario, simulates it and returns a
-JSON-friendly dict with at least ``cost`` (J), ``fell``, ``fall_reason`` and
-``wall_time_s`` (a metric that is not defined, such as the velocity RMSE of a
-rollout that ends before its first step, is None). A failed rollout is a fall
-with its reason, never an exception; a bad argument is a
-:class:`~rwalk_drake.common.errors.ConfigError`.
+An :class:`EvaluationRequest` is frozen and pickles: it holds the weights, the
+scenario, the duration, the seed and the *loaded* experiment configuration, so
+a worker on another machine (a Dask cluster) needs no file of the submitting
+one. :func:`experiment_fingerprint` names the configuration by the SHA-256 of
+its YAML form, so a run can tell whether two requests saw the same one.
+
+:func:`evaluate` is the default evaluator: a module-level function (process
+pools and Dask workers run it by reference) that builds the walking diagram for
+the request, simulates it and returns a JSON-friendly dict with at least
+``cost`` (J), ``fell``, ``fall_reason`` and ``wall_time_s`` (a metric that is
+not defined, such as the velocity RMSE of a rollout that ends before its first
+step, is None). A failed rollout is a fall with its reason, never an
+exception; a bad argument is a :class:`~rwalk_drake.common.errors.ConfigError`.
 """
 
 from __future__ import annotations
 
+import dataclasses as dc
+import hashlib
+import math
 import pathlib
+from collections.abc import Callable, Mapping
 
 from pydrake.geometry import Meshcat
 
+from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe
-from rwalk_drake.experiment.scenarios import load_experiment, make_walk_config
+from rwalk_drake.common.weights import WEIGHTS
+from rwalk_drake.experiment.scenarios import (
+    ExperimentConfig,
+    load_experiment,
+    make_walk_config,
+)
 from rwalk_drake.sim.rollout import run_rollout
 
 #: Metrics copied from the rollout into an evaluation record.
@@ -36,8 +51,76 @@ RECORDED_METRICS = (
 )
 
 
+@dc.dataclass(frozen=True)
+class EvaluationRequest:
+    """Everything one evaluation needs, sent as one picklable object.
+
+    Args:
+        weights: the pattern generator's weights by name (e.g. ``alpha``,
+            ``beta``, ``gamma``); weights not given keep the configuration's.
+        scenario: the disturbance case, a name among ``experiment.scenarios``.
+        duration: simulated walking time, s, > 0; None: the configuration's own.
+        seed: seed of the rollout and, if ``randomised``, of its disturbance, >= 0.
+        randomised: draw the disturbance from the scenario's ranges with
+            ``seed``; False: the scenario's nominal disturbance.
+        experiment: the loaded experiment configuration (the walk and the
+            scenarios' parameters).
+    """
+
+    weights: Mapping[str, float]
+    scenario: str = "none"
+    duration: float | None = None
+    seed: int = 0
+    randomised: bool = False
+    experiment: ExperimentConfig = dc.field(default_factory=ExperimentConfig)
+
+    def __post_init__(self) -> None:
+        # A private copy, so a caller's later change of its dict cannot reach the request.
+        object.__setattr__(self, "weights", dict(self.weights))
+
+    def validate(self) -> EvaluationRequest:
+        """Checks every field; returns self.
+
+        Raises:
+            ConfigError: an unknown weight or scenario, or a value out of range.
+        """
+        WEIGHTS.check_all(self.weights)
+        if not isinstance(self.experiment, ExperimentConfig):
+            raise ConfigError(
+                "experiment must be a loaded ExperimentConfig (see load_experiment), not "
+                f"{type(self.experiment).__name__}."
+            )
+        self.experiment.scenario(self.scenario)
+        if self.duration is not None and not (
+            isinstance(self.duration, int | float)
+            and math.isfinite(self.duration)
+            and self.duration > 0
+        ):
+            raise ConfigError(f"duration must be a positive number of s; got {self.duration!r}.")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be an integer >= 0; got {self.seed!r}.")
+        return self
+
+
+#: What the tuning and the robustness trials call: ``evaluator(request) -> dict``
+#: with at least ``cost`` (float) and ``fell`` (bool).
+Evaluator = Callable[[EvaluationRequest], dict]
+
+
+def experiment_yaml(experiment: ExperimentConfig) -> str:
+    """The experiment configuration in YAML (``yaml_dump_typed``), as a file would hold it."""
+    from pydrake.common.yaml import yaml_dump_typed
+
+    return yaml_dump_typed(experiment)
+
+
+def experiment_fingerprint(experiment: ExperimentConfig) -> str:
+    """SHA-256 (hex) of :func:`experiment_yaml`: equal configurations, equal fingerprints."""
+    return hashlib.sha256(experiment_yaml(experiment).encode()).hexdigest()
+
+
 def _split_weights(
-    weights: dict[str, float], base_beta: float, base_gamma: float
+    weights: Mapping[str, float], base_beta: float, base_gamma: float
 ) -> tuple[float, float, dict[str, float]]:
     """(beta, gamma, other weights by field name); names not given keep the base's."""
     weights = dict(weights)
@@ -47,38 +130,33 @@ def _split_weights(
 
 
 def evaluate(
-    weights: dict[str, float],
-    scenario: str,
-    duration: float,
-    seed: int,
-    config_file: str | None = None,
+    request: EvaluationRequest,
     *,
-    randomised: bool = False,
     html: str | pathlib.Path | None = None,
     meshcat: Meshcat | None = None,
 ) -> dict[str, object]:
-    """J of ``weights`` on ``scenario``: one rollout with the nominal disturbance.
+    """J of the request's weights: one rollout of its scenario.
 
     Args:
-        weights: ``{"beta": ..., "gamma": ...}`` (alpha stays 1).
-        scenario: One of ``none``, ``push``, ``friction``, ``push_friction``.
-        duration: Simulated time, s.
-        seed: Seed of the rollout (and of the disturbance if randomised).
-        config_file: An experiment YAML (see :class:`ExperimentConfig`).
-        randomised: Draw the disturbance from the scenario's ranges with ``seed``.
-        html: Also write a replay of the rollout.
-        meshcat: Also draw the rollout live in this Meshcat.
+        request: the weights, scenario, duration, seed and configuration.
+        html: also write a replay of the rollout to this file.
+        meshcat: also draw the rollout live in this Meshcat.
+
+    Returns:
+        The metrics of :data:`RECORDED_METRICS` and ``disturbance`` (the
+        friction coefficient and the pushes the rollout met).
     """
-    experiment = load_experiment(config_file)
+    request.validate()
+    experiment = request.experiment
     pg = experiment.walk.pattern_generator
-    beta, gamma, extra = _split_weights(weights, pg.beta, pg.gamma)
+    beta, gamma, extra = _split_weights(request.weights, pg.beta, pg.gamma)
     config = make_walk_config(
-        scenario,
+        request.scenario,
         beta,
         gamma,
-        seed=seed,
-        duration=duration,
-        randomised=randomised,
+        seed=request.seed,
+        duration=request.duration,
+        randomised=request.randomised,
         base=experiment.walk,
         scenarios=experiment.scenarios,
         extra_weights=extra,
@@ -94,12 +172,12 @@ def evaluate(
     return json_safe(record)
 
 
-def evaluate_randomised(
-    weights: dict[str, float],
-    scenario: str,
-    duration: float,
-    seed: int,
-    config_file: str | None = None,
-) -> dict[str, object]:
-    """:func:`evaluate` on a disturbance drawn from the scenario's ranges with ``seed``."""
-    return evaluate(weights, scenario, duration, seed, config_file, randomised=True)
+__all__ = [
+    "RECORDED_METRICS",
+    "EvaluationRequest",
+    "Evaluator",
+    "evaluate",
+    "experiment_fingerprint",
+    "experiment_yaml",
+    "load_experiment",
+]

@@ -36,8 +36,8 @@ import numpy as np
 
 from rwalk_drake.common.checks import finite, integer_at_least, interval, non_negative
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.experiment.yaml_loading import load_typed
-from rwalk_drake.planning.config import TUNABLE_WEIGHTS, WEIGHT_BOUND
 from rwalk_drake.sim.diagram import WalkConfig
 from rwalk_drake.sim.push_disturbance import Push
 
@@ -180,13 +180,6 @@ def check_scenario(name: str, scenarios: Mapping[str, ScenarioConfig] | None = N
     return name
 
 
-def check_weight(name: str, value: float, bound: float = WEIGHT_BOUND) -> float:
-    """``value`` if it is a weight in [0, bound], else :class:`ConfigError`."""
-    if not (isinstance(value, int | float) and math.isfinite(value) and 0 <= value <= bound):
-        raise ConfigError(f"{name} must be a number in [0, {bound:g}], got {value}")
-    return float(value)
-
-
 @dataclasses.dataclass
 class ExperimentConfig:
     """Everything a command reads from its ``--config FILE.yaml`` and ``--set YAML``.
@@ -278,8 +271,8 @@ def make_walk_config(
     """
     scenarios = packaged_scenarios() if scenarios is None else scenarios
     case = scenarios[check_scenario(scenario, scenarios)]
-    check_weight("beta", beta)
-    check_weight("gamma", gamma)
+    WEIGHTS.check("beta", beta)
+    WEIGHTS.check("gamma", gamma)
     integer_at_least("seed", seed, 0)
     config = dataclasses.replace(base) if base is not None else WalkConfig()
     config.scenario = scenario
@@ -288,13 +281,7 @@ def make_walk_config(
         config.duration = duration
     pg = dataclasses.replace(config.pattern_generator, beta=float(beta), gamma=float(gamma))
     for name, value in (extra_weights or {}).items():
-        if name not in TUNABLE_WEIGHTS:
-            raise ConfigError(
-                f"unknown pattern generator weight '{name}'; valid names: {list(TUNABLE_WEIGHTS)}"
-            )
-        if name != "alpha":
-            check_weight(name, value)
-        setattr(pg, name, float(value))
+        setattr(pg, name, WEIGHTS.check(name, value))
     config.pattern_generator = pg
     rng = np.random.default_rng(seed) if randomised else None
     friction = config.nominal_friction

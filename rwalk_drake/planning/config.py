@@ -19,19 +19,10 @@ from rwalk_drake.common.checks import (
     positive,
 )
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.robot.humanoid import SIDES, SOLE_SIZE
 
 FRICTION_CONES = ("pyramid", "octagon")
-
-#: Beyond this weight the QP is badly conditioned; the tuning searches [0, 1000].
-MAX_WEIGHT = 1.0e6
-#: The search range of the tuned weights (the paper's): [0, WEIGHT_BOUND].
-WEIGHT_BOUND = 1000.0
-#: Weights a caller may set by name (alpha is fixed at 1 by the tuning but
-#: accepted; the split weights are the paper's future work).
-TUNABLE_WEIGHTS: tuple[str, ...] = (
-    "alpha", "beta", "gamma", "beta_x", "beta_y", "gamma_x", "gamma_y"
-)  # fmt: skip
 
 
 def _default_reach_polygon() -> list[list[float]]:
@@ -190,10 +181,10 @@ class PatternGeneratorConfig:
                 reach polygon.
         """
         for name in ("alpha", "beta", "gamma"):
-            in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
+            in_range(name, getattr(self, name), 0.0, WEIGHTS.max_weight)
         for name in ("beta_x", "beta_y", "gamma_x", "gamma_y"):
             if getattr(self, name) is not None:
-                in_range(name, getattr(self, name), 0.0, MAX_WEIGHT)
+                in_range(name, getattr(self, name), 0.0, WEIGHTS.max_weight)
         positive("jerk_weight", self.jerk_weight)
         positive("footstep_weight", self.footstep_weight)
         T = in_range("sampling_period", self.sampling_period, 0.0, 1.0, low_open=True, unit="s")

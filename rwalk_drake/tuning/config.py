@@ -10,23 +10,25 @@ import dataclasses as dc
 import math
 import os
 from collections.abc import Sequence
-from pathlib import Path
 from typing import Any
 
 from rwalk_drake.common.errors import ConfigError
-from rwalk_drake.planning.config import MAX_WEIGHT, WEIGHT_BOUND
+from rwalk_drake.common.weights import WEIGHTS
+from rwalk_drake.experiment.scenarios import SCENARIOS  # noqa: F401  (re-exported)
 from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
-
-SCENARIOS = ("none", "push", "friction", "push_friction")
 
 #: Weights the tuner may search: the paper's (beta, gamma), or its future work
 #: with each split into sagittal (x) and lateral (y) parts.
-WEIGHT_NAMES = ("beta", "gamma", "beta_x", "beta_y", "gamma_x", "gamma_y")
-PAPER_DIMENSIONS = ("beta", "gamma")
-SPLIT_DIMENSIONS = ("beta_x", "beta_y", "gamma_x", "gamma_y")
+WEIGHT_NAMES = WEIGHTS.searched
+PAPER_DIMENSIONS = WEIGHTS.paper
+SPLIT_DIMENSIONS = WEIGHTS.split
 
 ACQ_FUNCS = ("gp_hedge", "EI", "PI", "LCB")
 ACQ_OPTIMIZERS = ("lbfgs", "sampling")
+#: Coordinates of the surrogate: u = log10(1 + w) per weight, or u = w.
+SEARCH_SPACES = ("log", "linear")
+#: What the surrogate models: log(1 + J), min(J, cost_cap), or J.
+COST_TRANSFORMS = ("log", "capped", "raw")
 
 
 @dc.dataclass
@@ -34,9 +36,9 @@ class WeightDimension:
     """One searched weight of the pattern generator.
 
     Args:
-        name: the weight's name as the objective knows it, one of WEIGHT_NAMES.
+        name: the weight's name as the evaluator knows it, one of WEIGHT_NAMES.
         low: lower bound (same unit as the weight), >= 0.
-        high: upper bound, > low, <= 1e6. The first evaluation is at the upper
+        high: upper bound, > low, <= 1000. The first evaluation is at the upper
             bound of every dimension (the paper: 1000).
     """
 
@@ -59,11 +61,14 @@ class TuningConfig:
     """Settings of one tuning run. Call :meth:`validate` after loading from YAML.
 
     Args:
-        scenario: the disturbance scenario, one of SCENARIOS.
-        calls: number of evaluations of the objective, >= 1 (the paper: 30).
-        seed: random state of the optimiser, and the seed handed to every
-            evaluation (the tuning's rollouts use the nominal disturbance, so
-            it only matters to a randomised objective), >= 0.
+        scenario: the disturbance scenario: a name among the experiment
+            configuration's scenarios (the packaged SCENARIOS, or one a file adds),
+            checked by :func:`~rwalk_drake.tuning.loop.tune`.
+        calls: number of evaluations (weight settings scored), >= 1 (the paper: 30).
+        seed: random state of the optimiser and of the disturbances, >= 0.
+            With one disturbance every evaluation gets this seed and the
+            scenario's nominal disturbance; with K the disturbance seeds are
+            :func:`rwalk_drake.tuning.seeds.tuning_seeds` of it.
         workers: points evaluated at once (the batch size of ``ask``), >= 1;
             with the local executor also the number of processes. The default,
             2, fits the 2-core machines this project targets; it is a fixed
@@ -75,15 +80,24 @@ class TuningConfig:
             default: both pushes of the push scenarios and 1.5 s after the
             second; a 5 s rollout costs about 30-40 s of wall time here);
             None: the walking configuration's own (10 s).
-        alpha: the fixed CoM velocity weight handed to the objective ((m/s)^-2).
+        alpha: the fixed CoM velocity weight handed to every evaluation ((m/s)^-2).
         dimensions: the searched weights and their bounds; the default is the
             paper's beta, gamma in [0, 1000].
         initial_points: evaluations before the surrogate is used, counting the
             first one at the upper bounds (the rest are random), >= 1.
         acq_func: scikit-optimize's acquisition function, one of ACQ_FUNCS.
         acq_optimizer: how the acquisition is minimised, one of ACQ_OPTIMIZERS.
-        config_file: a YAML file handed to the objective (the walking
-            configuration), or None for its defaults.
+        search_space: the surrogate's coordinates, one of SEARCH_SPACES:
+            "log" (u = log10(1 + w), the default) or "linear" (u = w, the
+            paper's). Records and results are in w either way.
+        cost_transform: what the surrogate models, one of COST_TRANSFORMS:
+            "log" (log(1 + J), the default), "capped" (min(J, cost_cap)) or
+            "raw" (J, the paper's).
+        cost_cap: the cap of "capped", in units of J, > 0.
+        disturbances: K, the disturbances every weight setting is scored on,
+            >= 1. 1: the scenario's nominal disturbance (the paper's setting);
+            K >= 2: K disturbances drawn from the scenario's ranges with seeds
+            fixed for the whole run (common random numbers), J their mean.
     """
 
     scenario: str = "none"
@@ -99,18 +113,20 @@ class TuningConfig:
     initial_points: int = 6
     acq_func: str = "gp_hedge"
     acq_optimizer: str = "lbfgs"
-    config_file: str | None = None
+    search_space: str = "log"
+    cost_transform: str = "log"
+    cost_cap: float = 100.0
+    disturbances: int = 1
 
     def validate(self) -> None:
         """Raises ConfigError naming the first field out of range."""
-        if self.scenario not in SCENARIOS:
-            raise ConfigError(
-                f"Scenario '{self.scenario}' not known. Valid names are: {list(SCENARIOS)}"
-            )
+        if not (isinstance(self.scenario, str) and self.scenario):
+            raise ConfigError(f"scenario must be a scenario's name; got {self.scenario!r}.")
         _integer("calls", self.calls, 1)
         _integer("seed", self.seed, 0)
         _integer("workers", self.workers, 1)
         _integer("initial_points", self.initial_points, 1)
+        _integer("disturbances", self.disturbances, 1)
         if self.executor not in EXECUTORS:
             raise ConfigError(
                 f"Executor '{self.executor}' not known. Valid names are: {list(EXECUTORS)}"
@@ -119,14 +135,13 @@ class TuningConfig:
             raise ConfigError("executor 'dask' needs a scheduler address (--scheduler).")
         if self.executor != "dask" and self.scheduler:
             raise ConfigError("a scheduler address is only used with executor 'dask'.")
-        for name in ("scheduler_timeout", "duration"):
+        for name in ("scheduler_timeout", "duration", "cost_cap"):
             value = getattr(self, name)
             if name == "duration" and value is None:
                 continue
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ConfigError(f"{name} must be a positive number; got {value!r}.")
-        if not (math.isfinite(self.alpha) and 0.0 <= self.alpha <= MAX_WEIGHT):
-            raise ConfigError(f"alpha must be in [0, {MAX_WEIGHT:g}]; got {self.alpha!r}.")
+        WEIGHTS.check("alpha", self.alpha)
         if self.acq_func not in ACQ_FUNCS:
             raise ConfigError(
                 f"acq_func '{self.acq_func}' not known. Valid names are: {list(ACQ_FUNCS)}"
@@ -136,39 +151,18 @@ class TuningConfig:
                 f"acq_optimizer '{self.acq_optimizer}' not known. "
                 f"Valid names are: {list(ACQ_OPTIMIZERS)}"
             )
+        for name, value, choices in (
+            ("search_space", self.search_space, SEARCH_SPACES),
+            ("cost_transform", self.cost_transform, COST_TRANSFORMS),
+        ):
+            if value not in choices:
+                raise ConfigError(f"{name} '{value}' not known. Valid names are: {list(choices)}")
         self._validate_dimensions()
 
     def _validate_dimensions(self) -> None:
-        if not self.dimensions:
-            raise ConfigError("dimensions must name at least one weight.")
-        names = [dim.name for dim in self.dimensions]
+        WEIGHTS.check_searched(dim.name for dim in self.dimensions)
         for dim in self.dimensions:
-            if dim.name not in WEIGHT_NAMES:
-                raise ConfigError(
-                    f"Weight '{dim.name}' not known. Valid names are: {list(WEIGHT_NAMES)}"
-                )
-            if names.count(dim.name) > 1:
-                raise ConfigError(f"weight '{dim.name}' appears twice in dimensions.")
-            for part in ("x", "y"):
-                if dim.name in ("beta", "gamma") and f"{dim.name}_{part}" in names:
-                    raise ConfigError(
-                        f"weights '{dim.name}' and '{dim.name}_{part}' cannot both be "
-                        "searched (the split weights replace the plain one)."
-                    )
-            if not (math.isfinite(dim.low) and math.isfinite(dim.high)):
-                raise ConfigError(
-                    f"bounds of '{dim.name}' must be finite; got {dim.low!r}, {dim.high!r}."
-                )
-            if dim.low >= dim.high:
-                raise ConfigError(
-                    f"bounds of '{dim.name}' are reversed or empty: low {dim.low:g} >= "
-                    f"high {dim.high:g}."
-                )
-            if dim.low < 0.0 or dim.high > WEIGHT_BOUND:
-                raise ConfigError(
-                    f"bounds of '{dim.name}' must lie in [0, {WEIGHT_BOUND:g}]; got "
-                    f"[{dim.low:g}, {dim.high:g}]."
-                )
+            WEIGHTS.check_bounds(dim.name, dim.low, dim.high)
 
     @property
     def names(self) -> list[str]:
@@ -189,16 +183,14 @@ def _integer(name: str, value: Any, minimum: int) -> None:
 
 
 def load_tuning_config(path: str | os.PathLike) -> TuningConfig:
-    """Reads a TuningConfig from YAML (unknown keys are rejected) and validates it."""
-    from pydrake.common.yaml import yaml_load_typed
+    """Reads a TuningConfig from YAML and validates it.
 
-    try:
-        text = Path(path).read_text()
-    except OSError as err:
-        raise ConfigError(f"cannot read the tuning configuration '{path}': {err}") from None
-    try:
-        config = yaml_load_typed(schema=TuningConfig, data=text)
-    except RuntimeError as err:
-        raise ConfigError(f"{path}: {err}") from None
+    Raises:
+        ConfigError: the file is missing or malformed, has an unknown key or a
+            value of the wrong type or out of range (one line naming it).
+    """
+    from rwalk_drake.experiment.yaml_loading import load_typed
+
+    config = load_typed(TuningConfig, source=f"tuning config file '{path}'", filename=path)
     config.validate()
     return config

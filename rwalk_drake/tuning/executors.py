@@ -8,7 +8,9 @@ callers neither know nor care where a rollout runs:
   runs the call at once). Used for one local worker and in tests.
 - a :class:`concurrent.futures.ProcessPoolExecutor` with the ``spawn`` start
   method (a fork of a process that has loaded Drake is not safe): K local
-  processes, started once and reused for every batch.
+  processes, started once and reused for every batch. Each worker exits when
+  the process that started it dies, even by SIGKILL (:func:`exit_with_parent`),
+  so a killed tuning leaves no orphans.
 - :class:`DaskExecutor`: a ``distributed.Client`` connected to a Dask
   scheduler (the ``dask`` extra: ``pip install "rwalk-drake[dask]"``). Its
   futures are mirrored into ``concurrent.futures`` futures.
@@ -24,7 +26,13 @@ hanging.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import ctypes
 import multiprocessing
+import os
+import signal
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
@@ -35,6 +43,49 @@ EXECUTORS = ("local", "dask")
 
 #: Seconds to wait for a Dask scheduler (and for at least one of its workers).
 DEFAULT_SCHEDULER_TIMEOUT = 5.0
+
+#: How often a local worker's watchdog checks that its parent is alive, s.
+WATCHDOG_PERIOD = 0.5
+
+_PR_SET_PDEATHSIG = 1  # from <linux/prctl.h>
+
+
+def _parent_death_signal() -> bool:
+    """Linux: asks the kernel to SIGKILL this process when its parent dies; False elsewhere."""
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        return libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int) -> None:
+    while True:
+        if os.getppid() != parent_pid:
+            os._exit(1)
+        time.sleep(WATCHDOG_PERIOD)
+
+
+def exit_with_parent(parent_pid: int) -> None:
+    """Worker initialiser: the worker ends as soon as the process ``parent_pid`` dies.
+
+    Two mechanisms: on Linux the parent-death signal (``prctl(PR_SET_PDEATHSIG,
+    SIGKILL)``, immediate), and everywhere a daemon thread that checks every
+    :data:`WATCHDOG_PERIOD` s whether the worker's parent is still
+    ``parent_pid`` (an orphan is re-parented) and exits if not. A parent that
+    died before this ran is caught at once.
+
+    Args:
+        parent_pid: the pid of the process that creates the pool (``os.getpid()`` there).
+    """
+    _parent_death_signal()
+    if os.getppid() != parent_pid:
+        os._exit(1)
+    threading.Thread(
+        target=_watch_parent, args=(parent_pid,), name="parent-watchdog", daemon=True
+    ).start()
 
 
 class InlineExecutor(cf.Executor):
@@ -117,6 +168,13 @@ class DaskExecutor(cf.Executor):
         self._client.close()
 
 
+def initialise_worker(parent_pid: int) -> None:
+    """Initialiser of a local worker: it exits with its parent (:func:`exit_with_parent`)
+    and gets the process-wide settings (:func:`~rwalk_drake.common.runtime.configure_process`)."""
+    exit_with_parent(parent_pid)
+    configure_process()
+
+
 def make_executor(
     kind: str,
     workers: int,
@@ -148,7 +206,8 @@ def make_executor(
     return cf.ProcessPoolExecutor(
         max_workers=int(workers),
         mp_context=multiprocessing.get_context("spawn"),
-        initializer=configure_process,
+        initializer=initialise_worker,
+        initargs=(os.getpid(),),
     )
 
 

@@ -11,16 +11,15 @@ temporary name and renamed, so a kill never leaves half a file.
 """
 
 import dataclasses as dc
-import hashlib
 import json
 import os
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from rwalk_drake.common.errors import ConfigError
-from rwalk_drake.common.json_safe import json_safe
+from rwalk_drake.common.json_safe import json_safe, write_json
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 
@@ -29,27 +28,20 @@ LOG_NAME = "evaluations.jsonl"
 RESULT_NAME = "result.json"
 
 
-def objective_name(objective: Callable) -> str:
-    """``module:qualname`` of a callable (recorded in run.json)."""
-    module = getattr(objective, "__module__", None) or type(objective).__module__
-    name = getattr(objective, "__qualname__", None) or type(objective).__qualname__
-    return f"{module}:{name}"
-
-
-def run_fingerprint(config: TuningConfig, objective: Callable) -> dict:
+def run_fingerprint(config: TuningConfig, evaluator: str, experiment_sha256: str) -> dict:
     """The settings that decide the history; a resumed run must match them exactly.
+
+    Args:
+        config: the run's settings.
+        evaluator: the evaluator's ``module:qualname``.
+        experiment_sha256: the fingerprint of the experiment configuration
+            (:func:`rwalk_drake.experiment.evaluation.experiment_fingerprint`).
 
     ``calls`` (a resumed run may go further), ``workers`` (the batch sizes are
     in the log) and the executor are not part of it.
     """
-    config_sha256 = None
-    if config.config_file:
-        try:
-            config_sha256 = hashlib.sha256(Path(config.config_file).read_bytes()).hexdigest()
-        except OSError as err:
-            raise ConfigError(f"cannot read config_file '{config.config_file}': {err}") from None
     return {
-        "objective": objective_name(objective),
+        "evaluator": evaluator,
         "scenario": config.scenario,
         "seed": int(config.seed),
         "duration": None if config.duration is None else float(config.duration),
@@ -58,8 +50,11 @@ def run_fingerprint(config: TuningConfig, objective: Callable) -> dict:
         "initial_points": int(config.initial_points),
         "acq_func": config.acq_func,
         "acq_optimizer": config.acq_optimizer,
-        "config_file": config.config_file,
-        "config_sha256": config_sha256,
+        "search_space": config.search_space,
+        "cost_transform": config.cost_transform,
+        "cost_cap": float(config.cost_cap),
+        "disturbances": int(config.disturbances),
+        "experiment_sha256": experiment_sha256,
     }
 
 
@@ -127,14 +122,9 @@ def append_record(path: Path, record: dict) -> None:
         os.fsync(file.fileno())
 
 
-def write_json(path: Path, data: dict) -> None:
-    """Writes ``data`` as strict JSON to a temporary file, then renames it to ``path``."""
-    temporary = path.with_name(path.name + ".tmp")
-    temporary.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
-    os.replace(temporary, path)
-
-
-def prepare_folder(out: Path, fingerprint: dict, config: TuningConfig, resume: bool) -> None:
+def prepare_folder(
+    out: Path, fingerprint: dict, config: TuningConfig, resume: bool, experiment_yaml: str = ""
+) -> None:
     """Checks the folder's earlier run (if any) against this one; writes run.json."""
     log = out / LOG_NAME
     run = out / RUN_NAME
@@ -168,5 +158,10 @@ def prepare_folder(out: Path, fingerprint: dict, config: TuningConfig, resume: b
             )
     write_json(
         run,
-        {"fingerprint": fingerprint, "config": dc.asdict(config), "calls": int(config.calls)},
+        {
+            "fingerprint": fingerprint,
+            "config": dc.asdict(config),
+            "calls": int(config.calls),
+            "experiment_yaml": experiment_yaml,
+        },
     )

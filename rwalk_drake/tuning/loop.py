@@ -1,26 +1,41 @@
-"""The tuning loop: ask a batch, evaluate it through an executor, journal, tell.
+"""The tuning loop: ask a batch, evaluate it through an executor, journal it, tell.
 
 The first evaluation is at the upper bounds (1000, 1000, ...) as in the paper,
 then batches of ``workers`` points (``Optimizer.ask(n_points=workers)``,
 constant liar) are evaluated at once through a ``concurrent.futures``-style
 executor (:mod:`rwalk_drake.tuning.executors`).
 
-The objective is any picklable callable ``objective(weights, scenario,
-duration, seed, config_file) -> dict`` returning at least ``cost`` (float) and
-``fell`` (bool), and optionally ``fall_reason`` and ``wall_time_s`` plus other
-keys, which are recorded too. The default is
-``rwalk_drake.experiment.evaluation.evaluate`` (the full-body walking simulation).
+Every weight setting (a *call*) is scored on K disturbances
+(``TuningConfig.disturbances``): K = 1 is the scenario's nominal disturbance
+(the paper's setting); K >= 2 are K disturbances drawn from the scenario's
+ranges with the seeds :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, the same
+K for every call (common random numbers: the differences between calls come
+from the weights), and J is their mean. The K rollouts of every call of a
+batch are submitted at once, so they share the worker pool.
+
+The evaluator is any picklable callable ``evaluator(request) -> dict`` taking
+an :class:`~rwalk_drake.experiment.evaluation.EvaluationRequest` and
+returning at least ``cost`` (float) and ``fell`` (bool), and optionally
+``fall_reason`` and ``wall_time_s`` plus other keys, which are recorded too.
+The default is ``rwalk_drake.experiment.evaluation.evaluate`` (the full-body
+walking simulation).
 
 Each line of ``evaluations.jsonl`` holds ``call`` (1-based, in the optimiser's
 order), ``batch``, ``batch_size``, one key per searched weight (``beta``,
-``gamma``, ...), ``alpha``, ``cost``, ``fell``, ``fall_reason``,
-``wall_time_s`` and the objective's other keys.
+``gamma``, ...), ``alpha``, ``cost`` (J, the mean over the disturbances),
+``fell`` (any disturbance fell), ``falls`` (how many), ``fall_reason``,
+``wall_time_s`` (summed over the disturbances) and, with one disturbance, the
+evaluator's other keys; with K, ``disturbances`` holds one entry per
+disturbance (``seed``, ``cost``, ``fell``, ``fall_reason``, ``wall_time_s``
+and the evaluator's other keys). A call is written once all its K rollouts
+have finished.
 
 Resuming (``resume=True``) replays the optimiser: for every logged batch it
 asks for the same number of points again (the random state advances exactly
 as in the first run) and tells it the logged results, evaluating only the
-points that are missing from the log (in flight when the run stopped, or on a
-truncated last line). So an interrupted and resumed run has the same history
+calls that are missing from the log (in flight when the run stopped, or on a
+truncated last line; a call interrupted after some of its K rollouts is
+evaluated again whole). So an interrupted and resumed run has the same history
 as one that was never interrupted. Same seed and same ``workers``: the same
 history (results are told in submission order, never completion order).
 """
@@ -35,7 +50,20 @@ from pathlib import Path
 
 import numpy as np
 
+from rwalk_drake.experiment.evaluation import (
+    EvaluationRequest,
+    Evaluator,
+    experiment_fingerprint,
+    experiment_yaml,
+)
+from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.dispatch import (
+    cost_and_fall,
+    default_evaluator,
+    evaluator_name,
+    run_evaluation,
+)
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 from rwalk_drake.tuning.executors import as_completed, make_executor, stop_executor
 from rwalk_drake.tuning.journal import (
@@ -46,40 +74,20 @@ from rwalk_drake.tuning.journal import (
     read_log,
     run_fingerprint,
 )
-from rwalk_drake.tuning.optimizer import make_optimizer, propose
+from rwalk_drake.tuning.optimizer import WeightOptimizer
 from rwalk_drake.tuning.report import Replay, TuningResult, finish
+from rwalk_drake.tuning.seeds import tuning_seeds
 
-Objective = Callable[[dict[str, float], str, float | None, int, str | None], dict]
 
+def disturbance_plan(config: TuningConfig) -> list[tuple[int, bool]]:
+    """``(seed, randomised)`` of each of the run's K disturbances.
 
-def default_objective() -> Objective:
-    """The full-body walking objective (imported now).
-
-    It is ``rwalk_drake.experiment.evaluation.evaluate``.
+    One disturbance: the run's seed and the nominal disturbance; K >= 2: the
+    K seeds of :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, randomised.
     """
-    try:
-        from rwalk_drake.experiment.evaluation import evaluate
-    except ImportError as err:
-        raise TuningError(
-            "the walking objective rwalk_drake.experiment.evaluation.evaluate "
-            f"cannot be imported: {err}"
-        ) from None
-    return evaluate
-
-
-def call_objective(
-    objective: Objective,
-    weights: dict[str, float],
-    scenario: str,
-    duration: float | None,
-    seed: int,
-    config_file: str | None,
-) -> dict:
-    """Runs one evaluation (in a worker); adds ``wall_time_s`` if the objective does not."""
-    start = time.perf_counter()
-    result = dict(objective(weights, scenario, duration, seed, config_file))
-    result.setdefault("wall_time_s", time.perf_counter() - start)
-    return result
+    if config.disturbances == 1:
+        return [(int(config.seed), False)]
+    return [(s, True) for s in tuning_seeds(config.seed, config.disturbances)]
 
 
 def _same_point(a: Sequence[float], b: Sequence[float]) -> bool:
@@ -93,41 +101,56 @@ def _format_time(seconds: float) -> str:
     return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
 
 
-def _record(
-    config: TuningConfig, call: int, batch: int, size: int, point: Sequence[float], out: dict
-) -> dict:
+def _outcome(out: object, seed: int, weights: dict[str, float]) -> dict:
+    """One disturbance's result, checked: ``cost``, ``fell``, ``fall_reason``, ... ."""
     try:
-        cost = float(out["cost"])
-        fell = out["fell"]
-    except (KeyError, TypeError, ValueError) as err:
-        raise TuningError(
-            f"the objective must return a dict with 'cost' and 'fell'; got {out!r} ({err})"
-        ) from None
-    if not math.isfinite(cost):
-        weights = dict(zip(config.names, point, strict=True))
-        raise TuningError(f"the objective returned a non-finite cost {cost!r} at {weights}")
+        cost, fell = cost_and_fall(out, TuningError)
+    except TuningError as err:
+        raise TuningError(f"{err} at {weights}") from None
+    entry = {"seed": int(seed), **out}  # type: ignore[dict-item]
+    entry.update(cost=cost, fell=fell, fall_reason=str(entry.get("fall_reason", "")))
+    entry["wall_time_s"] = float(entry.get("wall_time_s", math.nan))
+    return entry
+
+
+def _record(
+    config: TuningConfig,
+    call: int,
+    batch: int,
+    size: int,
+    point: Sequence[float],
+    outcomes: list[dict],
+) -> dict:
+    """The journal line of one call from its K disturbances' outcomes (in disturbance order)."""
     record: dict = {"call": call, "batch": batch, "batch_size": size}
     record.update({name: float(v) for name, v in zip(config.names, point, strict=True)})
+    falls = sum(1 for o in outcomes if o["fell"])
+    reasons = list(dict.fromkeys(o["fall_reason"] for o in outcomes if o["fall_reason"]))
     record.update(
         {
             "alpha": float(config.alpha),
-            "cost": cost,
-            "fell": bool(fell),
-            "fall_reason": str(out.get("fall_reason", "")),
-            "wall_time_s": float(out.get("wall_time_s", math.nan)),
+            "cost": float(np.mean([o["cost"] for o in outcomes])),
+            "fell": falls > 0,
+            "falls": falls,
+            "fall_reason": "; ".join(reasons),
+            "wall_time_s": float(sum(o["wall_time_s"] for o in outcomes)),
         }
     )
-    for key, value in out.items():
-        if key not in record:
-            record[key] = value
+    if config.disturbances == 1:
+        for key, value in outcomes[0].items():
+            if key not in record and key != "seed":
+                record[key] = value
+    else:
+        record["disturbances"] = outcomes
     return record
 
 
 def tune(
     config: TuningConfig,
     out_dir: str | os.PathLike,
-    objective: Objective | None = None,
+    evaluator: Evaluator | None = None,
     *,
+    experiment: ExperimentConfig | None = None,
     resume: bool = False,
     executor: cf.Executor | None = None,
     replay: Replay | None = None,
@@ -139,14 +162,17 @@ def tune(
     Args:
         config: the run's settings (validated here).
         out_dir: the output folder DIR (created if needed).
-        objective: a picklable ``f(weights, scenario, duration, seed,
-            config_file) -> dict``; ``weights`` holds ``alpha`` and the
+        evaluator: a picklable ``f(request) -> dict`` (see the module's
+            docstring); the request's ``weights`` hold ``alpha`` and the
             searched weights. Default: ``rwalk_drake.experiment.evaluation.evaluate``.
+        experiment: the loaded experiment configuration sent with every request
+            (default: the defaults of :class:`ExperimentConfig`); its
+            fingerprint is part of the run's.
         resume: continue the run logged in DIR/evaluations.jsonl.
         executor: where to evaluate (not shut down here); default: built from
             ``config.executor``, ``config.workers``, ``config.scheduler``.
         replay: ``replay(best_weights, DIR/best_replay.html)`` called at the end.
-        progress: receives one line per finished evaluation (None: silent).
+        progress: receives one line per finished call (None: silent).
         plots: write convergence.png and surrogate.png.
 
     Returns:
@@ -154,23 +180,29 @@ def tune(
 
     Raises:
         ConfigError: bad settings, or DIR holds another run (or this one without resume).
-        TuningError: an unreadable log, or an objective that raised or returned
-            a bad result (the evaluations finished before it are in the log).
+        TuningError: an unreadable log, or an evaluator that raised or returned
+            a bad result (the calls finished before it are in the log).
     """
     config.validate()
-    if objective is None:
-        objective = default_objective()
+    if evaluator is None:
+        evaluator = default_evaluator()
+    if experiment is None:
+        experiment = load_experiment(None)
+    experiment.scenario(config.scenario)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    fingerprint = run_fingerprint(config, objective)
-    prepare_folder(out, fingerprint, config, resume)
+    fingerprint = run_fingerprint(
+        config, evaluator_name(evaluator), experiment_fingerprint(experiment)
+    )
+    prepare_folder(out, fingerprint, config, resume, experiment_yaml(experiment))
     log_path = out / LOG_NAME
     logged = {int(r["call"]): r for r in read_log(log_path, config.names)} if resume else {}
     say = progress if progress is not None else (lambda line: None)
     if resume:
         say(f"resuming: {len(logged)} evaluations in {log_path}, target {config.calls} calls")
 
-    optimizer = make_optimizer(config)
+    disturbances = disturbance_plan(config)
+    optimizer = WeightOptimizer(config)
     own_executor = executor is None
     if own_executor:
         executor = make_executor(
@@ -189,7 +221,7 @@ def tune(
             size = (
                 int(in_log[0]["batch_size"]) if in_log else min(config.workers, config.calls - call)
             )
-            proposed = propose(optimizer, config, batch, size)
+            proposed = optimizer.ask(batch, size)
             batch_calls = list(range(call + 1, call + size + 1))
             points: dict[int, list[float]] = {}
             pending: list[int] = []
@@ -211,36 +243,53 @@ def tune(
                         stacklevel=2,
                     )
                     mismatch_warned = True
-            futures = {
-                executor.submit(
-                    call_objective,
-                    objective,
-                    {
-                        "alpha": float(config.alpha),
-                        **dict(zip(config.names, points[n], strict=True)),
-                    },
-                    config.scenario,
-                    None if config.duration is None else float(config.duration),
-                    int(config.seed),
-                    config.config_file,
-                ): n
+            weights_of = {
+                n: {"alpha": float(config.alpha), **dict(zip(config.names, points[n], strict=True))}
                 for n in pending
             }
+            futures = {
+                executor.submit(
+                    run_evaluation,
+                    evaluator,
+                    EvaluationRequest(
+                        weights=weights_of[n],
+                        scenario=config.scenario,
+                        duration=None if config.duration is None else float(config.duration),
+                        seed=seed,
+                        randomised=randomised,
+                        experiment=experiment,
+                    ),
+                ): (n, k)
+                for n in pending
+                for k, (seed, randomised) in enumerate(disturbances)
+            }
+            outcomes: dict[int, dict[int, dict]] = {n: {} for n in pending}
             failure: TuningError | None = None
             for future in as_completed(futures):
-                number = futures[future]
-                weights = dict(zip(config.names, points[number], strict=True))
+                number, k = futures[future]
+                searched = dict(zip(config.names, points[number], strict=True))
                 try:
-                    record = _record(config, number, batch, size, points[number], future.result())
+                    outcome = _outcome(future.result(), disturbances[k][0], searched)
                 except TuningError as err:
                     failure = failure or err
                     continue
                 except Exception as err:
                     failure = failure or TuningError(
-                        f"the objective failed at call {number} {weights}: "
+                        f"the evaluator failed at call {number} {searched}: "
                         f"{type(err).__name__}: {err}"
                     )
                     continue
+                outcomes[number][k] = outcome
+                if len(outcomes[number]) < len(disturbances):
+                    continue
+                record = _record(
+                    config,
+                    number,
+                    batch,
+                    size,
+                    points[number],
+                    [outcomes[number][i] for i in range(len(disturbances))],
+                )
                 append_record(log_path, record)
                 history[number] = record
                 evaluated += 1
@@ -248,12 +297,18 @@ def tune(
                 done = len(history) + sum(1 for c in logged if c not in history)
                 elapsed = time.perf_counter() - start
                 left = elapsed / evaluated * max(config.calls - done, 0)
-                shown = "  ".join(f"{k}={v:8.2f}" for k, v in weights.items())
+                shown = "  ".join(f"{k}={v:8.2f}" for k, v in searched.items())
+                fell = ""
+                if record["fell"]:
+                    fell = (
+                        " (fell)"
+                        if len(disturbances) == 1
+                        else f" ({record['falls']}/{len(disturbances)} fell)"
+                    )
                 say(
                     f"[{done:>{len(str(config.calls))}}/{config.calls}] call {number}  {shown}  "
-                    f"J={record['cost']:.4g}{' (fell)' if record['fell'] else ''}  "
-                    f"best={best_so_far:.4g}  elapsed {_format_time(elapsed)}  "
-                    f"left ~{_format_time(left)}"
+                    f"J={record['cost']:.4g}{fell}  best={best_so_far:.4g}  "
+                    f"elapsed {_format_time(elapsed)}  left ~{_format_time(left)}"
                 )
             if failure is not None:
                 raise failure

@@ -1,60 +1,142 @@
 """The optimiser adapter: the only module that imports scikit-optimize.
 
-:func:`make_optimizer` builds a Gaussian-process ``skopt.Optimizer`` over the
-configured weights; :func:`propose` asks it for one batch (the upper bounds
-first, as in the paper); :func:`surrogate_mean` turns its last fitted model
-into a function of the weights.
+:class:`WeightOptimizer` wraps a Gaussian-process ``skopt.Optimizer`` and
+speaks the caller's units: it proposes weights and is told costs J, while the
+surrogate works in
+
+- the search space ``u = log10(1 + w)`` of each weight (``search_space:
+  log``, the default; ``linear``: u = w). The optima of the walking cost lie
+  at weights of 0-100 while the range is [0, 1000]: in the linear space 90% of
+  the volume lies above 100, in the log space a third;
+- a transform of J (``cost_transform``): ``log`` models log(1 + J), ``capped``
+  models min(J, cost_cap), ``raw`` models J. A fall costs 700-900 and a walk
+  5-50, so on raw J the walking basin is one flat valley to the surrogate.
+
+The GP is scikit-optimize's default for ``base_estimator="GP"``: a Matern
+kernel times a constant, normalised targets and a learnt white-noise term
+(``noise="gaussian"``), so repeated or noisy costs do not force the surrogate
+through every point.
 """
 
-from collections.abc import Sequence
+import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from rwalk_drake.tuning.config import TuningConfig
 
 
-def make_optimizer(config: TuningConfig, n_initial_points: int | None = None):
-    from skopt import Optimizer
-    from skopt.space import Real
-
-    space = [Real(float(d.low), float(d.high), name=d.name) for d in config.dimensions]
-    return Optimizer(
-        space,
-        base_estimator="GP",
-        n_initial_points=config.initial_points if n_initial_points is None else n_initial_points,
-        acq_func=config.acq_func,
-        acq_optimizer=config.acq_optimizer,
-        random_state=int(config.seed),
-    )
+def to_search(config: TuningConfig, weights: Sequence[float]) -> list[float]:
+    """Weights (one per dimension) in the surrogate's coordinates u."""
+    if config.search_space == "linear":
+        return [float(w) for w in weights]
+    return [math.log10(1.0 + float(w)) for w in weights]
 
 
-def propose(optimizer, config: TuningConfig, batch: int, size: int) -> list[list[float]]:
-    """The points of one batch: the upper bounds first, then ``ask(n_points=...)``."""
-    points: list[list[float]] = []
-    if batch == 0:
-        points.append(config.initial_point)
-        size -= 1
-    if size > 0:
-        points += [[float(v) for v in x] for x in optimizer.ask(n_points=size)]
-    return points
+def from_search(config: TuningConfig, point: Sequence[float]) -> list[float]:
+    """The surrogate's coordinates u back to weights, clipped to the bounds."""
+    weights = [float(u) for u in point]
+    if config.search_space == "log":
+        weights = [10.0**u - 1.0 for u in weights]
+    return [
+        min(max(w, float(d.low)), float(d.high))
+        for w, d in zip(weights, config.dimensions, strict=True)
+    ]
 
 
-def surrogate_mean(config: TuningConfig, history: Sequence[dict], optimizer=None):
+def transform_cost(config: TuningConfig, cost: float) -> float:
+    """The value the surrogate models for a cost J (see the module's docstring)."""
+    if config.cost_transform == "log":
+        return math.log1p(max(float(cost), 0.0))
+    if config.cost_transform == "capped":
+        return min(float(cost), float(config.cost_cap))
+    return float(cost)
+
+
+def untransform_cost(config: TuningConfig, value: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`transform_cost` (for the surrogate's figure), in units of J."""
+    value = np.asarray(value, dtype=float)
+    return np.expm1(value) if config.cost_transform == "log" else value
+
+
+class WeightOptimizer:
+    """Batches of weights to evaluate, from a GP surrogate of the (transformed) cost.
+
+    Args:
+        config: the run's settings (dimensions, search space, cost transform,
+            acquisition, seed).
+        n_initial_points: evaluations before the surrogate is used
+            (default: ``config.initial_points``).
+    """
+
+    def __init__(self, config: TuningConfig, n_initial_points: int | None = None) -> None:
+        from skopt import Optimizer
+        from skopt.space import Real
+
+        self._config = config
+        space = []
+        for d in config.dimensions:
+            low, high = to_search(config, [d.low, d.high])
+            space.append(Real(low, high, name=d.name))
+        self._optimizer = Optimizer(
+            space,
+            base_estimator="GP",
+            n_initial_points=(
+                config.initial_points if n_initial_points is None else n_initial_points
+            ),
+            acq_func=config.acq_func,
+            acq_optimizer=config.acq_optimizer,
+            random_state=int(config.seed),
+        )
+
+    def ask(self, batch: int, size: int) -> list[list[float]]:
+        """The weights of batch ``batch`` (0-based): the upper bounds first, then
+        ``ask(n_points=...)`` (constant liar)."""
+        points: list[list[float]] = []
+        if batch == 0:
+            points.append(self._config.initial_point)
+            size -= 1
+        if size > 0:
+            asked = self._optimizer.ask(n_points=size)
+            points += [from_search(self._config, x) for x in asked]
+        return points
+
+    def tell(self, weights: Sequence[Sequence[float]], costs: Sequence[float]) -> None:
+        """Tells the surrogate the costs J of a batch of weights (in submission order)."""
+        self._optimizer.tell(
+            [to_search(self._config, w) for w in weights],
+            [transform_cost(self._config, c) for c in costs],
+        )
+
+    def mean(self) -> Callable[[np.ndarray], np.ndarray] | None:
+        """Points (n, d) in weight units to the surrogate's mean cost J (n,); None before a fit."""
+        if not self._optimizer.models:
+            return None
+        model = self._optimizer.models[-1]
+        space = self._optimizer.space
+        config = self._config
+
+        def mean(points: np.ndarray) -> np.ndarray:
+            points = np.atleast_2d(np.asarray(points, dtype=float))
+            u = [to_search(config, p) for p in points]
+            return untransform_cost(config, model.predict(space.transform(u)))
+
+        return mean
+
+
+def surrogate_mean(
+    config: TuningConfig, history: Sequence[dict], optimizer: WeightOptimizer | None = None
+) -> Callable[[np.ndarray], np.ndarray]:
     """A function mapping points (n, d) in weight units to the surrogate's mean cost (n,).
 
     Uses the optimiser's last fitted GP, or fits one on the history.
     """
-    if optimizer is None or not optimizer.models:
-        optimizer = make_optimizer(config, n_initial_points=1)
+    mean = optimizer.mean() if optimizer is not None else None
+    if mean is None:
+        optimizer = WeightOptimizer(config, n_initial_points=1)
         optimizer.tell(
             [[float(r[name]) for name in config.names] for r in history],
             [float(r["cost"]) for r in history],
         )
-    model = optimizer.models[-1]
-    space = optimizer.space
-
-    def mean(points: np.ndarray) -> np.ndarray:
-        points = np.atleast_2d(np.asarray(points, dtype=float))
-        return np.asarray(model.predict(space.transform(points.tolist())), dtype=float)
-
+        mean = optimizer.mean()
     return mean

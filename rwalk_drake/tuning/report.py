@@ -12,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.tuning.config import TuningConfig
-from rwalk_drake.tuning.journal import RESULT_NAME, write_json
+from rwalk_drake.tuning.journal import RESULT_NAME
 from rwalk_drake.tuning.optimizer import surrogate_mean
 
 CONVERGENCE_NAME = "convergence.png"
@@ -93,6 +94,9 @@ def finish(
             "seed": int(config.seed),
             "duration": None if config.duration is None else float(config.duration),
             "workers": int(config.workers),
+            "disturbances": int(config.disturbances),
+            "search_space": config.search_space,
+            "cost_transform": config.cost_transform,
             "evaluation_wall_time_s": float(np.nansum([r["wall_time_s"] for r in records])),
         }
     )

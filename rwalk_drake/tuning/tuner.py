@@ -4,16 +4,21 @@ The public names of the tuning in one place; the work is split by role:
 
 - :mod:`rwalk_drake.tuning.config`: :class:`TuningConfig` and its YAML loader,
 - :mod:`rwalk_drake.tuning.journal`: ``run.json``, ``evaluations.jsonl`` (resume),
+- :mod:`rwalk_drake.tuning.dispatch`: evaluation requests run on a worker,
+- :mod:`rwalk_drake.tuning.seeds`: the disturbance seeds of tuning and trials,
 - :mod:`rwalk_drake.tuning.optimizer`: the scikit-optimize adapter,
 - :mod:`rwalk_drake.tuning.loop`: :func:`tune`,
 - :mod:`rwalk_drake.tuning.report`: ``result.json`` and the figures.
 """
 
+from rwalk_drake.experiment.evaluation import EvaluationRequest, Evaluator
 from rwalk_drake.tuning.config import (
     ACQ_FUNCS,
     ACQ_OPTIMIZERS,
+    COST_TRANSFORMS,
     PAPER_DIMENSIONS,
     SCENARIOS,
+    SEARCH_SPACES,
     SPLIT_DIMENSIONS,
     WEIGHT_NAMES,
     TuningConfig,
@@ -21,9 +26,10 @@ from rwalk_drake.tuning.config import (
     dimensions_for,
     load_tuning_config,
 )
+from rwalk_drake.tuning.dispatch import default_evaluator, run_evaluation
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 from rwalk_drake.tuning.journal import LOG_NAME, RESULT_NAME, RUN_NAME, read_log
-from rwalk_drake.tuning.loop import Objective, call_objective, default_objective, tune
+from rwalk_drake.tuning.loop import disturbance_plan, tune
 from rwalk_drake.tuning.report import (
     CONVERGENCE_NAME,
     REPLAY_NAME,
@@ -36,26 +42,30 @@ __all__ = [
     "ACQ_FUNCS",
     "ACQ_OPTIMIZERS",
     "CONVERGENCE_NAME",
+    "COST_TRANSFORMS",
     "LOG_NAME",
     "PAPER_DIMENSIONS",
     "REPLAY_NAME",
     "RESULT_NAME",
     "RUN_NAME",
     "SCENARIOS",
+    "SEARCH_SPACES",
     "SPLIT_DIMENSIONS",
     "SURROGATE_NAME",
     "WEIGHT_NAMES",
-    "Objective",
+    "EvaluationRequest",
+    "Evaluator",
     "TuningConfig",
     "TuningError",
     "TuningResult",
     "TuningWarning",
     "WeightDimension",
-    "call_objective",
     "calls_to_settle",
-    "default_objective",
+    "default_evaluator",
     "dimensions_for",
+    "disturbance_plan",
     "load_tuning_config",
     "read_log",
+    "run_evaluation",
     "tune",
 ]

@@ -1,0 +1,49 @@
+"""Disturbance seeds: separate streams for the tuning and for the held-out trials.
+
+Every seed is drawn from ``numpy.random.SeedSequence(seed, spawn_key=(stream,
+i))`` as a 63-bit integer. The tuning's K disturbances of a run with seed s
+are stream :data:`TUNING_STREAM` of s, the robustness trials' are stream
+:data:`HELD_OUT_STREAM`: two spawn keys give independent streams, so a
+held-out disturbance is never one the tuning saw (a coincidence of two 63-bit
+seeds has a probability of about K * N / 2**63), and :func:`held_out_seeds`
+also drops any seed of the tuning's first :data:`EXCLUDED_TUNING_SEEDS`.
+The bootstrap of the intervals draws from :data:`BOOTSTRAP_STREAM`.
+"""
+
+import numpy as np
+
+TUNING_STREAM = 0
+HELD_OUT_STREAM = 1
+BOOTSTRAP_STREAM = 2
+
+#: How many of the tuning's seeds :func:`held_out_seeds` keeps clear of.
+EXCLUDED_TUNING_SEEDS = 64
+
+
+def stream_seed(seed: int, stream: int, index: int) -> int:
+    """The ``index``-th seed of ``stream`` derived from ``seed`` (a 63-bit integer)."""
+    state = np.random.SeedSequence(int(seed), spawn_key=(int(stream), int(index)))
+    return int(state.generate_state(1, dtype=np.uint64)[0] >> np.uint64(1))
+
+
+def tuning_seeds(seed: int, count: int) -> list[int]:
+    """The K disturbance seeds of a tuning run: fixed for the whole run (common random numbers)."""
+    return [stream_seed(seed, TUNING_STREAM, i) for i in range(count)]
+
+
+def held_out_seeds(seed: int, count: int) -> list[int]:
+    """Seeds of robustness trials 0..count-1, disjoint from ``tuning_seeds(seed, K)``.
+
+    The same for every count, so more trials extend fewer. A seed of the
+    tuning's first :data:`EXCLUDED_TUNING_SEEDS` is skipped (it never happens
+    by more than chance, and then the next one of the held-out stream is taken).
+    """
+    excluded = set(tuning_seeds(seed, EXCLUDED_TUNING_SEEDS))
+    seeds: list[int] = []
+    index = 0
+    while len(seeds) < count:
+        candidate = stream_seed(seed, HELD_OUT_STREAM, index)
+        if candidate not in excluded:
+            seeds.append(candidate)
+        index += 1
+    return seeds
