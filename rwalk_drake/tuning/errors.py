@@ -4,7 +4,7 @@ from rwalk_drake.common.errors import RwalkError
 
 
 class TuningError(RwalkError):
-    """The tuning cannot go on: an unreadable log, or an objective that failed."""
+    """The tuning cannot go on: an unreadable log, or an evaluator that failed."""
 
 
 class TuningWarning(UserWarning):
