@@ -12,6 +12,14 @@ surrogate works in
   models min(J, cost_cap), ``raw`` models J. A fall costs 700-900 and a walk
   5-50, so on raw J the walking basin is one flat valley to the surrogate.
 
+Why these defaults: on an analytic stand-in of the walking cost (a valley of
+J = 5 at w = 5 in log10(1 + w), falls costing 800 far from it;
+``examples/tuner_benchmark.py --evaluator valley``, docs/tuner_benchmark_valley.md)
+the median best J after 30 calls over 3 seeds was 5.00 for log space and
+log J, 5.11 with capped J, 6.58 with raw J, and 10.8 for the paper's linear
+space and raw J. log(1 + J) needs no cap to choose; the benchmark on the
+walk itself is ``examples/tuner_benchmark.py``.
+
 The GP is scikit-optimize's default for ``base_estimator="GP"``: a Matern
 kernel times a constant, normalised targets and a learnt white-noise term
 (``noise="gaussian"``), so repeated or noisy costs do not force the surrogate
