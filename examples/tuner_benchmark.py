@@ -20,7 +20,8 @@ search space from that of the cost transform.
 
 Every method evaluates ``--workers`` points at once through the same local
 process pool. Each finished evaluation is appended to a journal under
-``--work DIR`` (the tuner's own ``evaluations.jsonl`` for the tuner methods,
+``--work DIR`` (default ``out/tuner_benchmark``; the tuner's own
+``evaluations.jsonl`` for the tuner methods,
 ``DIR/<case>/<method>/seed<k>/evaluations.jsonl`` for the others), so a rerun
 skips everything already done and continues where it stopped. At the end it
 writes ``OUT/tuner_benchmark.md``, ``OUT/tuner_benchmark.json`` (case ->
@@ -329,7 +330,10 @@ def main() -> None:
     parser.add_argument("--evaluator", choices=("walk", "valley"), default="walk")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument(
-        "--work", type=pathlib.Path, default=None, help="journals (default: OUT/tuner_benchmark)"
+        "--work",
+        type=pathlib.Path,
+        default=None,
+        help="journals (default: out/tuner_benchmark[_valley] under the current folder)",
     )
     args = parser.parse_args()
     args.cases = args.cases.split(",")
@@ -345,7 +349,7 @@ def main() -> None:
         parser.error("--calls, --seeds, --workers must be >= 1 and --duration > 0")
     suffix = "_valley" if args.evaluator == "valley" else ""
     evaluator = valley if args.evaluator == "valley" else evaluate
-    args.work = args.work or args.out / f"tuner_benchmark{suffix}"
+    args.work = args.work or pathlib.Path("out") / f"tuner_benchmark{suffix}"
     args.out.mkdir(parents=True, exist_ok=True)
 
     start = time.perf_counter()

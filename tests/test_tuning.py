@@ -599,6 +599,7 @@ def test_tuner_benchmark_example_runs_small_and_resumes(tmp_path):
     script = TESTS.parent / "examples" / "tuner_benchmark.py"
     argv = [sys.executable, str(script), "--calls", "3", "--seeds", "1", "--cases", "push"]
     argv += ["--evaluator", "valley", "--out", str(tmp_path), "--methods", "tuner,random"]
+    argv += ["--work", str(tmp_path / "tuner_benchmark_valley")]
     path = os.pathsep.join(filter(None, [str(TESTS.parent), os.environ.get("PYTHONPATH")]))
     for _ in range(2):  # the second run finds everything in the journals
         proc = subprocess.run(
