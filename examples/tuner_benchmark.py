@@ -100,6 +100,18 @@ def _append(path: pathlib.Path, record: dict) -> None:
         file.flush()
 
 
+def _line(call: int, point: dict[str, float], out: dict) -> dict:
+    """A journal line: the call, the weights, J, the fall and the rollout's wall time."""
+    wall = out.get("wall_time_s")
+    return {
+        "call": call,
+        **point,
+        "cost": float(out["cost"]),
+        "fell": bool(out["fell"]),
+        "wall_time_s": None if wall is None else float(wall),
+    }
+
+
 def _request(case: str, weights: dict[str, float], args) -> EvaluationRequest:
     return EvaluationRequest(
         weights={"alpha": 1.0, **weights}, scenario=case, duration=args.duration, seed=0
@@ -144,8 +156,7 @@ def _run_random(case, seed, args, pool, evaluator) -> list[float]:
     for i in range(len(done), args.calls, args.workers):
         batch = points[i : i + args.workers]
         for k, out in enumerate(_evaluate_batch(batch, case, args, pool, evaluator)):
-            _append(journal, {"call": i + k + 1, **batch[k], "cost": float(out["cost"]),
-                              "fell": bool(out["fell"])})  # fmt: skip
+            _append(journal, _line(i + k + 1, batch[k], out))
     return [float(r["cost"]) for r in _read_journal(journal)][: args.calls]
 
 
@@ -178,8 +189,7 @@ def _run_optuna(case, seed, args, pool, evaluator) -> list[float] | None:
         else:
             outs = _evaluate_batch(points[len(logged) :], case, args, pool, evaluator)
             for k, out in enumerate(outs, start=len(logged)):
-                _append(journal, {"call": call + k + 1, **points[k], "cost": float(out["cost"]),
-                                  "fell": bool(out["fell"])})  # fmt: skip
+                _append(journal, _line(call + k + 1, points[k], out))
             costs = [float(r["cost"]) for r in logged] + [float(o["cost"]) for o in outs]
         for trial, cost in zip(trials, costs, strict=True):
             study.tell(trial, cost)
