@@ -104,11 +104,16 @@ def finish(
     if plots:
         from rwalk_drake.plotting import tuning as plots_tuning
 
+        title = plots_tuning.tuning_title(
+            config.scenario, int(config.seed), config.duration, int(config.disturbances)
+        )
+        fell = [bool(r["fell"]) for r in records]
         plots_tuning.plot_convergence(
             costs,
-            [bool(r["fell"]) for r in records],
+            fell,
             out / CONVERGENCE_NAME,
-            title=f"scenario '{config.scenario}'",
+            title=title,
+            initial_points=int(config.initial_points),
         )
         plots_tuning.plot_surrogate(
             surrogate_mean(config, records, optimizer),
@@ -118,6 +123,8 @@ def finish(
             costs=np.array(costs),
             best=np.array([best_weights[name] for name in config.names]),
             path=out / SURROGATE_NAME,
+            fell=fell,
+            title=title,
         )
     if replay is not None:
         replay({"alpha": float(config.alpha), **best_weights}, out / REPLAY_NAME)
