@@ -202,9 +202,11 @@ def build_parser() -> argparse.ArgumentParser:
     validate = commands.add_parser(
         "validate",
         help="robustness of given weights on randomised disturbances",
-        description="Run N rollouts of a scenario with disturbances drawn from its ranges "
-        "(seeded) and write DIR/validation.json (trials, falls, fall_rate, cost_mean, "
-        "cost_std).",
+        description="Run N rollouts (default 20) of a scenario with disturbances drawn from "
+        "its ranges (seeded, held out from the tuning's seeds) and write DIR/validation.json "
+        "(trials, falls, fall_rate with its Wilson 95% interval fall_rate_ci95, cost_mean "
+        "with its bootstrap 95% interval cost_mean_ci95, cost_std; with --compare, the "
+        "second setting on the same disturbances and the paired difference).",
     )
     cli_tuning.add_validate_arguments(validate)
     validate.set_defaults(run=cli_tuning.run_validate_command)
