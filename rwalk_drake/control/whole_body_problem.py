@@ -9,9 +9,11 @@ seconds (a walking gait repeats, so the Jacobians of the previous stride are
 good candidates); each knot takes the Jacobians of the entry nearest to its
 nominal in the same contact mode, by a distance that ignores the horizontal
 position of the robot (flat ground: the step's Jacobians do not depend on
-it); the knots whose nearest entry is farthest are computed afresh, within
-the budget, and so are, beyond it, the knots that have no entry in their
-contact mode (at start-up, or the first knots of a new contact mode).
+it). Fresh Jacobians are computed for the knots whose nearest entry is
+farther than ``tolerance`` (worst first, at most ``max_jacobians``), else for
+the worst-matched knot every ``every`` calls, and always for the knots that
+have no entry in their contact mode (at start-up, or the first knots of a new
+contact mode).
 """
 
 import dataclasses
@@ -44,22 +46,24 @@ class RelinearizationConfig:
         max_jacobians: At most this many knots are relinearised per call (>= 1);
             knots without a library entry in their contact mode are computed
             beyond it.
-        tolerance: A knot whose nearest entry is within this distance is
-            never recomputed (rad or m).
+        tolerance: Knots whose nearest entry is farther than this are
+            relinearised at every call, worst first (rad or m): off the usual
+            gait, after a push, the library does not fit.
+        every: At every ``every``-th call the worst-matched knot is
+            relinearised even within the tolerance (>= 1), so that the library
+            follows the gait.
         history: Computed Jacobians are kept this long as candidates for
             later knots, s (>= 0; 0 keeps only those of the current horizon).
         velocity_weight: Weight of the velocity difference in the distance, s.
         control_weight: Weight of the torque difference, rad / (N m).
-        every: The budget applies at every ``every``-th call only (>= 1); the
-            calls in between compute only knots without an entry in their mode.
     """
 
-    max_jacobians: int = 1
-    tolerance: float = 0.01
+    max_jacobians: int = 3
+    tolerance: float = 0.3
+    every: int = 2
     history: float = 1.3
     velocity_weight: float = 0.1
     control_weight: float = 0.005
-    every: int = 2
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
@@ -223,11 +227,12 @@ class WholeBodyProblem(IlqgProblem):
         nearest = np.argmin(distance, axis=1) if keys else np.zeros(n, dtype=int)
         gap = distance[np.arange(n), nearest] if keys else np.full(n, math.inf)
         todo = [k for k in range(n) if not math.isfinite(gap[k])]
-        ranked = [int(k) for k in np.argsort(-gap, kind="stable") if gap[k] > config.tolerance]
-        ranked = [k for k in ranked if k not in todo]
-        budget = config.max_jacobians if self.cache.calls % config.every == 0 else 0
+        ranked = [int(k) for k in np.argsort(-gap, kind="stable") if k not in todo]
+        far = [k for k in ranked if gap[k] > config.tolerance]
+        todo += far[: max(config.max_jacobians - len(todo), 0)]
+        if len(todo) == 0 and ranked and self.cache.calls % config.every == 0:
+            todo.append(ranked[0])
         self.cache.calls += 1
-        todo += ranked[: max(budget - len(todo), 0)]
         chosen = [entries[keys[nearest[k]]] if keys else None for k in range(n)]
         start = time.perf_counter()
         for k in todo:
