@@ -166,3 +166,59 @@ def test_remembered_reference_values_equal_fresh_ones_after_a_shift(costs):
         np.testing.assert_allclose(
             getattr(remembered, field.name), getattr(fresh, field.name), rtol=1e-14, atol=1e-15
         )
+
+
+# -- Jacobian library ---------------------------------------------------------
+
+
+def standing_problem(model, costs, cache, t0=0.0, **relinearization):
+    new, _ = costs
+    reference = SwingingReference()
+    return WholeBodyProblem(
+        model,
+        new,
+        reference,
+        t0,
+        HORIZON,
+        cache,
+        RelinearizationConfig(**relinearization),
+    )
+
+
+def test_library_reuses_a_matching_entry_and_recomputes_a_far_knot(model, costs):
+    cache = LinearizationCache()
+    first = standing_problem(model, costs, cache)
+    xs, us = random_states(model, HORIZON + 1, seed=5)
+    us = us[:HORIZON] * 0.0
+    first.force_full = True
+    full = first.linearize(xs, us)
+    assert cache.computed == HORIZON
+    # The same nominal moved sideways by 1 m, one knot later: every knot but
+    # the new last one finds an entry at distance 0 (the horizontal position
+    # does not count); the last one (a state never linearised, far from the
+    # library: random states) is computed.
+    later = standing_problem(model, costs, cache, t0=DT, tolerance=0.3, every=1000)
+    moved = xs.copy()
+    moved[:, 4] += 1.0
+    moved[:, 5] -= 1.0
+    shifted_xs = np.vstack([moved[1:], moved[-1:]])
+    shifted_us = np.vstack([us[1:], us[-1:]])
+    lin = later.linearize(shifted_xs, shifted_us)
+    assert cache.computed == HORIZON + 1, "one fresh Jacobian: the new last knot"
+    for k in range(HORIZON - 1):
+        np.testing.assert_array_equal(lin.fx[k], full.fx[k + 1])
+        np.testing.assert_array_equal(lin.fu[k], full.fu[k + 1])
+    # A knot far from every entry (a large velocity) is recomputed at once.
+    far = shifted_xs.copy()
+    far[2, model.nq :] += 5.0
+    again = standing_problem(model, costs, cache, t0=DT, tolerance=0.3, every=1000)
+    again.linearize(far, shifted_us)
+    assert cache.computed == HORIZON + 2
+    np.testing.assert_array_equal(cache.entries[1 + 2].x, far[2])
+
+
+def test_relinearization_config_errors_name_the_field():
+    with pytest.raises(ValueError, match=r"relinearization\.every must be an integer >= 1"):
+        RelinearizationConfig(every=0).validate()
+    with pytest.raises(ValueError, match=r"relinearization\.tolerance must be a finite number"):
+        RelinearizationConfig(tolerance=-1.0).validate()
