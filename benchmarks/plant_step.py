@@ -58,4 +58,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
+    from rwalk_drake.common.runtime import configure_process
+
+    configure_process()  # One BLAS thread, as the rwalk command line runs.
     main()
