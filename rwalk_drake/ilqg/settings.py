@@ -101,15 +101,17 @@ class IlqgSettings:
             backward pass (dimensionless multiple of the identity added to
             ``Quu`` or ``V'xx``, see ``regularisation_type``). For MPC, pass
             the previous solve's ``IlqgResult.regularisation`` here. Zero makes
-            the first iteration an exact (Riccati) Newton step.
-        regularisation_min: Below this, a shrinking regularisation is set to
-            zero; a growing one restarts from it.
+            the first iteration an exact (Riccati) Newton step; the schedule
+            never returns to zero.
+        regularisation_min: Floor of the schedule (> 0): a shrinking
+            regularisation stops here, a growing one starts from at least this.
         regularisation_max: The solve gives up (status ``regularisation_cap``)
             when the regularisation would exceed this.
-        regularisation_growth: Base factor (> 1) of Tassa's quadratic
-            schedule: on failure ``d = max(d * f, f); lambda = max(lambda * d,
-            lambda_min)``, on success ``d = min(d / f, 1 / f); lambda = lambda
-            * d`` (zero below ``regularisation_min``).
+        regularisation_growth: Base factor ``f`` (> 1) of Tassa's quadratic
+            schedule: after a failure ``d = max(d f, f); lambda = max(lambda
+            d, regularisation_min)``, after a success ``d = min(d / f, 1 / f);
+            lambda = max(lambda d, regularisation_min)``, starting from
+            ``d = 1``.
         regularisation_type: ``"control"`` (on ``Quu``) or ``"state"`` (on
             ``V'xx``); see :class:`RegularisationType`.
         line_search_alphas: Step sizes tried by the forward pass, strictly
@@ -117,15 +119,21 @@ class IlqgSettings:
         acceptance_ratio: A step is accepted when actual / expected cost
             reduction exceeds this, in [0, 1). With 0 (Tassa's default) any
             step that lowers the cost is accepted.
-        cost_tolerance: Converged when an accepted step lowers the cost by less
-            than this fraction of its magnitude.
+        cost_tolerance: Converged when the reduction that the backward pass
+            predicts for the *full* step (``alpha = 1``) is at most this
+            fraction of the cost's magnitude (dimensionless), while the
+            regularisation is below ``gradient_check_regularisation``. The
+            cost change of an accepted, possibly shortened, step is not a
+            convergence test. 0 turns this test off.
         gradient_tolerance: Converged when the gradient measure
-            ``mean_k max_i |k_i| / (|u_i| + 1)`` (dimensionless) falls below
+            ``mean_k max_i |k_i| / (|u_i| + 1)`` (dimensionless) of the box-QP
+            step ``k`` (zero in the controls held at their bounds) falls below
             this while the regularisation is below
-            ``gradient_check_regularisation``.
-        gradient_check_regularisation: The gradient test above only applies
-            when the regularisation is below this, because a large
-            regularisation shrinks the feedforward ``k`` artificially.
+            ``gradient_check_regularisation``. 0 turns this test off.
+        gradient_check_regularisation: Both convergence tests apply only when
+            the regularisation is below this, because a large regularisation
+            shortens ``k`` and its predicted reduction artificially. Set it
+            above ``regularisation_min``, or the solve cannot converge.
         box_qp: Settings of the per-knot box QP.
         warm_start_rollout: With an :class:`IlqgPolicy` warm start, roll it
             out from ``x0`` to get the first nominal (True). False takes the
@@ -148,6 +156,8 @@ class IlqgSettings:
     cost_tolerance: float = 1e-7
     gradient_tolerance: float = 1e-4
     gradient_check_regularisation: float = 1e-5
+    regularisation_decrease_step: float = 0.0
+    regularisation_increase_step: float = 0.0
     box_qp: BoxQpSettings = dataclasses.field(default_factory=BoxQpSettings)
     warm_start_rollout: bool = True
 

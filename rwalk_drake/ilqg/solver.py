@@ -9,13 +9,39 @@ One iteration:
    (``Quu`` not positive definite on the free set) the regularisation grows
    and the pass is retried; above ``regularisation_max`` the solve stops with
    status ``regularisation_cap``.
-3. Convergence test on the gradient measure ``mean_k max_i |k_i| / (|u_i|+1)``.
+3. Convergence test (the stopping rule below).
 4. Forward pass: closed-loop rollouts
    ``u = clip(u_bar + alpha k + K (x (-) x_bar))`` for each ``alpha`` of the
    line search; the first with ``actual / expected reduction >
    acceptance_ratio`` is accepted and the regularisation shrinks; if none is,
    it grows. A trial whose rollout produces NaN or inf is rejected.
-5. Convergence test on the relative cost change.
+
+Stopping rule: the solve is ``converged`` only when the backward pass at the
+current nominal predicts that little is left to gain, while the
+regularisation is below ``gradient_check_regularisation`` (a large one
+shortens the step and so shrinks both measures artificially):
+
+* the predicted reduction of the *full* step, ``expected_reduction(1)``, is
+  at most ``cost_tolerance * |cost|``; or
+* the gradient measure ``mean_k max_i |k_i| / (|u_i| + 1)`` of the box-QP
+  step ``k`` (zero in the controls held at a bound) is below
+  ``gradient_tolerance``.
+
+One more case, at any regularisation: the line search found no step that
+lowers the cost while the full step's predicted reduction is at most
+``cost_tolerance * |cost|`` (at an optimum round-off defeats every step; far
+from one a step predicted to gain that little would still gain it).
+
+The cost change of an accepted step is never a convergence test: a step the
+line search shortened (``alpha`` down to 1e-3) changes the cost little because
+it is short, not because the nominal is optimal.
+
+Regularisation schedule (Tassa, Erez, Todorov, IROS 2012, with a floor as in
+Crocoddyl): with ``f = regularisation_growth``, after a failure
+``d = max(d f, f); lambda = max(lambda d, lambda_min)``, after a success
+``d = min(d / f, 1 / f); lambda = max(lambda d, lambda_min)``. It never
+becomes 0; only ``regularisation_initial`` may be 0 (an exact Newton first
+step).
 
 The nominal trajectory is always finite: NaN from the dynamics in the first
 rollout ends the solve with status ``nan_dynamics`` before any iteration, and
@@ -54,8 +80,9 @@ class IlqgStatus(enum.StrEnum):
     """Why a solve stopped.
 
     Attributes:
-        CONVERGED: small gradient, small relative cost change, or no
-            predicted reduction left.
+        CONVERGED: the full step's predicted reduction is small relative to
+            the cost, or the gradient measure is small (both under a small
+            regularisation); see the module docstring.
         MAX_ITERATIONS: ``max_iterations`` reached first.
         REGULARISATION_CAP: the regularisation exceeded
             ``regularisation_max`` (failed backward passes or line searches).
@@ -100,6 +127,9 @@ class IterationDiagnostics:
         line_search_trials: Rollouts tried by the line search.
         nan_trials: Of these, the ones that produced NaN or inf.
         seconds_forward_pass: Wall time in line-search rollouts, s.
+        predicted_reduction: Reduction predicted for the full step
+            (``alpha = 1``) by the successful backward pass; NaN if none
+            succeeded.
     """
 
     iteration: int
@@ -118,6 +148,7 @@ class IterationDiagnostics:
     line_search_trials: int = 0
     nan_trials: int = 0
     seconds_forward_pass: float = 0.0
+    predicted_reduction: float = math.nan
 
 
 @dataclasses.dataclass(frozen=True)
@@ -164,7 +195,7 @@ class IlqgResult:
 
 
 class _Regulariser:
-    """Tassa's quadratic regularisation schedule."""
+    """Tassa's quadratic regularisation schedule, floored at ``regularisation_min``."""
 
     def __init__(self, settings: IlqgSettings) -> None:
         self.value = float(settings.regularisation_initial)
@@ -180,9 +211,9 @@ class _Regulariser:
         return self.value <= self._max
 
     def decrease(self) -> None:
-        """Shrink lambda; it becomes 0 once at or below the minimum."""
+        """Shrink lambda, never below the minimum."""
         self._delta = min(self._delta / self._factor, 1.0 / self._factor)
-        self.value = self.value * self._delta if self.value > self._min else 0.0
+        self.value = max(self.value * self._delta, self._min)
 
 
 @dataclasses.dataclass
@@ -473,18 +504,26 @@ def solve(
         gains, feedforward = bp.gains, bp.feedforward
         feedforward_warm = feedforward
 
-        # 3. Gradient test.
+        # 3. Convergence test on what the backward pass predicts at this nominal.
         gradient = _gradient_norm(feedforward, us)
-        if (
-            not gap
-            and gradient < settings.gradient_tolerance
-            and lam < settings.gradient_check_regularisation
-        ):
-            regulariser.decrease()
-            diagnostics.append(record(new_cost=cost, regularisation=lam, gradient_norm=gradient))
-            status = IlqgStatus.CONVERGED
-            message = f"gradient measure {gradient:.3g} < {settings.gradient_tolerance:g}"
-            break
+        predicted = bp.expected_reduction(1.0)
+        record = functools.partial(record, gradient_norm=gradient, predicted_reduction=predicted)
+        # Across a gap (a warm start taken as it is) the prediction is not
+        # about this nominal: no test until a step has closed it.
+        if not gap and lam < settings.gradient_check_regularisation:
+            message = ""
+            if gradient < settings.gradient_tolerance:
+                message = f"gradient measure {gradient:.3g} < {settings.gradient_tolerance:g}"
+            elif predicted <= settings.cost_tolerance * abs(cost):
+                message = (
+                    f"predicted reduction of the full step {predicted:.3g} <= "
+                    f"{settings.cost_tolerance:g} * |cost| ({abs(cost):.6g})"
+                )
+            if message:
+                regulariser.decrease()
+                diagnostics.append(record(new_cost=cost, regularisation=lam))
+                status = IlqgStatus.CONVERGED
+                break
 
         # 4. Forward pass with line search.
         tic = time.perf_counter()
@@ -507,24 +546,24 @@ def solve(
                 accepted = trial
                 break
         seconds_fw = time.perf_counter() - tic
+        record = functools.partial(
+            record,
+            regularisation=lam,
+            expected_reduction=expected,
+            actual_reduction=actual,
+            line_search_trials=trials,
+            nan_trials=nan_trials,
+            seconds_forward_pass=seconds_fw,
+        )
 
         if accepted is not None:
-            regulariser.decrease()
-            diagnostics.append(
-                record(
-                    new_cost=accepted.cost,
-                    regularisation=lam,
-                    gradient_norm=gradient,
-                    expected_reduction=expected,
-                    actual_reduction=actual,
-                    step_size=alpha,
-                    accepted=True,
-                    line_search_trials=trials,
-                    nan_trials=nan_trials,
-                    seconds_forward_pass=seconds_fw,
-                )
-            )
-            old_cost = cost
+            # No convergence test here: a short step changes the cost little
+            # because it is short; the next backward pass decides.
+            if alpha >= settings.regularisation_decrease_step:
+                regulariser.decrease()
+            elif alpha < settings.regularisation_increase_step:
+                regulariser.increase()
+            diagnostics.append(record(new_cost=accepted.cost, step_size=alpha, accepted=True))
             xs, us, cost = accepted.xs, accepted.us, accepted.cost
             derivatives = None
             _logger.debug(
@@ -534,35 +573,18 @@ def solve(
                 alpha,
                 lam,
             )
-            closed_gap, gap = gap, False
-            if not closed_gap and actual < settings.cost_tolerance * abs(old_cost):
-                status = IlqgStatus.CONVERGED
-                message = (
-                    f"relative cost change {actual / max(abs(old_cost), 1e-300):.3g} < "
-                    f"{settings.cost_tolerance:g}"
-                )
-                break
+            gap = False
             continue
 
-        diagnostics.append(
-            record(
-                new_cost=cost,
-                regularisation=lam,
-                gradient_norm=gradient,
-                expected_reduction=expected,
-                actual_reduction=actual,
-                line_search_trials=trials,
-                nan_trials=nan_trials,
-                seconds_forward_pass=seconds_fw,
-            )
-        )
-        predicted = bp.expected_reduction(1.0)
-        if (
-            predicted <= settings.cost_tolerance * abs(cost)
-            and lam < settings.gradient_check_regularisation
-        ):
+        diagnostics.append(record(new_cost=cost))
+        if not gap and predicted <= settings.cost_tolerance * abs(cost):
+            # Not even the full step's (small) prediction is realised by any
+            # step: nothing is left to gain, whatever the regularisation.
             status = IlqgStatus.CONVERGED
-            message = f"no reduction left: predicted {predicted:.3g}, line search failed"
+            message = (
+                f"line search failed with a predicted reduction of the full step "
+                f"{predicted:.3g} <= {settings.cost_tolerance:g} * |cost| ({abs(cost):.6g})"
+            )
             break
         if not regulariser.increase():
             status = IlqgStatus.REGULARISATION_CAP
