@@ -134,6 +134,13 @@ class IlqgSettings:
             the regularisation is below this, because a large regularisation
             shortens ``k`` and its predicted reduction artificially. Set it
             above ``regularisation_min``, or the solve cannot converge.
+        regularisation_decrease_step: An accepted step shrinks the
+            regularisation only when its ``alpha`` is at least this, in
+            [0, 1]. 0 (Tassa's rule): every accepted step does.
+        regularisation_increase_step: An accepted step with ``alpha`` below
+            this grows the regularisation (Crocoddyl's ``th_stepinc``), in
+            [0, 1]. 0: never. With 0.5 and 0.01 (Crocoddyl's values) the
+            torque-limited arm of the tests fails far fewer line searches.
         box_qp: Settings of the per-knot box QP.
         warm_start_rollout: With an :class:`IlqgPolicy` warm start, roll it
             out from ``x0`` to get the first nominal (True). False takes the
@@ -205,6 +212,24 @@ class IlqgSettings:
         in_range(
             f"{owner}.gradient_check_regularisation", self.gradient_check_regularisation, low=0.0
         )
+        in_range(
+            f"{owner}.regularisation_decrease_step",
+            self.regularisation_decrease_step,
+            low=0.0,
+            high=1.0,
+        )
+        in_range(
+            f"{owner}.regularisation_increase_step",
+            self.regularisation_increase_step,
+            low=0.0,
+            high=1.0,
+        )
+        if self.regularisation_increase_step > self.regularisation_decrease_step:
+            raise ConfigError(
+                f"{owner}.regularisation_increase_step ({self.regularisation_increase_step!r}) "
+                f"must not exceed regularisation_decrease_step "
+                f"({self.regularisation_decrease_step!r})"
+            )
         if not isinstance(self.warm_start_rollout, bool):
             raise _fail(
                 owner, "warm_start_rollout", "must be true or false", self.warm_start_rollout
