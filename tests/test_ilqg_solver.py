@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -13,12 +14,14 @@ from rwalk_drake.ilqg import (
     BoxQpSettings,
     CostTerms,
     FunctionProblem,
+    FunctionStateSpace,
     IlqgPolicy,
     IlqgResult,
     IlqgSettings,
     IlqgStatus,
     Linearization,
     TrajectoryDerivatives,
+    VectorSpace,
     backward_pass,
     solve,
 )
@@ -472,6 +475,10 @@ def circle_difference(x_from: np.ndarray, x_to: np.ndarray) -> np.ndarray:
     return np.array([np.arctan2(cross, dot)])
 
 
+def circle_integrate(x: np.ndarray, dx: np.ndarray) -> np.ndarray:
+    return rotate(x, dx[0])
+
+
 def circle_problem(target_angle: float, with_geometry: bool = True) -> FunctionProblem:
     """A point on the unit circle stored as [cos, sin] (tangent dim 1), u = rate."""
     dt = 0.1
@@ -485,9 +492,7 @@ def circle_problem(target_angle: float, with_geometry: bool = True) -> FunctionP
         return CostTerms.gauss_newton(circle_difference(target, x), np.eye(1), None, [100.0])
 
     geometry = (
-        {"difference": circle_difference, "integrate": lambda x, dx: rotate(x, dx[0])}
-        if with_geometry
-        else {}
+        {"difference": circle_difference, "integrate": circle_integrate} if with_geometry else {}
     )
     return FunctionProblem(
         1, 1, 20, dt, lambda x, u, k: rotate(x, dt * u[0]), running, final, **geometry
@@ -577,8 +582,13 @@ def test_policy_action_knots_and_shift() -> None:
         2,
         2,
     ]
-    np.testing.assert_allclose(policy.action([1.5], 1.15), [2.0 + 20.0 * 0.5])
+    # Halfway through knot 1 the reference is halfway between xs[1] and xs[2].
+    np.testing.assert_allclose(policy.reference_state(1.15), [1.5])
+    np.testing.assert_allclose(policy.action([1.5], 1.15), [2.0])
+    np.testing.assert_allclose(policy.action([2.0], 1.15), [2.0 + 20.0 * 0.5])
     np.testing.assert_allclose(policy.action([10.0], 1.0), [50.0])  # clamped
+    # A broken measurement gets the nominal, without feedback.
+    np.testing.assert_array_equal(policy.action([np.nan], 1.15), [2.0])
     shifted = policy.shifted(1)
     np.testing.assert_allclose(shifted.us[:, 0], [2.0, 3.0, 3.0])
     np.testing.assert_allclose(shifted.gains[:, 0, 0], [20.0, 30.0, 30.0])
@@ -587,6 +597,39 @@ def test_policy_action_knots_and_shift() -> None:
     assert shifted.t0 == pytest.approx(1.1)
     with pytest.raises(SolverError, match="cannot shift"):
         policy.shifted(3)
+
+
+def test_policy_interpolation_lands_on_the_knots_on_a_manifold() -> None:
+    # States on the unit circle: the reference moves along the arc, not the chord.
+    angles = np.array([0.0, 1.0, 2.5])
+    xs = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    space = FunctionStateSpace(circle_difference, circle_integrate)
+    policy = IlqgPolicy(
+        xs=xs, us=np.array([[1.0], [2.0]]), gains=np.array([[[4.0]], [[5.0]]]),
+        feedforward=np.zeros((2, 1)), t0=0.0, dt=0.1, u_min=np.array([-9.0]),
+        u_max=np.array([9.0]), state_space=space,
+    )  # fmt: skip
+    for t, expected in ((0.0, xs[0]), (0.1, xs[1]), (0.2, xs[2]), (0.2 - 1e-12, xs[2])):
+        np.testing.assert_allclose(policy.reference_state(t), expected, atol=1e-9)
+    halfway = policy.reference_state(0.15)
+    np.testing.assert_allclose(halfway, [np.cos(1.75), np.sin(1.75)], atol=1e-12)
+    # The feedback is on the tangent difference from that reference.
+    x = np.array([np.cos(1.85), np.sin(1.85)])
+    np.testing.assert_allclose(policy.action(x, 0.15), [2.0 + 5.0 * 0.1], atol=1e-12)
+
+
+def test_policy_pickles_with_its_state_space() -> None:
+    problem = circle_problem(1.0)
+    result = solve(problem, np.array([1.0, 0.0]), np.zeros((20, 1)), IlqgSettings())
+    policy = result.policy
+    assert isinstance(policy.state_space, FunctionStateSpace)
+    copy = pickle.loads(pickle.dumps(policy))
+    x = np.array([np.cos(0.3), np.sin(0.3)])
+    np.testing.assert_array_equal(copy.action(x, 0.055), policy.action(x, 0.055))
+    # A plain-vector problem gives a plain VectorSpace.
+    vector = solve(pendulum(horizon=10), np.zeros(2), np.zeros((10, 1)), IlqgSettings())
+    assert isinstance(vector.policy.state_space, VectorSpace)
+    assert len(pickle.dumps(vector.policy)) < 10_000
 
 
 # -- settings and input validation --------------------------------------------------------

@@ -25,6 +25,7 @@ from rwalk_drake.ilqg.settings import (
     default_line_search_alphas,
 )
 from rwalk_drake.ilqg.solver import IlqgResult, IlqgStatus, IterationDiagnostics, solve
+from rwalk_drake.ilqg.state_space import FunctionStateSpace, StateSpace, VectorSpace
 
 __all__ = [
     "BackwardPassResult",
@@ -33,6 +34,7 @@ __all__ = [
     "BoxQpStatus",
     "CostTerms",
     "FunctionProblem",
+    "FunctionStateSpace",
     "IlqgPolicy",
     "IlqgProblem",
     "IlqgResult",
@@ -41,7 +43,9 @@ __all__ = [
     "IterationDiagnostics",
     "Linearization",
     "RegularisationType",
+    "StateSpace",
     "TrajectoryDerivatives",
+    "VectorSpace",
     "backward_pass",
     "default_line_search_alphas",
     "solve",

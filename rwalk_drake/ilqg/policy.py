@@ -4,29 +4,34 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rwalk_drake.common.errors import SolverError
+from rwalk_drake.ilqg.state_space import StateSpace, VectorSpace
 
 __all__ = ["IlqgPolicy"]
 
 FloatArray = NDArray[np.float64]
 
 
-def _vector_difference(x_from: FloatArray, x_to: FloatArray) -> FloatArray:
-    return np.asarray(x_to, dtype=float) - np.asarray(x_from, dtype=float)
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class IlqgPolicy:
-    """Nominal trajectory plus feedback gains, held zero-order over each knot.
+    """Nominal trajectory plus feedback gains: the control law that runs.
 
-    ``action(x, t) = clip(us[i] + gains[i] @ difference(xs[i], x), u_min, u_max)``
-    with ``i`` the knot whose interval ``[t0 + i dt, t0 + (i+1) dt)`` holds ``t``
-    (the first knot before ``t0``, the last one after the horizon).
+    At time ``t`` in knot ``i``'s interval ``[t0 + i dt, t0 + (i+1) dt)`` (the
+    first knot before ``t0``, the last one after the horizon), with
+    ``s = (t - t0) / dt - i`` clipped to [0, 1]::
+
+        x_ref = integrate(xs[i], s * difference(xs[i], xs[i+1]))
+        u     = clip(us[i] + gains[i] @ difference(x_ref, x), u_min, u_max)
+
+    so the feedback acts on the deviation from where the nominal is at ``t``
+    (on the manifold of the ``state_space``), not where it was at the knot. A
+    non-finite state gets the nominal ``clip(us[i])`` (no feedback on a broken
+    measurement), and so does a feedback that is not finite. (MuJoCo MPC's
+    ``Policy::Action`` interpolates likewise.)
 
     After a solve, ``xs``/``us`` is the accepted trajectory and ``gains`` come
     from the last backward pass, computed about the trajectory before that
@@ -43,8 +48,9 @@ class IlqgPolicy:
         dt: Time between knots, s.
         u_min: Lower control bounds, shape (nu,).
         u_max: Upper control bounds, shape (nu,).
-        difference: ``(x_from, x_to) -> dx`` in tangent coordinates, the
-            problem's :meth:`IlqgProblem.difference`.
+        state_space: ``difference`` and ``integrate`` of the states (tangent
+            coordinates); a small value object, so the policy pickles and
+            holds no problem or model.
     """
 
     xs: FloatArray
@@ -55,7 +61,7 @@ class IlqgPolicy:
     dt: float
     u_min: FloatArray
     u_max: FloatArray
-    difference: Callable[[FloatArray, FloatArray], FloatArray] = _vector_difference
+    state_space: StateSpace = dataclasses.field(default_factory=VectorSpace)
 
     def __post_init__(self) -> None:
         n, nu = np.shape(self.us)
@@ -90,11 +96,26 @@ class IlqgPolicy:
         position = (t - self.t0) / self.dt + 1e-9
         return int(min(max(math.floor(position), 0), self.horizon - 1))
 
-    def action(self, x: ArrayLike, t: float) -> FloatArray:
-        """Control for state ``x`` (a point) at time ``t`` (s), shape (nu,)."""
+    def reference_state(self, t: float) -> FloatArray:
+        """The nominal state at time ``t`` (s), interpolated between knots on the manifold."""
         i = self.knot_index(t)
-        dx = self.difference(self.xs[i], np.asarray(x, dtype=float))
+        s = min(max((t - self.t0) / self.dt - i, 0.0), 1.0)
+        x_ref = np.asarray(self.xs[i], dtype=float)
+        if s > 0.0:
+            space = self.state_space
+            x_ref = space.integrate(x_ref, s * space.difference(x_ref, self.xs[i + 1]))
+        return x_ref
+
+    def action(self, x: ArrayLike, t: float) -> FloatArray:
+        """Control for state ``x`` (a point) at time ``t`` (s), shape (nu,) (see the class)."""
+        i = self.knot_index(t)
+        x = np.asarray(x, dtype=float)
+        if not np.all(np.isfinite(x)):
+            return np.clip(self.us[i], self.u_min, self.u_max)
+        dx = self.state_space.difference(self.reference_state(t), x)
         u = self.us[i] + self.gains[i] @ dx
+        if not np.all(np.isfinite(u)):
+            u = self.us[i]
         return np.clip(u, self.u_min, self.u_max)
 
     def shifted(self, n_knots: int) -> IlqgPolicy:

@@ -10,8 +10,11 @@ dimension ``nx`` (e.g. nv + nv). Two maps connect them, and must agree:
 * ``difference(x_from, x_to) -> dx`` with ``x_to = integrate(x_from, dx)``;
 * ``integrate(x, dx) -> x'``.
 
-Their defaults are ``x_to - x_from`` and ``x + dx`` (vector spaces). The
-solver only calls ``difference``; ``integrate`` is used by the default
+They come from the problem's :attr:`IlqgProblem.state_space` (default
+:class:`~rwalk_drake.ilqg.state_space.VectorSpace`: ``x_to - x_from`` and
+``x + dx``), which the returned policy keeps; a subclass may instead override
+:meth:`IlqgProblem.difference` and :meth:`IlqgProblem.integrate`. The solver
+only calls ``difference``; ``integrate`` is used by the default
 finite-difference Jacobians.
 
 Jacobians are the expensive part on a robot, so the solver asks for them for a
@@ -34,10 +37,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rwalk_drake.common.errors import ConfigError, SolverError
+from rwalk_drake.ilqg.state_space import FunctionStateSpace, StateSpace, VectorSpace
 
 __all__ = ["CostTerms", "FunctionProblem", "IlqgProblem", "Linearization"]
 
 FloatArray = NDArray[np.float64]
+_VECTOR_SPACE = VectorSpace()
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -149,8 +154,9 @@ class IlqgProblem(abc.ABC):
     Subclasses implement :meth:`step`, :meth:`running_cost` and
     :meth:`final_cost`, and usually :meth:`step_derivatives` or (better, for
     expensive models) :meth:`linearize`; the default Jacobians are central
-    finite differences in the tangent space. Non-Euclidean states override
-    :meth:`difference` and :meth:`integrate`.
+    finite differences in the tangent space. Non-Euclidean states pass a
+    ``state_space`` (preferred: the policy keeps it, and it should be small
+    and picklable) or override :meth:`difference` and :meth:`integrate`.
 
     Attributes:
         nx: Dimension of the state's tangent space.
@@ -173,8 +179,13 @@ class IlqgProblem(abc.ABC):
         dt: float,
         u_min: ArrayLike | None = None,
         u_max: ArrayLike | None = None,
+        *,
+        state_space: StateSpace | None = None,
     ) -> None:
         """Store and check the dimensions and bounds.
+
+        ``state_space`` gives :meth:`difference` and :meth:`integrate`;
+        default :class:`~rwalk_drake.ilqg.state_space.VectorSpace`.
 
         Raises:
             ConfigError: A dimension is not a positive integer, ``dt`` is not
@@ -189,6 +200,7 @@ class IlqgProblem(abc.ABC):
         self.nu = int(nu)
         self.horizon = int(horizon)
         self.dt = float(dt)
+        self._state_space: StateSpace | None = state_space
         self.u_min = _bounds(u_min, self.nu, -math.inf, "u_min")
         self.u_max = _bounds(u_max, self.nu, math.inf, "u_max")
         if np.any(self.u_min > self.u_max):
@@ -274,13 +286,35 @@ class IlqgProblem(abc.ABC):
 
     # -- geometry -----------------------------------------------------------
 
+    @property
+    def state_space(self) -> StateSpace:
+        """The state space the returned policy evaluates its feedback in.
+
+        The one given to the constructor; else, when a subclass overrides
+        :meth:`difference` or :meth:`integrate`, one that calls those methods
+        (it holds the problem: pass a ``state_space`` for a light policy);
+        else :class:`~rwalk_drake.ilqg.state_space.VectorSpace`.
+        """
+        if self._state_space is not None:
+            return self._state_space
+        cls = type(self)
+        if cls.difference is not IlqgProblem.difference or (
+            cls.integrate is not IlqgProblem.integrate
+        ):
+            return FunctionStateSpace(self.difference, self.integrate)
+        return VectorSpace()
+
     def difference(self, x_from: FloatArray, x_to: FloatArray) -> FloatArray:
         """Tangent vector ``dx`` (nx,) with ``x_to = integrate(x_from, dx)``."""
-        return np.asarray(x_to, dtype=float) - np.asarray(x_from, dtype=float)
+        if self._state_space is None:
+            return _VECTOR_SPACE.difference(x_from, x_to)
+        return np.asarray(self._state_space.difference(x_from, x_to), dtype=float)
 
     def integrate(self, x: FloatArray, dx: FloatArray) -> FloatArray:
         """The point reached from ``x`` along the tangent vector ``dx`` (nx,)."""
-        return np.asarray(x, dtype=float) + np.asarray(dx, dtype=float)
+        if self._state_space is None:
+            return _VECTOR_SPACE.integrate(x, dx)
+        return np.asarray(self._state_space.integrate(x, dx), dtype=float)
 
     def clamp(self, u: ArrayLike) -> FloatArray:
         """``u`` clipped into ``[u_min, u_max]``."""
@@ -310,6 +344,8 @@ class FunctionProblem(IlqgProblem):
             differences.
         difference: ``(x_from, x_to) -> dx``; default ``x_to - x_from``.
         integrate: ``(x, dx) -> x``; default ``x + dx``.
+        state_space: Both maps as one object (instead of ``difference`` and
+            ``integrate``).
         u_min: Lower control bounds (scalar or (nu,)); default -inf.
         u_max: Upper control bounds (scalar or (nu,)); default +inf.
     """
@@ -329,14 +365,17 @@ class FunctionProblem(IlqgProblem):
         integrate: IntegrateFunction | None = None,
         u_min: ArrayLike | None = None,
         u_max: ArrayLike | None = None,
+        state_space: StateSpace | None = None,
     ) -> None:
-        super().__init__(nx, nu, horizon, dt, u_min, u_max)
+        if state_space is not None and (difference is not None or integrate is not None):
+            raise ConfigError("give either state_space or difference/integrate, not both")
+        if state_space is None and (difference is not None or integrate is not None):
+            state_space = FunctionStateSpace(difference, integrate)
+        super().__init__(nx, nu, horizon, dt, u_min, u_max, state_space=state_space)
         self._step = step
         self._running_cost = running_cost
         self._final_cost = final_cost
         self._step_derivatives = step_derivatives
-        self._difference = difference
-        self._integrate = integrate
 
     def step(self, x: FloatArray, u: FloatArray, k: int) -> FloatArray:
         return np.asarray(self._step(x, u, k), dtype=float)
@@ -354,13 +393,3 @@ class FunctionProblem(IlqgProblem):
 
     def final_cost(self, x: FloatArray) -> CostTerms:
         return self._final_cost(x)
-
-    def difference(self, x_from: FloatArray, x_to: FloatArray) -> FloatArray:
-        if self._difference is None:
-            return super().difference(x_from, x_to)
-        return np.asarray(self._difference(x_from, x_to), dtype=float)
-
-    def integrate(self, x: FloatArray, dx: FloatArray) -> FloatArray:
-        if self._integrate is None:
-            return super().integrate(x, dx)
-        return np.asarray(self._integrate(x, dx), dtype=float)

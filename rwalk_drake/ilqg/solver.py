@@ -399,7 +399,7 @@ def solve(
             dt=problem.dt,
             u_min=problem.u_min.copy(),
             u_max=problem.u_max.copy(),
-            difference=problem.difference,
+            state_space=problem.state_space,
         )
         return IlqgResult(
             xs=xs,
