@@ -12,6 +12,7 @@ Each FixValue is made afresh: a kept handle dangles after the next FixValue.
 from __future__ import annotations
 
 import dataclasses
+import pickle
 
 import numpy as np
 import pytest
@@ -19,10 +20,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import PortDataType
 
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
 from rwalk_drake.control.ilqg_controller import (
+    STATUS_CODES,
     ControllerMemory,
     IlqgController,
     IlqgControllerConfig,
+    SolverStatistics,
     solve_time_statistics,
 )
 from rwalk_drake.control.standing_reference import StandingReference
@@ -73,9 +77,16 @@ def initialized(controller):
 # -- ports --------------------------------------------------------------------
 
 
+def statistics(controller: IlqgController, context) -> SolverStatistics:
+    return SolverStatistics(np.array(controller.get_solver_statistics_output_port().Eval(context)))
+
+
 def test_ports(controller):
     assert controller.num_input_ports() == 2
-    assert controller.num_output_ports() == 1
+    assert controller.num_output_ports() == 2
+    stats = controller.get_solver_statistics_output_port()
+    assert (stats.get_name(), stats.size()) == ("solver_statistics", 7)
+    assert controller.GetOutputPort("solver_statistics").get_index() == stats.get_index()
     state = controller.get_state_input_port()
     plan = controller.get_walking_plan_input_port()
     out = controller.get_actuation_output_port()
@@ -140,10 +151,23 @@ def test_one_periodic_update_from_standing():
     assert (memory.solves, memory.failures) == (2, 0)
     assert memory.last_status in GOOD_STATUSES, memory.last_status
     assert memory.policy.t0 == pytest.approx(0.01)
-    assert len(memory.solve_seconds) == 2 and all(s > 0 for s in memory.solve_seconds)
     assert_torques_within_limits(controller, actuation(controller, simulator))
-    stats = solve_time_statistics(memory)
-    assert stats["controller_step_ms_median"] == pytest.approx(1e3 * memory.solve_seconds[1])
+    stats = statistics(controller, simulator.get_context())
+    assert (stats.solves, stats.failures) == (2, 0)
+    assert stats.status in {STATUS_CODES[s] for s in GOOD_STATUSES}
+    assert stats.status == STATUS_CODES[memory.last_status]
+    assert 0.0 < stats.solve_seconds < 60.0
+    assert stats.iterations == 1  # one MPC iteration
+    assert stats.regularisation == memory.regularisation
+    assert 1 <= stats.jacobians <= 20
+    # The metrics merge repeated rows of one solve and leave out the start-up one.
+    startup = [1.0, 0.0, 0.5, 8.0, 0.0, 1e-3, 20.0]
+    rows = np.array([[np.nan] * 7, startup, startup, stats[:], stats[:]])
+    figures = solve_time_statistics(rows)
+    assert figures["controller_step_ms_median"] == pytest.approx(1e3 * stats.solve_seconds)
+    assert figures["controller_step_ms_p95"] == pytest.approx(1e3 * stats.solve_seconds)
+    assert figures["controller_failures"] == 0
+    assert solve_time_statistics(rows[:3])["controller_step_ms_median"] == pytest.approx(500.0)
 
 
 def test_startup_solve_is_deterministic(controller, initialized):
@@ -167,8 +191,66 @@ def test_contexts_do_not_share_the_controller_memory(controller, initialized):
     fresh = controller.CreateDefaultContext()
     memory = controller.memory(fresh)
     assert memory.solves == 0
-    assert memory.solve_seconds == [], f"a fresh context has solve times {memory.solve_seconds}"
+    assert np.all(np.isnan(statistics(controller, fresh)[:])), "a fresh context has statistics"
     assert not memory.cache.entries, "a fresh context has cached Jacobians"
+
+
+# -- the control law -------------------------------------------------------------
+
+
+def old_interpolating_law(controller, policy, x, t):
+    """The law ``IlqgController._calc_actuation`` ran before the policy owned it."""
+    model = controller.model
+    i = policy.knot_index(t)
+    s = min(max((t - policy.t0) / policy.dt - i, 0.0), 1.0)
+    if not np.all(np.isfinite(x)):
+        return np.clip(policy.us[i], policy.u_min, policy.u_max)
+    x_ref = policy.xs[i]
+    if s > 0.0:
+        x_ref = model.integrate(x_ref, s * model.difference(x_ref, policy.xs[i + 1]))
+    u = policy.us[i] + policy.gains[i] @ model.difference(x_ref, x)
+    if not np.all(np.isfinite(u)):
+        u = policy.us[i]
+    return np.clip(u, policy.u_min, policy.u_max)
+
+
+def test_the_policy_runs_the_interpolating_law_and_pickles(controller, initialized):
+    context = initialized.get_context().Clone()
+    policy = controller.memory(context).policy
+    assert policy.state_space == FloatingBaseStateSpace(28, 27)
+    # No model, plan or cache inside: a few hundred kB of arrays, and it pickles.
+    copy = pickle.loads(pickle.dumps(policy))
+    rng = np.random.default_rng(5)
+    x = standing_state(controller)
+    x[7:28] += 0.02 * rng.normal(size=21)  # joint angles
+    x[28:] += 0.1 * rng.normal(size=27)
+    for t in (0.0, 0.004, 0.0099, 0.013):
+        expected = old_interpolating_law(controller, policy, x, t)
+        np.testing.assert_array_equal(policy.action(x, t), expected)
+        np.testing.assert_array_equal(copy.action(x, t), expected)
+    # The output port runs exactly that law.
+    context.SetTime(0.004)
+    controller.get_state_input_port().FixValue(context, x)
+    np.testing.assert_array_equal(
+        controller.get_actuation_output_port().Eval(context), policy.action(x, 0.004)
+    )
+    # Interpolation lands on the knots at s = 0 and s = 1 (the quaternion normalised).
+    np.testing.assert_allclose(policy.reference_state(0.0), policy.xs[0], atol=1e-12)
+    np.testing.assert_allclose(policy.reference_state(0.01), policy.xs[1], atol=1e-12)
+    np.testing.assert_allclose(policy.reference_state(0.01 - 1e-13), policy.xs[1], atol=1e-9)
+
+
+def test_floating_base_state_space_matches_the_model(controller):
+    model = controller.model
+    space = controller.state_space
+    rng = np.random.default_rng(6)
+    x = standing_state(controller)
+    for _ in range(5):
+        dx = 0.3 * rng.normal(size=54)
+        y = model.integrate(x, dx)
+        np.testing.assert_array_equal(space.integrate(x, dx), y)
+        np.testing.assert_array_equal(space.difference(x, y), model.difference(x, y))
+        np.testing.assert_allclose(space.difference(x, y), dx, atol=1e-9)
 
 
 # -- NaN state ----------------------------------------------------------------
@@ -186,6 +268,8 @@ def test_nan_state_at_startup_counts_a_failure_and_outputs_zero(controller):
     memory = controller.memory(simulator.get_context())
     assert (memory.solves, memory.failures, memory.last_status) == (1, 1, "nan_state")
     assert memory.policy is None
+    stats = statistics(controller, simulator.get_context())
+    assert (stats.solves, stats.failures, stats.status, stats.iterations) == (1, 1, -1, 0)
     np.testing.assert_array_equal(actuation(controller, simulator), np.zeros(21))
 
 

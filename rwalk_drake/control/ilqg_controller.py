@@ -4,20 +4,24 @@ Every ``control_period`` (0.01 s) a periodic unrestricted update solves iLQG
 over ``horizon`` knots (0.2 s) of the internal SAP model from the measured
 state, warm started from the previous solution shifted by the elapsed knots,
 and keeps the resulting policy in the Context. The ``actuation`` output
-evaluates that policy at the plant's rate::
+evaluates that policy at the plant's rate, through :meth:`IlqgPolicy.action`::
 
     u(t) = clip(u_bar_0 + K_0 (x(t) (-) x_ref(t)))
 
-with ``x_ref`` interpolated along the nominal between knots 0 and 1, so that
-the feedback acts on the deviation from where the plan expects the robot to be
-at ``t``, not where it was at the update. (A stiff feedback held constant for
-0.01 s is unstable on this robot; evaluated at the plant rate it is not.)
+with ``x_ref`` interpolated along the nominal between knots 0 and 1 (in the
+:class:`FloatingBaseStateSpace`), so that the feedback acts on the deviation
+from where the plan expects the robot to be at ``t``, not where it was at the
+update. (A stiff feedback held constant for 0.01 s is unstable on this robot;
+evaluated at the plant rate it is not.)
 
 Ports:
     state (input): plant state [q (28), v (27)].
     walking_plan (input, abstract): a :class:`TrackingReference`, normally the
         pattern generator's :class:`WalkingPlan` (or a standing one).
     actuation (output): joint torques (21), N m, within the torque limits.
+    solver_statistics (output): the latest solve, a :data:`SolverStatistics`
+        vector (counts, wall time, iterations, status code, regularisation,
+        Jacobians computed); log it at the control period to see every solve.
 """
 
 import dataclasses
@@ -25,10 +29,12 @@ import math
 import time
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
 from rwalk_drake.common.checks import integer_at_least
+from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
 from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
 from rwalk_drake.control.standing_reference import StandingReference
 from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost, WholeBodyCostConfig
@@ -39,6 +45,22 @@ from rwalk_drake.control.whole_body_problem import (
 )
 from rwalk_drake.ilqg import IlqgPolicy, IlqgSettings, IlqgStatus, solve
 from rwalk_drake.robot.humanoid import SIDES
+
+#: The ``solver_statistics`` output: the latest solve. ``solves`` and
+#: ``failures`` count from the start (the start-up solve is solve 1);
+#: ``solve_seconds`` is its wall time, s; ``status`` its :data:`STATUS_CODES`
+#: code; ``regularisation`` the final lambda; ``jacobians`` the knot Jacobians
+#: it computed. All NaN before the first solve.
+SolverStatistics = namedview(
+    "SolverStatistics",
+    ["solves", "failures", "solve_seconds", "iterations", "status", "regularisation", "jacobians"],
+)
+
+#: Codes of the ``status`` statistic: the :class:`IlqgStatus` values in order,
+#: and -1 for a non-finite measured state (no solve).
+STATUS_CODES: dict[str, int] = {"nan_state": -1} | {
+    str(status): i for i, status in enumerate(IlqgStatus)
+}
 
 
 def _default_mpc_settings() -> IlqgSettings:
@@ -102,7 +124,9 @@ class ControllerMemory:
             derivatives, or the regularisation cap); the previous policy,
             shifted, is kept then.
         last_status: Status of the last solve.
-        solve_seconds: Wall time of each solve, s.
+
+    The statistics of the latest solve are not kept here: they are the
+    discrete state behind the ``solver_statistics`` output port.
     """
 
     policy: IlqgPolicy | None = None
@@ -111,14 +135,11 @@ class ControllerMemory:
     solves: int = 0
     failures: int = 0
     last_status: str = ""
-    solve_seconds: list[float] = dataclasses.field(default_factory=list)
 
     def copy(self) -> "ControllerMemory":
         """An independent copy; the policy (immutable) and the cached Jacobian
         arrays (never written after they are computed) are shared."""
-        return dataclasses.replace(
-            self, cache=self.cache.copy(), solve_seconds=list(self.solve_seconds)
-        )
+        return dataclasses.replace(self, cache=self.cache.copy())
 
     def __deepcopy__(self, memo) -> "ControllerMemory":
         # Drake copies abstract state for each new context and around every
@@ -159,18 +180,25 @@ class IlqgController(LeafSystem):
             humanoid.actuated_positions(humanoid.standing_positions()),
         )
         self.control_period = self._model.time_step
+        self._state_space = FloatingBaseStateSpace(self._model.nq, self._model.nv)
         nx_point = self._model.nq + self._model.nv
         self._state_port = self.DeclareVectorInputPort("state", nx_point)
         self._plan_port = self.DeclareAbstractInputPort(
             "walking_plan", AbstractValue.Make(self.standing_reference())
         )
         self._memory_index = self.DeclareAbstractState(AbstractValue.Make(ControllerMemory()))
+        self._statistics_index = self.DeclareDiscreteState(
+            np.full(len(SolverStatistics._fields), np.nan)
+        )
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePeriodicUnrestrictedUpdateEvent(
             period_sec=self.control_period, offset_sec=self.control_period, update=self._update
         )
         self._actuation_port = self.DeclareVectorOutputPort(
             "actuation", self._model.nu, self._calc_actuation
+        )
+        self._statistics_port = self.DeclareStateOutputPort(
+            "solver_statistics", self._statistics_index
         )
 
     # -- ports ----------------------------------------------------------------
@@ -185,6 +213,15 @@ class IlqgController(LeafSystem):
     def get_actuation_output_port(self):
         """Output port ``actuation``."""
         return self._actuation_port
+
+    def get_solver_statistics_output_port(self):
+        """Output port ``solver_statistics`` (see :data:`SolverStatistics`)."""
+        return self._statistics_port
+
+    @property
+    def state_space(self) -> FloatingBaseStateSpace:
+        """The state space of the controller's policies."""
+        return self._state_space
 
     @property
     def model(self) -> WholeBodyModel:
@@ -247,7 +284,6 @@ class IlqgController(LeafSystem):
         finite_state = bool(np.all(np.isfinite(x0)))
         result = solve(problem, x0, warm, settings, t0=t0) if finite_state else None
         elapsed_s = time.perf_counter() - start
-        new_memory.solve_seconds.append(elapsed_s)
         new_memory.solves += 1
         if result is None or result.status in _BAD_STATUSES:
             new_memory.failures += 1
@@ -259,10 +295,20 @@ class IlqgController(LeafSystem):
                 )
                 new_memory.policy = memory.policy.shifted(shift)
         else:
-            new_memory.policy = result.policy
+            # The policy keeps the light state space, not the problem's methods.
+            new_memory.policy = dataclasses.replace(result.policy, state_space=self._state_space)
             new_memory.regularisation = float(result.regularisation)
             new_memory.last_status = str(result.status)
+        statistics = SolverStatistics(np.full(len(SolverStatistics._fields), np.nan))
+        statistics.solves = new_memory.solves
+        statistics.failures = new_memory.failures
+        statistics.solve_seconds = elapsed_s
+        statistics.iterations = 0 if result is None else result.iterations
+        statistics.status = STATUS_CODES[new_memory.last_status]
+        statistics.regularisation = math.nan if result is None else float(result.regularisation)
+        statistics.jacobians = new_memory.cache.computed - memory.cache.computed
         state.get_mutable_abstract_state(self._memory_index).set_value(new_memory)
+        state.get_mutable_discrete_state(self._statistics_index).SetFromVector(statistics[:])
 
     @staticmethod
     def _extend(problem: WholeBodyProblem, policy: IlqgPolicy, elapsed: int) -> IlqgPolicy:
@@ -283,37 +329,44 @@ class IlqgController(LeafSystem):
 
     # -- output ---------------------------------------------------------------
     def _calc_actuation(self, context: Context, output: BasicVector) -> None:
-        memory = self.memory(context)
-        policy = memory.policy
+        policy = self.memory(context).policy
         if policy is None:
             output.SetFromVector(np.zeros(self._model.nu))
             return
         x = np.array(self._state_port.Eval(context), dtype=float)
-        t = context.get_time()
-        i = policy.knot_index(t)
-        s = min(max((t - policy.t0) / policy.dt - i, 0.0), 1.0)
-        if not np.all(np.isfinite(x)):
-            # No feedback on a broken measurement: hold the nominal torque.
-            output.SetFromVector(np.clip(policy.us[i], policy.u_min, policy.u_max))
-            return
-        x_ref = policy.xs[i]
-        if s > 0.0:
-            x_ref = self._model.integrate(
-                x_ref, s * self._model.difference(x_ref, policy.xs[i + 1])
-            )
-        dx = self._model.difference(x_ref, x)
-        u = policy.us[i] + policy.gains[i] @ dx
-        if not np.all(np.isfinite(u)):
-            u = policy.us[i]
-        output.SetFromVector(np.clip(u, policy.u_min, policy.u_max))
+        output.SetFromVector(policy.action(x, context.get_time()))
 
 
-def solve_time_statistics(memory: ControllerMemory) -> dict[str, float]:
-    """Median and 95th percentile of the controller's solve wall times, ms."""
-    times = np.asarray(memory.solve_seconds[1:] or memory.solve_seconds) * 1e3
-    if times.size == 0:
-        return {"controller_step_ms_median": math.nan, "controller_step_ms_p95": math.nan}
+def solve_time_statistics(statistics: np.ndarray) -> dict[str, float]:
+    """Solve-time figures of ``metrics.json`` from a log of ``solver_statistics``.
+
+    Args:
+        statistics: Logged :data:`SolverStatistics` rows, shape (n, 7), in
+            time order; a solve seen in several rows counts once (by its
+            ``solves`` count), rows before the first solve are ignored.
+
+    Returns:
+        ``controller_step_ms_median`` and ``controller_step_ms_p95`` (wall time
+        of the periodic solves, ms; of the start-up solve if it is the only
+        one) and ``controller_failures``.
+    """
+    rows = np.asarray(statistics, dtype=float).reshape(-1, len(SolverStatistics._fields))
+    solves = rows[:, SolverStatistics._fields.index("solves")]
+    rows = rows[np.isfinite(solves)]
+    _, first = np.unique(rows[:, 0], return_index=True)
+    rows = rows[np.sort(first)]
+    if rows.shape[0] == 0:
+        return {
+            "controller_step_ms_median": math.nan,
+            "controller_step_ms_p95": math.nan,
+            "controller_failures": 0,
+        }
+    view = SolverStatistics(rows.T)
+    periodic = view.solves > 1
+    seconds = view.solve_seconds[periodic] if periodic.any() else view.solve_seconds
+    times = 1e3 * seconds
     return {
         "controller_step_ms_median": float(np.median(times)),
         "controller_step_ms_p95": float(np.percentile(times, 95)),
+        "controller_failures": int(np.max(view.failures)),
     }

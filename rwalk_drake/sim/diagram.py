@@ -9,7 +9,8 @@
 
 :func:`build_walking_diagram` assembles it from a :class:`WalkConfig`, with
 loggers for the state, the plan and the torques, and optionally a Meshcat
-visualizer. The pattern generator and the controller assume the nominal
+visualizer; the controller's solver statistics are logged at the control
+period, so every solve is seen. The pattern generator and the controller assume the nominal
 friction coefficient (``WalkConfig.nominal_friction``) whatever the plant's is.
 """
 
@@ -127,6 +128,7 @@ class WalkingDiagram:
     plan_log: VectorLogSink
     torque_log: VectorLogSink
     recorder: ReplayRecorder | None
+    solver_log: VectorLogSink | None = None
 
 
 def resolved_pattern_generator_config(
@@ -230,6 +232,13 @@ def build_walking_diagram(
         "torque_log", VectorLogSink(plant.num_actuators(), config.log_period)
     )
     builder.Connect(controller.get_actuation_output_port(), torque_log.get_input_port())
+    statistics_port = controller.get_solver_statistics_output_port()
+    # At the control period (not the log period): a solve's statistics hold
+    # for one period, from its update to the next, so each is logged once.
+    solver_log = builder.AddNamedSystem(
+        "solver_log", VectorLogSink(statistics_port.size(), controller.control_period)
+    )
+    builder.Connect(statistics_port, solver_log.get_input_port())
 
     recorder = None
     if record or meshcat is not None:
@@ -249,4 +258,5 @@ def build_walking_diagram(
         plan_log=plan_log,
         torque_log=torque_log,
         recorder=recorder,
+        solver_log=solver_log,
     )

@@ -404,9 +404,7 @@ def _score(
         wall_time_s=float(wall_time),
         com_height_final_m=final_height,
     )
-    controller_memory = walking.controller.memory(walking.controller.GetMyContextFromRoot(root))
-    metrics.update(solve_time_statistics(controller_memory))
-    metrics["controller_failures"] = int(controller_memory.failures)
+    metrics.update(solve_time_statistics(_solver_statistics(walking, root)))
     qp_ms = _unique_replannings(plans)
     metrics["qp_solve_ms_median"] = float(np.median(qp_ms)) if qp_ms.size else math.nan
     pg_context = walking.pattern_generator.GetMyContextFromRoot(root)
@@ -418,6 +416,22 @@ def _score(
     metrics["beta"] = float(config.pattern_generator.beta)
     metrics["gamma"] = float(config.pattern_generator.gamma)
     return Rollout(arrays=arrays, metrics=metrics, fell=bool(fell), fall_reason=reason)
+
+
+def _solver_statistics(walking: WalkingDiagram, root) -> np.ndarray:
+    """The logged ``solver_statistics`` rows, with the value at the end appended.
+
+    A run that stops between two log samples (a fall) would otherwise miss
+    its last solve; duplicates are merged by :func:`solve_time_statistics`.
+    """
+    controller = walking.controller
+    final = np.asarray(
+        controller.get_solver_statistics_output_port().Eval(controller.GetMyContextFromRoot(root))
+    )
+    if walking.solver_log is None:
+        return final.reshape(1, -1)
+    logged = walking.solver_log.FindLog(root).data().T
+    return np.vstack([logged, final.reshape(1, -1)])
 
 
 def _unique_replannings(plans: np.ndarray) -> np.ndarray:
