@@ -66,18 +66,18 @@ def hand_jacobian(q: Array) -> Array:
 
 
 def arm_problem(
-    horizon: int = 75,
-    dt: float = 0.04,
-    torque_limit: float = 3.0,
-    target: tuple[float, float] = (-1.0, 1.2),
+    horizon: int = 40,
+    dt: float = 0.05,
+    torque_limit: float = 2.5,
+    target: tuple[float, float] = (1.5, -0.5),
     control_weight: float = 1e-2,
     position_weight: float = 1000.0,
     velocity_weight: float = 100.0,
 ) -> FunctionProblem:
     """The reaching problem; holding the arm out takes about 15 N m at the shoulder.
 
-    Jacobians are central finite differences (step 1e-6), all perturbations of
-    a knot in one batched call.
+    Jacobians are the problem's default central finite differences, as a new
+    user would start.
     """
 
     def step_batch(x: Array, u: Array) -> Array:
@@ -87,14 +87,6 @@ def arm_problem(
 
     def step(x: Array, u: Array, k: int) -> Array:
         return step_batch(x, u)
-
-    def derivatives(x: Array, u: Array, k: int) -> tuple[Array, Array]:
-        h = 1e-6
-        e = h * np.eye(6)
-        z = np.concatenate([x, u]) + np.concatenate([e, -e])
-        out = step_batch(z[:, :4], z[:, 4:])
-        jac = (out[:6] - out[6:]).T / (2.0 * h)
-        return jac[:, :4], jac[:, 4:]
 
     weights = [control_weight, control_weight]
 
@@ -111,5 +103,5 @@ def arm_problem(
 
     return FunctionProblem(
         4, 2, horizon, dt, step, running, final,
-        step_derivatives=derivatives, u_min=-torque_limit, u_max=torque_limit,
+        u_min=-torque_limit, u_max=torque_limit,
     )  # fmt: skip

@@ -66,16 +66,24 @@ STATUS_CODES: dict[str, int] = {"nan_state": -1} | {
 def _default_mpc_settings() -> IlqgSettings:
     # One iteration per update on the previous solution as it is (no separate
     # rollout of the warm start), one line-search trial: one rollout per update.
+    # Tassa's rule (every accepted step shrinks lambda), as measured in the walks.
     return IlqgSettings(
         max_iterations=1,
         regularisation_initial=1e-3,
         warm_start_rollout=False,
         line_search_alphas=[1.0],
+        regularisation_decrease_step=0.0,
+        regularisation_increase_step=0.0,
     )
 
 
 def _default_startup_settings() -> IlqgSettings:
-    return IlqgSettings(max_iterations=8, regularisation_initial=1e-2)
+    return IlqgSettings(
+        max_iterations=8,
+        regularisation_initial=1e-2,
+        regularisation_decrease_step=0.0,
+        regularisation_increase_step=0.0,
+    )
 
 
 @dataclasses.dataclass

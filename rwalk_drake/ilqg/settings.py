@@ -163,8 +163,8 @@ class IlqgSettings:
     cost_tolerance: float = 1e-7
     gradient_tolerance: float = 1e-4
     gradient_check_regularisation: float = 1e-5
-    regularisation_decrease_step: float = 0.0
-    regularisation_increase_step: float = 0.0
+    regularisation_decrease_step: float = 0.5
+    regularisation_increase_step: float = 0.01
     box_qp: BoxQpSettings = dataclasses.field(default_factory=BoxQpSettings)
     warm_start_rollout: bool = True
 
