@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rwalk_drake.common.errors import SolverError
-from rwalk_drake.ilqg.box_qp import solve_box_qp
+from rwalk_drake.ilqg.box_qp import _initial_point, _solve_checked
 from rwalk_drake.ilqg.problem import CostTerms, Linearization
 from rwalk_drake.ilqg.settings import BoxQpSettings, RegularisationType
 
@@ -179,10 +179,20 @@ def backward_pass(
         A :class:`BackwardPassResult`; on failure the arrays are partial.
     """
     reg_type = RegularisationType(regularisation_type)
+    box_qp_settings = box_qp_settings if box_qp_settings is not None else BoxQpSettings()
     d = derivatives
     n = d.horizon
     nx = d.lx.shape[1]
     nu = d.lu.shape[1]
+    u_min = np.asarray(u_min, dtype=float).reshape(-1)
+    u_max = np.asarray(u_max, dtype=float).reshape(-1)
+    # The box QPs' data are checked once here, not at every knot.
+    if u_min.shape != (nu,) or u_max.shape != (nu,):
+        raise SolverError(
+            f"control bounds have shapes {u_min.shape}, {u_max.shape}, expected ({nu},)"
+        )
+    if np.isnan(u_min).any() or np.isnan(u_max).any() or np.any(u_min > u_max):
+        raise SolverError(f"control bounds are NaN or cross: u_min={u_min}, u_max={u_max}")
     gains = np.zeros((n, nu, nx))
     feedforward = np.zeros((n, nu))
     free_mask = np.zeros((n, nu), dtype=bool)
@@ -193,8 +203,8 @@ def backward_pass(
     dv0 = 0.0
     dv1 = 0.0
     qp_iterations = 0
-    eye_u = np.eye(nu)
-    eye_x = np.eye(nx)
+    eye_u = regularisation * np.eye(nu)
+    eye_x = regularisation * np.eye(nx)
     warm = (
         np.zeros(nu)
         if feedforward_warm_start is None
@@ -212,16 +222,17 @@ def backward_pass(
         quu = d.luu[k] + fu.T @ vxx_fu
         qux = d.lux[k] + fu.T @ vxx_fx
         if reg_type is RegularisationType.CONTROL:
-            quu_reg = quu + regularisation * eye_u
+            quu_reg = quu + eye_u
             qux_reg = qux
         else:
-            vxx_reg = vxx_next + regularisation * eye_x
+            vxx_reg = vxx_next + eye_x
             quu_reg = d.luu[k] + fu.T @ vxx_reg @ fu
             qux_reg = d.lux[k] + fu.T @ vxx_reg @ fx
         quu_reg = 0.5 * (quu_reg + quu_reg.T)
 
-        qp = solve_box_qp(
-            quu_reg, qu, u_min - us[k], u_max - us[k], x0=warm, settings=box_qp_settings
+        lower, upper = u_min - us[k], u_max - us[k]
+        qp = _solve_checked(
+            quu_reg, qu, lower, upper, _initial_point(lower, upper, warm), box_qp_settings
         )
         qp_iterations += qp.iterations
         if not qp.succeeded:
@@ -229,19 +240,30 @@ def backward_pass(
                 False, k, gains, feedforward, free_mask, vx, vxx, (dv0, dv1), qp_iterations
             )
         k_k = qp.x
-        gain = np.zeros((nu, nx))
-        if qp.free.any():
-            gain[qp.free] = -qp.solve_free(qux_reg[qp.free])
-
-        dv0 += float(k_k @ qu)
-        dv1 += 0.5 * float(k_k @ quu @ k_k)
+        free = qp.free
         quu_k = quu @ k_k
-        vx[k] = qx + gain.T @ quu_k + gain.T @ qu + qux.T @ k_k
-        v = qxx + gain.T @ quu @ gain + gain.T @ qux + qux.T @ gain
+        dv0 += float(k_k @ qu)
+        dv1 += 0.5 * float(k_k @ quu_k)
+        # The gains are zero in the clamped rows: the value update needs only
+        # the free ones.
+        vx_k = qx + qux.T @ k_k
+        v = qxx
+        if free.all():
+            gain = -qp.solve_free(qux_reg)
+            gains[k] = gain
+            gain_t_qux = gain.T @ qux
+            vx_k = vx_k + gain.T @ (quu_k + qu)
+            v = qxx + gain.T @ quu @ gain + gain_t_qux + gain_t_qux.T
+        elif free.any():
+            gain_free = -qp.solve_free(qux_reg[free])
+            gains[k][free] = gain_free
+            gain_t_qux = gain_free.T @ qux[free]
+            vx_k = vx_k + gain_free.T @ (quu_k[free] + qu[free])
+            v = qxx + gain_free.T @ quu[free][:, free] @ gain_free + gain_t_qux + gain_t_qux.T
+        vx[k] = vx_k
         vxx[k] = 0.5 * (v + v.T)
-        gains[k] = gain
         feedforward[k] = k_k
-        free_mask[k] = qp.free
+        free_mask[k] = free
         warm = k_k
 
     return BackwardPassResult(

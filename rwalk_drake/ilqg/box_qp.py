@@ -202,7 +202,28 @@ def solve_box_qp(
             f"lower={lo[bad]}, upper={up[bad]}"
         )
 
-    x = _initial_point(lo, up, x0)
+    return _solve_checked(h, g, lo, up, _initial_point(lo, up, x0), settings)
+
+
+def _clip(x: NDArray[np.float64], lo: NDArray[np.float64], up: NDArray[np.float64]):
+    # np.minimum(np.maximum()) is np.clip's result at a fraction of its overhead.
+    return np.minimum(np.maximum(x, lo), up)
+
+
+def _solve_checked(
+    h: NDArray[np.float64],
+    g: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    up: NDArray[np.float64],
+    x: NDArray[np.float64],
+    settings: BoxQpSettings,
+) -> BoxQpResult:
+    """:func:`solve_box_qp` on checked data from the start point ``x`` (in the box).
+
+    The iLQG backward pass calls this directly: it checks its bounds once per
+    pass, not once per knot.
+    """
+    n = g.shape[0]
     empty = np.zeros((0, 0))
     if not (np.isfinite(h).all() and np.isfinite(g).all()):
         return BoxQpResult(x, np.ones(n, bool), empty, BoxQpStatus.NON_FINITE_DATA, 0, 0)
@@ -226,6 +247,9 @@ def solve_box_qp(
     status = BoxQpStatus.MAX_ITERATIONS
     free = np.ones(n, bool)
     iterations = 0
+    min_gradient_squared = settings.min_gradient**2
+    min_relative_improvement = settings.min_relative_improvement
+    armijo, step_decrease, min_step = settings.armijo, settings.step_decrease, settings.min_step
 
     def refresh(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         grad = g + h @ x
@@ -235,30 +259,35 @@ def solve_box_qp(
     for iteration in range(1, settings.max_iterations + 1):
         iterations = iteration
         grad, free = refresh(x)
-        if not free.any():
+        all_free = free.all()
+        if not all_free and not free.any():
             status, factor = BoxQpStatus.ALL_CLAMPED, empty
             break
-        if factored_free is None or np.any(free != factored_free):
-            new_factor = _cholesky(h[np.ix_(free, free)])
+        if factored_free is None or not np.array_equal(free, factored_free):
+            new_factor = _cholesky(h if all_free else h[free][:, free])
             factorizations += 1
             if new_factor is None:
                 status, factor = BoxQpStatus.HESSIAN_NOT_POSITIVE_DEFINITE, empty
                 break
-            factor, factored_free = new_factor, free.copy()
+            factor, factored_free = new_factor, free
         if old_value is not None and old_value - value < (
-            settings.min_relative_improvement * abs(old_value)
+            min_relative_improvement * abs(old_value)
         ):
             status = BoxQpStatus.SMALL_IMPROVEMENT
             break
-        if np.linalg.norm(grad[free]) < settings.min_gradient:
+        grad_free = grad if all_free else grad[free]
+        if grad_free @ grad_free < min_gradient_squared:
             status = BoxQpStatus.SMALL_GRADIENT
             break
 
         # Newton step on the free variables with the clamped ones held.
-        clamped = ~free
-        grad_clamped = g + h[:, clamped] @ x[clamped]
-        search = np.zeros(n)
-        search[free] = -_cho_solve(factor, grad_clamped[free]) - x[free]
+        if all_free:
+            search = -_cho_solve(factor, g) - x
+        else:
+            clamped = ~free
+            grad_clamped = g[free] + h[free][:, clamped] @ x[clamped]
+            search = np.zeros(n)
+            search[free] = -_cho_solve(factor, grad_clamped) - x[free]
         slope = float(search @ grad)
         if slope >= 0.0:
             status = BoxQpStatus.NO_DESCENT
@@ -266,15 +295,15 @@ def solve_box_qp(
 
         # Armijo line search on the projected step.
         step = 1.0
-        candidate = np.clip(x + step * search, lo, up)
+        candidate = _clip(x + step * search, lo, up)
         candidate_value = _objective(h, g, candidate)
         line_search_failed = False
-        while (candidate_value - value) / (step * slope) < settings.armijo:
-            step *= settings.step_decrease
-            if step < settings.min_step:
+        while (candidate_value - value) / (step * slope) < armijo:
+            step *= step_decrease
+            if step < min_step:
                 line_search_failed = True
                 break
-            candidate = np.clip(x + step * search, lo, up)
+            candidate = _clip(x + step * search, lo, up)
             candidate_value = _objective(h, g, candidate)
         if line_search_failed:
             status = BoxQpStatus.MAX_LINE_SEARCH
@@ -285,8 +314,8 @@ def solve_box_qp(
         _, free = refresh(x)
         if not free.any():
             factor = empty
-        elif factored_free is None or np.any(free != factored_free):
-            new_factor = _cholesky(h[np.ix_(free, free)])
+        elif factored_free is None or not np.array_equal(free, factored_free):
+            new_factor = _cholesky(h[free][:, free])
             factorizations += 1
             if new_factor is None:
                 status, factor = BoxQpStatus.HESSIAN_NOT_POSITIVE_DEFINITE, empty
