@@ -19,6 +19,9 @@ from rwalk_drake.common.errors import ConfigError, SolverError
 from rwalk_drake.ilqg import CostTerms, FunctionProblem, IlqgSettings, solve
 
 NX, NU, HORIZON = 4, 2, 12
+#: Exact Newton steps: lambda starts at 0 and its floor (never 0) is far below
+#: what the comparisons resolve, so the final gains are the exact LQR gains.
+TIGHT = IlqgSettings(max_iterations=50, regularisation_initial=0.0, regularisation_min=1e-14)
 
 
 def lq_problem(seed: int = 3) -> tuple[FunctionProblem, dict[str, int]]:
@@ -60,15 +63,16 @@ def lq_problem(seed: int = 3) -> tuple[FunctionProblem, dict[str, int]]:
 
 def test_one_iteration_about_the_previous_solution_reaches_the_optimum_with_one_rollout():
     problem, calls = lq_problem()
-    tight = IlqgSettings(max_iterations=50, regularisation_initial=0.0)
+    tight = TIGHT
     previous = solve(problem, np.ones(NX), np.zeros((HORIZON, NU)), tight)
     x0 = 0.5 * (previous.xs[0] + lq_problem.target)  # nearer the target: a gap at knot 0
     reference = solve(problem, x0, np.zeros((HORIZON, NU)), tight)
     assert reference.cost < previous.cost, "the premise: a better start"
 
     one_iteration = IlqgSettings(
-        max_iterations=1, regularisation_initial=0.0, line_search_alphas=[1.0]
-    )
+        max_iterations=1, regularisation_initial=0.0, line_search_alphas=[1.0],
+        regularisation_min=1e-14,
+    )  # fmt: skip
     calls["step"] = 0
     taken = solve(
         problem,
@@ -90,7 +94,7 @@ def test_one_iteration_about_the_previous_solution_reaches_the_optimum_with_one_
 
 def test_a_trial_that_costs_more_than_the_warm_start_is_rejected():
     problem, _ = lq_problem()
-    tight = IlqgSettings(max_iterations=50, regularisation_initial=0.0)
+    tight = TIGHT
     previous = solve(problem, np.ones(NX), np.zeros((HORIZON, NU)), tight)
     x0 = np.array([0.5, -1.0, 2.0, 0.3])
     reference = solve(problem, x0, np.zeros((HORIZON, NU)), tight)
@@ -100,6 +104,7 @@ def test_a_trial_that_costs_more_than_the_warm_start_is_rejected():
         regularisation_initial=0.0,
         line_search_alphas=[1.0],
         warm_start_rollout=False,
+        regularisation_min=1e-14,
     )
     result = solve(problem, x0, previous.policy, settings)
     assert not result.diagnostics[0].accepted
