@@ -159,7 +159,7 @@ def test_one_periodic_update_from_standing():
     assert 0.0 < stats.solve_seconds < 60.0
     assert stats.iterations == 1  # one MPC iteration
     assert stats.regularisation == memory.regularisation
-    assert 1 <= stats.jacobians <= 20
+    assert 0 <= stats.jacobians <= 20  # the Jacobian library may serve every knot
     # The metrics merge repeated rows of one solve and leave out the start-up one.
     startup = [1.0, 0.0, 0.5, 8.0, 0.0, 1e-3, 20.0]
     rows = np.array([[np.nan] * 7, startup, startup, stats[:], stats[:]])

@@ -14,18 +14,17 @@ import dataclasses
 
 import numpy as np
 from numpy.typing import NDArray
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RotationMatrix
 
-from rwalk_drake.control.internal_model import rotation_exp, rotation_log
+# The same quaternion maps as WholeBodyModel.difference / integrate, so that a
+# policy evaluated here gives the model's numbers to the last bit.
+from rwalk_drake.control.internal_model import (
+    _quaternion_difference,
+    _quaternion_integrate,
+)
 
 __all__ = ["FloatingBaseStateSpace"]
 
 FloatArray = NDArray[np.float64]
-
-
-def _quaternion_to_matrix(wxyz: FloatArray) -> FloatArray:
-    return RotationMatrix(Quaternion(wxyz / np.linalg.norm(wxyz))).matrix()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -44,9 +43,7 @@ class FloatingBaseStateSpace:
         """Tangent vector ``dx`` (2 nv) with ``integrate(x_from, dx) == x_to``."""
         nq, nv = self.nq, self.nv
         dx = np.empty(2 * nv)
-        r_from = _quaternion_to_matrix(x_from[:4])
-        r_to = _quaternion_to_matrix(x_to[:4])
-        dx[:3] = rotation_log(r_to @ r_from.T)
+        dx[:3] = _quaternion_difference(x_from[:4], x_to[:4])
         dx[3:nv] = x_to[4:nq] - x_from[4:nq]
         dx[nv:] = x_to[nq:] - x_from[nq:]
         return dx
@@ -55,8 +52,7 @@ class FloatingBaseStateSpace:
         """The point ``x (+) dx``: rotate the pelvis by ``dx[:3]`` in the world frame."""
         nq, nv = self.nq, self.nv
         out = np.array(x, dtype=float)
-        rotation = rotation_exp(dx[:3]) @ _quaternion_to_matrix(x[:4])
-        out[:4] = RotationMatrix(rotation).ToQuaternion().wxyz()
+        out[:4] = _quaternion_integrate(x[:4], dx[:3])
         out[4:nq] += dx[3:nv]
         out[nq:] += dx[nv:]
         return out
