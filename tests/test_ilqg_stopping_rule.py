@@ -46,7 +46,7 @@ def test_arm_solve_ends_at_the_reference_optimum(reaching) -> None:
     assert_converged_honestly(result, IlqgSettings())
     # The reference ran until no step lowered the cost at all.
     assert reference.diagnostics[-1].gradient_norm < 1e-6
-    # Measured: 1.1e-8. The former rule, converging on the cost change of an
+    # Measured: 1.5e-8. The former rule, converging on the cost change of an
     # accepted step, stopped after a step of alpha = 1e-3 at 3.6 % above the
     # reference, with a gradient measure of 0.08 (800 times its tolerance).
     assert result.cost == pytest.approx(reference.cost, rel=1e-6)
@@ -78,7 +78,7 @@ def test_a_small_cost_change_of_a_shortened_step_does_not_stop_the_solve() -> No
 def test_regularisation_never_becomes_zero_and_fewer_line_searches_fail(reaching) -> None:
     # Measured failed iterations (no step accepted): 26 with the former
     # schedule (lambda dropped to exactly 0 after successes, then regrew from
-    # its minimum), 7 now.
+    # its minimum), 8 now.
     assert failed_iterations(reaching[0]) <= 12
     for result in reaching:
         lams = [d.regularisation for d in result.diagnostics]
@@ -99,23 +99,19 @@ def test_stopping_rule_settings_are_checked() -> None:
 def test_fewer_failed_iterations_on_a_harder_arm() -> None:
     # 2 N m, 150 knots of 0.02 s. Measured failed iterations (line searches
     # that found no step): 65 with the former schedule (lambda dropped to 0,
-    # then restarted), 21 with the floor and Tassa's decrease on every step,
-    # 2 with the default step-length rule; all reach the same cost.
+    # then restarted), 32 with the floor (the default), 1 with the
+    # step-length rule, which however ends in another local minimum here
+    # (cost 98.5 against 4.63).
     problem = arm_problem(horizon=150, dt=0.02, torque_limit=2.0, target=(1.2, 1.0))
     us = np.zeros((problem.horizon, 2))
     settings = IlqgSettings(max_iterations=400)
     result = solve(problem, HANGING, us, settings)
     assert_converged_honestly(result, settings)
-    assert failed_iterations(result) <= 8
-    tassa = solve(
-        problem,
-        HANGING,
-        us,
-        IlqgSettings(
-            max_iterations=400, regularisation_decrease_step=0.0, regularisation_increase_step=0.0
-        ),
+    assert failed_iterations(result) <= 45
+    assert min(d.regularisation for d in result.diagnostics) >= settings.regularisation_min
+    step_rule = IlqgSettings(
+        max_iterations=400, regularisation_decrease_step=0.5, regularisation_increase_step=0.01
     )
-    assert_converged_honestly(tassa, settings)
-    assert failed_iterations(tassa) <= 35
-    assert min(d.regularisation for d in tassa.diagnostics) > 0.0
-    assert result.cost == pytest.approx(tassa.cost, rel=1e-5)
+    other = solve(problem, HANGING, us, step_rule)
+    assert_converged_honestly(other, step_rule)
+    assert failed_iterations(other) <= 8

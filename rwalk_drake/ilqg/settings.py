@@ -139,8 +139,10 @@ class IlqgSettings:
             [0, 1]. 0 (Tassa's rule): every accepted step does.
         regularisation_increase_step: An accepted step with ``alpha`` below
             this grows the regularisation (Crocoddyl's ``th_stepinc``), in
-            [0, 1]. 0: never. With 0.5 and 0.01 (Crocoddyl's values) the
-            torque-limited arm of the tests fails far fewer line searches.
+            [0, 1]. 0 (the default): never. With 0.5 and 0.01 (Crocoddyl's
+            values) the torque-limited arms of the tests fail far fewer line
+            searches (65 -> 1 on one of them), but may end in another local
+            minimum, better or worse.
         box_qp: Settings of the per-knot box QP.
         warm_start_rollout: With an :class:`IlqgPolicy` warm start, roll it
             out from ``x0`` to get the first nominal (True). False takes the
@@ -163,8 +165,8 @@ class IlqgSettings:
     cost_tolerance: float = 1e-7
     gradient_tolerance: float = 1e-4
     gradient_check_regularisation: float = 1e-5
-    regularisation_decrease_step: float = 0.5
-    regularisation_increase_step: float = 0.01
+    regularisation_decrease_step: float = 0.0
+    regularisation_increase_step: float = 0.0
     box_qp: BoxQpSettings = dataclasses.field(default_factory=BoxQpSettings)
     warm_start_rollout: bool = True
 
