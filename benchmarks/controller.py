@@ -2,7 +2,7 @@
 
 The humanoid (SAP plant, dt 0.002 s) runs under :class:`IlqgController` for
 ``--duration`` seconds; every controller update (one periodic solve, every
-0.01 s) is timed by the controller itself (``ControllerMemory.solve_seconds``).
+0.01 s) is timed by the controller itself (its ``solver_statistics`` output).
 The start-up solve (at initialisation, several iterations over all knots) is
 excluded from every figure. Reported, per update:
 
@@ -44,7 +44,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantValueSource
 from threadpoolctl import threadpool_limits
 
-from rwalk_drake.control.ilqg_controller import IlqgController
+from rwalk_drake.control.ilqg_controller import IlqgController, SolverStatistics
 from rwalk_drake.robot.humanoid import Humanoid, PlantConfig, add_humanoid_plant
 from rwalk_drake.sim.diagram import WalkConfig, build_walking_diagram
 
@@ -89,18 +89,23 @@ def run(case: str, duration: float) -> dict:
     simulator.Initialize()
     startup_s = time.perf_counter() - tic
     memory = controller.memory(controller_context)
-    startup_solves = memory.solves
     # Per update: Jacobians computed and seconds in them (deltas of the cache's
     # counters, read after every plant step; the memory changes once per update).
     last = {"solves": memory.solves, "computed": memory.cache.computed, "s": memory.cache.seconds}
     jacobians: list[int] = []
     jacobian_seconds: list[float] = []
+    solve_seconds: list[float] = []
+    statistics_port = controller.get_solver_statistics_output_port()
 
     def monitor(root_context) -> EventStatus:
-        m = controller.memory(controller.GetMyContextFromRoot(root_context))
+        own_context = controller.GetMyContextFromRoot(root_context)
+        m = controller.memory(own_context)
         if m.solves != last["solves"]:
             jacobians.append(m.cache.computed - last["computed"])
             jacobian_seconds.append(m.cache.seconds - last["s"])
+            solve_seconds.append(
+                float(SolverStatistics(statistics_port.Eval(own_context)).solve_seconds)
+            )
             last.update(solves=m.solves, computed=m.cache.computed, s=m.cache.seconds)
         return EventStatus.Succeeded()
 
@@ -110,7 +115,7 @@ def run(case: str, duration: float) -> dict:
     run_s = time.perf_counter() - tic
 
     memory = controller.memory(controller_context)
-    step_s = np.asarray(memory.solve_seconds[startup_solves:])
+    step_s = np.asarray(solve_seconds)
     if step_s.size == 0:
         raise SystemExit(f"no controller update in {duration} s: use a longer --duration")
     jac_s = np.asarray(jacobian_seconds)
