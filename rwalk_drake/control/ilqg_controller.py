@@ -188,7 +188,7 @@ class IlqgController(LeafSystem):
             humanoid.actuated_positions(humanoid.standing_positions()),
         )
         self.control_period = self._model.time_step
-        self._state_space = FloatingBaseStateSpace(self._model.nq, self._model.nv)
+        self._state_space = self._model.state_space
         nx_point = self._model.nq + self._model.nv
         self._state_port = self.DeclareVectorInputPort("state", nx_point)
         self._plan_port = self.DeclareAbstractInputPort(
