@@ -27,7 +27,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource, VectorLogSink
 
-from rwalk_drake.control.ilqg_controller import IlqgController, solve_time_statistics
+from rwalk_drake.control.ilqg_controller import (
+    IlqgController,
+    SolverStatistics,
+    solve_time_statistics,
+)
 from rwalk_drake.robot.humanoid import SIDES, PlantConfig, add_humanoid_plant
 from rwalk_drake.sim.push_disturbance import Push, PushDisturbance
 
@@ -88,6 +92,9 @@ def simulate() -> ClosedLoop:
     builder.Connect(plant.get_state_output_port(), state_log.get_input_port())
     torque_log = builder.AddSystem(VectorLogSink(plant.num_actuators(), PLANT_DT))
     builder.Connect(controller.get_actuation_output_port(), torque_log.get_input_port())
+    statistics_port = controller.get_solver_statistics_output_port()
+    solver_log = builder.AddSystem(VectorLogSink(statistics_port.size(), controller.control_period))
+    builder.Connect(statistics_port, solver_log.get_input_port())
     diagram = builder.Build()
 
     simulator = Simulator(diagram)
@@ -103,16 +110,19 @@ def simulate() -> ClosedLoop:
         plant.SetPositions(plant_context, x[: plant.num_positions()])
         for side in SIDES:
             heights[side][i] = humanoid.sole_corners_in_world(plant_context, side)[:, 2]
-    memory = controller.memory(controller.GetMyContextFromRoot(context))
+    # Every logged solve, and the latest one (it may fall after the last publish).
+    final = statistics_port.Eval(controller.GetMyContextFromRoot(context))
+    statistics = np.vstack([solver_log.FindLog(context).data().T, final])
+    latest = SolverStatistics(final)
     return ClosedLoop(
         time=log.sample_times().copy(),
         state=state,
         actuation=torque_log.FindLog(context).data().T.copy(),
         corner_heights=heights,
         effort_limit=humanoid.effort_limit.copy(),
-        failures=memory.failures,
-        solves=memory.solves,
-        solve_ms=solve_time_statistics(memory),
+        failures=int(latest.failures),
+        solves=int(latest.solves),
+        solve_ms=solve_time_statistics(statistics),
     )
 
 
