@@ -17,7 +17,9 @@ import shutil
 import numpy as np
 
 from rwalk_drake.plotting.tuning import plot_convergence, plot_surrogate, tuning_title
-from rwalk_drake.tuning.tuner import TuningConfig, WeightDimension, read_log, surrogate_mean
+from rwalk_drake.tuning.config import TuningConfig, WeightDimension
+from rwalk_drake.tuning.journal import read_log
+from rwalk_drake.tuning.optimizer import surrogate_mean
 
 
 def redraw(folder: pathlib.Path) -> tuple[str, list[pathlib.Path]]:
@@ -49,6 +51,7 @@ def redraw(folder: pathlib.Path) -> tuple[str, list[pathlib.Path]]:
         path=folder / "surrogate.png",
         fell=fell,
         title=title,
+        log_axes=config.search_space == "log",
     )
     return config.scenario, [convergence, surrogate]
 

@@ -88,6 +88,24 @@ def test_surrogate_has_log_colours_falls_apart_and_margins():
     plt.close(fig)
 
 
+def test_surrogate_on_the_log_search_space_spreads_small_weights():
+    fig = _surrogate(log_axes=True)
+    ax = fig.axes[0]
+    assert ax.get_xscale() == "function" and ax.get_yscale() == "function"
+    # Ticks are weights; w = 10 sits a third of the way up (log10(11) / log10(1001)).
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["0", "1", "10", "100", "1000"]
+    to_axes = ax.transAxes.inverted().transform
+    x10 = to_axes(ax.transData.transform((10.0, 0.0)))[0]
+    x0, x1000 = (to_axes(ax.transData.transform((w, 0.0)))[0] for w in (0.0, 1000.0))
+    assert (x10 - x0) / (x1000 - x0) == pytest.approx(np.log10(11.0) / np.log10(1001.0), rel=1e-6)
+    # The bounds stay inside the frame.
+    low, high = ax.get_xlim()
+    assert low < 0.0 and high > 1000.0
+    (mesh,) = ax.collections[:1]
+    assert isinstance(mesh.norm, LogNorm)
+    plt.close(fig)
+
+
 def test_plot_surrogate_writes_png_for_three_weights(tmp_path):
     rng = np.random.default_rng(0)
     points = rng.uniform(0, 1000, size=(6, 3))
@@ -97,3 +115,24 @@ def test_plot_surrogate_writes_png_for_three_weights(tmp_path):
         tmp_path / "surrogate.png", fell=[False] * 5 + [True],
     )  # fmt: skip
     assert path.stat().st_size > 1000
+
+
+def test_tuning_figures_example_redraws_a_logged_run(tmp_path):
+    """examples/tuning_figures.py redraws a committed run's figures from its logs."""
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    run = tmp_path / "push"
+    shutil.copytree(root / "docs" / "tuning" / "push", run)
+    for name in ("convergence.png", "surrogate.png"):
+        (run / name).unlink(missing_ok=True)
+    done = subprocess.run(
+        [sys.executable, str(root / "examples" / "tuning_figures.py"), str(run)],
+        capture_output=True, text=True, timeout=300, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    for name in ("convergence.png", "surrogate.png"):
+        assert (run / name).stat().st_size > 1000

@@ -152,6 +152,7 @@ def surrogate_figure(
     *,
     fell: Sequence[bool] | None = None,
     title: str = "",
+    log_axes: bool = False,
 ) -> Figure:
     """The figure of :func:`plot_surrogate` (not written)."""
     d = len(names)
@@ -160,7 +161,7 @@ def surrogate_figure(
     best = np.asarray(best, dtype=float)
     fell = np.zeros(len(points), dtype=bool) if fell is None else np.asarray(fell, dtype=bool)
     if d == 1:
-        return _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title)
+        return _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title, log_axes)
     pairs = list(itertools.combinations(range(d), 2))
     columns = min(len(pairs), 3)
     rows = int(np.ceil(len(pairs) / columns))
@@ -170,8 +171,8 @@ def surrogate_figure(
     )  # fmt: skip
     surfaces = []
     for i, j in pairs:
-        u = np.linspace(*bounds[i], GRID)
-        v = np.linspace(*bounds[j], GRID)
+        u = _axis_samples(bounds[i], GRID, log_axes)
+        v = _axis_samples(bounds[j], GRID, log_axes)
         uu, vv = np.meshgrid(u, v)
         grid = np.tile(best, (uu.size, 1))
         grid[:, i] = uu.ravel()
@@ -196,10 +197,8 @@ def surrogate_figure(
             best[i], best[j], "*", color="gold", ms=16, mec="k", label="best",
             clip_on=False, zorder=4,
         )  # fmt: skip
-        for axis, k in ((ax.set_xlim, i), (ax.set_ylim, j)):
-            low, high = bounds[k]
-            pad = AXIS_MARGIN * (high - low)
-            axis(low - pad, high + pad)
+        _weight_axis(ax, "x", bounds[i], log_axes)
+        _weight_axis(ax, "y", bounds[j], log_axes)
         ax.set_facecolor("0.92")
         ax.set_xlabel(weight_label(names[i]))
         ax.set_ylabel(weight_label(names[j]))
@@ -227,6 +226,7 @@ def plot_surrogate(
     *,
     fell: Sequence[bool] | None = None,
     title: str = "",
+    log_axes: bool = False,
 ) -> Path:
     """Heat map(s) of the surrogate's mean cost with the evaluated points; returns ``path``.
 
@@ -240,8 +240,12 @@ def plot_surrogate(
         path: the PNG to write.
         fell: whether each evaluated point fell (red crosses; white dots walked).
         title: the run (see :func:`tuning_title`), after the heading.
+        log_axes: draw each weight on the tuner's log search space, u = log10(1 + w)
+            (ticks still in w), so that the basin at small weights is visible.
     """
-    fig = surrogate_figure(mean, names, bounds, points, costs, best, fell=fell, title=title)
+    fig = surrogate_figure(
+        mean, names, bounds, points, costs, best, fell=fell, title=title, log_axes=log_axes
+    )
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -259,16 +263,49 @@ def _log_norm(values: Sequence[np.ndarray]) -> LogNorm:
     return LogNorm(vmin=low, vmax=high)
 
 
-def _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title) -> Figure:
-    u = np.linspace(*bounds[0], 200)
+def _log1p10(w: np.ndarray) -> np.ndarray:
+    # Defined a little below w = 0 too, for the axis margin.
+    return np.log10(1.0 + np.maximum(w, -0.999))
+
+
+def _expm1_10(u: np.ndarray) -> np.ndarray:
+    return 10.0 ** np.asarray(u) - 1.0
+
+
+def _axis_samples(bounds: tuple[float, float], n: int, log_axes: bool) -> np.ndarray:
+    """``n`` weights from ``low`` to ``high``, evenly spaced in w or in log10(1 + w)."""
+    low, high = bounds
+    if not log_axes:
+        return np.linspace(low, high, n)
+    return _expm1_10(np.linspace(_log1p10(low), _log1p10(high), n))
+
+
+def _weight_axis(ax, which: str, bounds: tuple[float, float], log_axes: bool) -> None:
+    """Limits with a margin, on a linear or a log10(1 + w) scale with ticks in w."""
+    low, high = bounds
+    set_lim = ax.set_xlim if which == "x" else ax.set_ylim
+    if not log_axes:
+        pad = AXIS_MARGIN * (high - low)
+        set_lim(low - pad, high + pad)
+        return
+    set_scale = ax.set_xscale if which == "x" else ax.set_yscale
+    set_scale("function", functions=(_log1p10, _expm1_10))
+    u_low, u_high = float(_log1p10(low)), float(_log1p10(high))
+    pad = AXIS_MARGIN * (u_high - u_low)
+    set_lim(float(_expm1_10(u_low - pad)), float(_expm1_10(u_high + pad)))
+    ticks = [w for w in (0.0, 1.0, 10.0, 100.0, 1000.0, 10000.0) if low <= w <= high]
+    (ax.set_xticks if which == "x" else ax.set_yticks)(ticks, [f"{w:g}" for w in ticks])
+
+
+def _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title, log_axes) -> Figure:
+    u = _axis_samples(bounds[0], 200, log_axes)
     fig, ax = plt.subplots(figsize=(6.0, 4.0), layout="constrained")
     ax.set_yscale("log")
     ax.plot(u, mean(u[:, None]), color="tab:blue", label="surrogate mean")
     ax.plot(points[~fell, 0], costs[~fell], "o", color="k", ms=4, label="evaluated (walked)")
     if fell.any():
         ax.plot(points[fell, 0], costs[fell], ms=6, label="evaluated (fell)", **FALL_STYLE)
-    low, high = bounds[0]
-    ax.set_xlim(low - AXIS_MARGIN * (high - low), high + AXIS_MARGIN * (high - low))
+    _weight_axis(ax, "x", bounds[0], log_axes)
     ax.set_xlabel(weight_label(names[0]))
     ax.set_ylabel("cost J (log scale)")
     ax.set_title("Surrogate mean of the cost" + (f": {title}" if title else ""), fontsize="medium")

@@ -125,6 +125,7 @@ def finish(
             path=out / SURROGATE_NAME,
             fell=fell,
             title=title,
+            log_axes=config.search_space == "log",
         )
     if replay is not None:
         replay({"alpha": float(config.alpha), **best_weights}, out / REPLAY_NAME)
