@@ -80,13 +80,21 @@ def _describe(scenario: str) -> str:
     return "; ".join(parts) or "nothing to randomise"
 
 
+def _has_disturbance(scenario: str) -> bool:
+    """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
+    case = packaged_scenarios()[scenario]
+    return bool(case.push or case.friction_drop)
+
+
 def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
+    # A scenario with nothing to randomise gives the same rollout in every trial.
+    trials = args.trials if _has_disturbance(scenario) else 1
     summary_path = out / "validation.json"
     if summary_path.is_file():
         summary = json.loads(summary_path.read_text())
         same = (
             "fall_rate_ci95" in summary
-            and summary.get("trials") == args.trials
+            and summary.get("trials") == trials
             and summary.get("duration") == args.duration
             and all(summary.get("weights", {}).get(k) == v for k, v in weights.items())
         )
@@ -95,7 +103,7 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     return measure_robustness(
         {"alpha": 1.0, **weights},
         scenario,
-        args.trials,
+        trials,
         seed=VALIDATION_SEED,
         workers=args.workers,
         duration=args.duration,
@@ -138,7 +146,8 @@ def main() -> None:
             seed=args.seed,
             workers=args.workers,
             duration=args.duration,
-            disturbances=args.disturbances,
+            # K identical rollouts would only cost time where nothing is randomised.
+            disturbances=args.disturbances if _has_disturbance(scenario) else 1,
         )
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
         log = folder / "evaluations.jsonl"
@@ -204,7 +213,8 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
             "the scenario's nominal disturbance"
             if args.disturbances == 1
             else f"{args.disturbances} disturbances drawn from the scenario's ranges, the "
-            "same for every call"
+            "same for every call (case (a), which randomises nothing, is tuned on its one "
+            "rollout and validated by one trial)"
         )
         + " (docs/scenarios.md); J is the paper's objective "
         "(sum of squared CoM velocity errors every 0.01 s, plus 1000 times the height "
