@@ -19,7 +19,13 @@ over {0, 10, 100, 400, 1000}^2 is the grid baseline) it runs, over
 search space from that of the cost transform.
 
 Every method evaluates ``--workers`` points at once through the same local
-process pool. Each finished evaluation is appended to a journal under
+process pool. A rollout is deterministic (the same request gives the same J
+to the last bit), so the pool answers a request it has already run from
+memory instead of simulating it again: the tuners' common first point
+(1000, 1000), a point a tuner proposes twice, and every grid point of
+``docs/scenario_maps.jsonl`` (the same request as the map's). Such a record
+carries ``"memo": true`` and a wall time of 0; it still counts as a call of
+its method. Each finished evaluation is appended to a journal under
 ``--work DIR`` (default ``out/tuner_benchmark``; the tuner's own
 ``evaluations.jsonl`` for the tuner methods,
 ``DIR/<case>/<method>/seed<k>/evaluations.jsonl`` for the others), so a rerun
@@ -116,6 +122,62 @@ def _request(case: str, weights: dict[str, float], args) -> EvaluationRequest:
     return EvaluationRequest(
         weights={"alpha": 1.0, **weights}, scenario=case, duration=args.duration, seed=0
     )
+
+
+def _memo_key(request: EvaluationRequest) -> tuple:
+    """What decides an evaluation's outcome (the experiment is the packaged one throughout)."""
+    weights = tuple(sorted((k, float(v)) for k, v in {"alpha": 1.0, **request.weights}.items()))
+    return (
+        request.scenario,
+        request.duration,
+        request.seed,
+        request.randomised,
+        request.stratum,
+        weights,
+    )
+
+
+class MemoExecutor(cf.Executor):
+    """An executor that answers an evaluation it has already run from memory.
+
+    Args:
+        pool: the executor that runs new evaluations.
+        known: outcomes by :func:`_memo_key`, e.g. the maps' records.
+    """
+
+    def __init__(self, pool: cf.Executor, known: dict[tuple, dict]) -> None:
+        self._pool = pool
+        self._known = dict(known)
+        self.hits = 0
+
+    def submit(self, fn, evaluator, request, /):  # type: ignore[override]
+        key = _memo_key(request)
+        if key in self._known:
+            self.hits += 1
+            future: cf.Future = cf.Future()
+            future.set_result({**self._known[key], "memo": True, "wall_time_s": 0.0})
+            return future
+        future = self._pool.submit(fn, evaluator, request)
+
+        def remember(done: cf.Future) -> None:
+            if not done.cancelled() and done.exception() is None:
+                self._known.setdefault(key, done.result())
+
+        future.add_done_callback(remember)
+        return future
+
+
+def _map_records(duration: float) -> dict[tuple, dict]:
+    """The maps' outcomes at ``duration`` by :func:`_memo_key` (the default configuration)."""
+    known = {}
+    for r in _read_journal(MAPS):
+        if r.get("duration") != duration or r.get("config") is not None:
+            continue
+        request = EvaluationRequest(
+            {"beta": r["beta"], "gamma": r["gamma"]}, r["scenario"], duration, seed=0
+        )
+        known[_memo_key(request)] = {k: v for k, v in r.items() if k not in ("beta", "gamma")}
+    return known
 
 
 def _evaluate_batch(
@@ -365,13 +427,15 @@ def main() -> None:
     start = time.perf_counter()
     curves: dict = {}
     grids = {case: _grid(case, args.duration, args.evaluator == "valley") for case in args.cases}
-    pool = make_executor("local", args.workers)
+    processes = make_executor("local", args.workers)
+    known = _map_records(args.duration) if args.evaluator == "walk" else {}
+    pool = MemoExecutor(processes, known)
     try:
-        for case in args.cases:
-            curves[case] = {}
-            for method in methods:
-                per_seed = []
-                for seed in range(args.seeds):
+        # Seed by seed, so that an interrupted benchmark has whole seeds of every
+        # method to report (``--seeds`` fewer reads them from the journals).
+        for seed in range(args.seeds):
+            for case in args.cases:
+                for method in methods:
                     t0 = time.perf_counter()
                     if method in TUNER_VARIANTS:
                         costs = _run_tuner(case, method, seed, args, pool, evaluator)
@@ -380,20 +444,20 @@ def main() -> None:
                     else:
                         costs = _run_optuna(case, seed, args, pool, evaluator)
                     if costs is None:
-                        print(f"{case} {method}: Optuna is not installed; skipped", flush=True)
-                        break
-                    per_seed.append(costs)
+                        if seed == 0:
+                            print(f"{case} {method}: Optuna is not installed; skipped", flush=True)
+                        continue
+                    curves.setdefault(case, {}).setdefault(method, []).append(costs)
                     print(
                         f"{case} {method} seed {seed}: best J {min(costs):.4g} "
                         f"({time.perf_counter() - t0:.0f} s)",
                         flush=True,
                     )
-                if per_seed:
-                    curves[case][method] = per_seed
     except BaseException:
-        stop_executor(pool)
+        stop_executor(processes)
         raise
-    pool.shutdown(wait=True)
+    processes.shutdown(wait=True)
+    print(f"{pool.hits} evaluations answered from memory", flush=True)
     _write(args, curves, grids, suffix, time.perf_counter() - start)
     print(f"wrote {args.out / f'tuner_benchmark{suffix}.md'}", flush=True)
 

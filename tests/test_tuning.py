@@ -21,10 +21,11 @@ from pydrake.common.yaml import yaml_load_typed
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.evaluation import EvaluationRequest
+from rwalk_drake.experiment.latin_hypercube import Stratum
 from rwalk_drake.tuning import loop
 from rwalk_drake.tuning import tuner as tuning
 from rwalk_drake.tuning.executors import InlineExecutor
-from rwalk_drake.tuning.seeds import tuning_seeds
+from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
 from rwalk_drake.tuning.tuner import (
     LOG_NAME,
     SPLIT_DIMENSIONS,
@@ -441,6 +442,7 @@ def test_the_surrogate_is_in_units_of_j(tmp_path):
         ({"cost_transform": "rank"}, r"cost_transform 'rank' not known"),
         ({"cost_cap": 0.0}, r"cost_cap must be a positive number"),
         ({"disturbances": 0}, r"disturbances must be an integer >= 1; got 0"),
+        ({"disturbance_draws": "sobol"}, r"disturbance_draws 'sobol' not known. Valid names"),
     ],
 )
 def test_bad_search_settings_are_named(changes, match):
@@ -458,7 +460,10 @@ def test_every_call_meets_the_same_k_disturbances(tmp_path):
         config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None
     )
     seeds = tuning_seeds(4, 3)
-    assert disturbance_plan(config) == [(s, True) for s in seeds]
+    design = design_seed(4)
+    assert disturbance_plan(config) == [
+        (s, True, Stratum(k, 3, design)) for k, s in enumerate(seeds)
+    ]
     lines = read_lines(tmp_path / LOG_NAME)
     assert len(lines) == 6
     for record in lines:
@@ -466,6 +471,7 @@ def test_every_call_meets_the_same_k_disturbances(tmp_path):
         assert [e["seed"] for e in entries] == seeds
         assert [e["seed_seen"] for e in entries] == seeds
         assert all(e["randomised_seen"] for e in entries)
+        assert [e["stratum_seen"] for e in entries] == [[k, 3, design] for k in range(3)]
         assert record["cost"] == pytest.approx(np.mean([e["cost"] for e in entries]))
         assert record["falls"] == sum(e["fell"] for e in entries)
         assert record["fell"] == (record["falls"] > 0)
@@ -483,9 +489,27 @@ def test_every_call_meets_the_same_k_disturbances(tmp_path):
     assert result.best_cost == min(r["cost"] for r in lines)
 
 
+def test_independent_draws_have_no_stratum_and_are_part_of_the_fingerprint(tmp_path):
+    config = fast_config(calls=2, seed=4, disturbances=3, disturbance_draws="independent")
+    assert disturbance_plan(config) == [(s, True, None) for s in tuning_seeds(4, 3)]
+    tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
+    for record in read_lines(tmp_path / LOG_NAME):
+        assert all(e["stratum_seen"] is None for e in record["disturbances"])
+    stratified = dataclasses.replace(config, disturbance_draws="stratified")
+    with pytest.raises(ConfigError, match="disturbance_draws='independent'"):
+        tune(
+            stratified,
+            tmp_path,
+            evaluators.disturbed_bowl,
+            resume=True,
+            executor=InlineExecutor(),
+            progress=None,
+        )
+
+
 def test_one_disturbance_is_the_nominal_one(tmp_path):
     config = fast_config(calls=2, seed=9)
-    assert disturbance_plan(config) == [(9, False)]
+    assert disturbance_plan(config) == [(9, False, None)]
     tune(config, tmp_path, evaluators.disturbed_bowl, progress=None, plots=False)
     for record in read_lines(tmp_path / LOG_NAME):
         assert record["seed_seen"] == 9 and record["randomised_seen"] is False

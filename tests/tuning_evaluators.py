@@ -72,6 +72,9 @@ def disturbed_bowl(request):
         fall_reason="pushed" if fell else "",
         seed_seen=request.seed,
         randomised_seen=request.randomised,
+        stratum_seen=None
+        if request.stratum is None
+        else [request.stratum.index, request.stratum.count, request.stratum.design_seed],
     )
     return result
 

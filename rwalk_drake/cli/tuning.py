@@ -28,6 +28,7 @@ from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS
 from rwalk_drake.tuning.tuner import (
     COST_TRANSFORMS,
+    DISTURBANCE_DRAWS,
     SEARCH_SPACES,
     WEIGHT_NAMES,
     TuningConfig,
@@ -148,6 +149,14 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         "disturbance: the paper's setting)",
     )
     parser.add_argument(
+        "--draws",
+        choices=DISTURBANCE_DRAWS,
+        default=None,
+        help="how the K >= 2 disturbances are drawn: a Latin hypercube over the scenario's "
+        "ranges (every range covered, its worst end included) or independently "
+        "(default: stratified)",
+    )
+    parser.add_argument(
         "--search-space",
         choices=SEARCH_SPACES,
         default=None,
@@ -181,6 +190,7 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
         "scheduler_timeout": args.scheduler_timeout,
         "duration": args.duration,
         "disturbances": args.disturbances,
+        "disturbance_draws": args.draws,
         "search_space": args.search_space,
         "cost_transform": args.cost_transform,
     }

@@ -28,6 +28,7 @@ from pydrake.geometry import Meshcat
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe
 from rwalk_drake.common.weights import WEIGHTS
+from rwalk_drake.experiment.latin_hypercube import Stratum
 from rwalk_drake.experiment.scenarios import (
     ExperimentConfig,
     load_experiment,
@@ -65,6 +66,9 @@ class EvaluationRequest:
             ``seed``; False: the scenario's nominal disturbance.
         experiment: the loaded experiment configuration (the walk and the
             scenarios' parameters).
+        stratum: with ``randomised``, the draw of a Latin hypercube design
+            this disturbance is (:mod:`~rwalk_drake.experiment.latin_hypercube`);
+            None: an independent draw.
     """
 
     weights: Mapping[str, float]
@@ -73,6 +77,7 @@ class EvaluationRequest:
     seed: int = 0
     randomised: bool = False
     experiment: ExperimentConfig = dc.field(default_factory=ExperimentConfig)
+    stratum: Stratum | None = None
 
     def __post_init__(self) -> None:
         # A private copy, so a caller's later change of its dict cannot reach the request.
@@ -99,6 +104,14 @@ class EvaluationRequest:
             raise ConfigError(f"duration must be a positive number of s; got {self.duration!r}.")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be an integer >= 0; got {self.seed!r}.")
+        if self.stratum is not None:
+            if not isinstance(self.stratum, Stratum):
+                raise ConfigError(
+                    f"stratum must be a Stratum or None; got {type(self.stratum).__name__}."
+                )
+            if not self.randomised:
+                raise ConfigError("a stratum needs a randomised disturbance (randomised=True).")
+            self.stratum.validate()
         return self
 
 
@@ -160,6 +173,7 @@ def evaluate(
         base=experiment.walk,
         scenarios=experiment.scenarios,
         extra_weights=extra,
+        stratum=request.stratum,
     )
     rollout = run_rollout(config, html=html, meshcat=meshcat)
     record: dict[str, object] = {name: rollout.metrics[name] for name in RECORDED_METRICS}

@@ -37,6 +37,7 @@ import numpy as np
 from rwalk_drake.common.checks import finite, integer_at_least, interval, non_negative
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.weights import WEIGHTS
+from rwalk_drake.experiment.latin_hypercube import LatinHypercubeDraws, Stratum
 from rwalk_drake.experiment.yaml_loading import load_typed
 from rwalk_drake.sim.diagram import WalkConfig
 from rwalk_drake.sim.push_disturbance import Push
@@ -87,8 +88,8 @@ class PushSchedule:
         interval("pushes.magnitude_range", self.magnitude_range, 0.0, unit="N")
         interval("pushes.direction_range", self.direction_range, unit="rad")
 
-    def pushes(self, rng: np.random.Generator | None) -> list[Push]:
-        """The pushes: nominal if ``rng`` is None, else drawn from the ranges."""
+    def pushes(self, rng: np.random.Generator | LatinHypercubeDraws | None) -> list[Push]:
+        """The pushes: nominal if ``rng`` is None, else drawn from the ranges (its ``uniform``)."""
         pushes = []
         for t in self.times:
             if rng is None:
@@ -256,6 +257,7 @@ def make_walk_config(
     base: WalkConfig | None = None,
     scenarios: Mapping[str, ScenarioConfig] | None = None,
     extra_weights: dict[str, float] | None = None,
+    stratum: Stratum | None = None,
 ) -> WalkConfig:
     """The rollout of ``scenario`` with weights (beta, gamma).
 
@@ -268,6 +270,9 @@ def make_walk_config(
         base: The rollout configuration to start from (defaults if None).
         scenarios: The scenarios by name (the packaged ones if None).
         extra_weights: Other pattern-generator weights by field name.
+        stratum: With ``randomised``, draw the disturbance as this draw of a
+            Latin hypercube design (:mod:`~rwalk_drake.experiment.latin_hypercube`)
+            instead of independently.
     """
     scenarios = packaged_scenarios() if scenarios is None else scenarios
     case = scenarios[check_scenario(scenario, scenarios)]
@@ -283,7 +288,11 @@ def make_walk_config(
     for name, value in (extra_weights or {}).items():
         setattr(pg, name, WEIGHTS.check(name, value))
     config.pattern_generator = pg
+    if stratum is not None and not randomised:
+        raise ConfigError("a stratum needs a randomised disturbance (randomised=True).")
     rng = np.random.default_rng(seed) if randomised else None
+    if rng is not None and stratum is not None:
+        rng = LatinHypercubeDraws(stratum, rng)
     friction = config.nominal_friction
     if case.friction_drop:
         friction = case.low_friction if rng is None else float(rng.uniform(*case.friction_range))

@@ -29,6 +29,9 @@ ACQ_OPTIMIZERS = ("lbfgs", "sampling")
 SEARCH_SPACES = ("log", "linear")
 #: What the surrogate models: log(1 + J), min(J, cost_cap), or J.
 COST_TRANSFORMS = ("log", "capped", "raw")
+#: How the K >= 2 disturbances of a run are drawn: a Latin hypercube over the
+#: scenario's ranges (every range covered, its ends included), or independently.
+DISTURBANCE_DRAWS = ("stratified", "independent")
 
 
 @dc.dataclass
@@ -98,6 +101,11 @@ class TuningConfig:
             >= 1. 1: the scenario's nominal disturbance (the paper's setting);
             K >= 2: K disturbances drawn from the scenario's ranges with seeds
             fixed for the whole run (common random numbers), J their mean.
+        disturbance_draws: how the K >= 2 disturbances are drawn, one of
+            DISTURBANCE_DRAWS: "stratified" (the default: a Latin hypercube,
+            :mod:`~rwalk_drake.experiment.latin_hypercube`, so that the K
+            draws cover every range of the scenario, its worst end included)
+            or "independent" (K independent uniform draws).
     """
 
     scenario: str = "none"
@@ -117,6 +125,7 @@ class TuningConfig:
     cost_transform: str = "log"
     cost_cap: float = 100.0
     disturbances: int = 1
+    disturbance_draws: str = "stratified"
 
     def validate(self) -> None:
         """Raises ConfigError naming the first field out of range."""
@@ -154,6 +163,7 @@ class TuningConfig:
         for name, value, choices in (
             ("search_space", self.search_space, SEARCH_SPACES),
             ("cost_transform", self.cost_transform, COST_TRANSFORMS),
+            ("disturbance_draws", self.disturbance_draws, DISTURBANCE_DRAWS),
         ):
             if value not in choices:
                 raise ConfigError(f"{name} '{value}' not known. Valid names are: {list(choices)}")

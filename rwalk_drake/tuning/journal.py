@@ -40,7 +40,7 @@ def run_fingerprint(config: TuningConfig, evaluator: str, experiment_sha256: str
     ``calls`` (a resumed run may go further), ``workers`` (the batch sizes are
     in the log) and the executor are not part of it.
     """
-    return {
+    fingerprint = {
         "evaluator": evaluator,
         "scenario": config.scenario,
         "seed": int(config.seed),
@@ -56,6 +56,10 @@ def run_fingerprint(config: TuningConfig, evaluator: str, experiment_sha256: str
         "disturbances": int(config.disturbances),
         "experiment_sha256": experiment_sha256,
     }
+    if config.disturbances > 1:
+        # Only K >= 2 draws disturbances (a run of one nominal one resumes either way).
+        fingerprint["disturbance_draws"] = config.disturbance_draws
+    return fingerprint
 
 
 def read_log(path: Path, names: Sequence[str]) -> list[dict]:

@@ -10,7 +10,9 @@ Every weight setting (a *call*) is scored on K disturbances
 (the paper's setting); K >= 2 are K disturbances drawn from the scenario's
 ranges with the seeds :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, the same
 K for every call (common random numbers: the differences between calls come
-from the weights), and J is their mean. The K rollouts of every call of a
+from the weights), and J is their mean. By default the K draws form a Latin
+hypercube over the ranges (``disturbance_draws``, :class:`Disturbance`), so
+they cover each range's ends. The K rollouts of every call of a
 batch are submitted at once, so they share the worker pool.
 
 The evaluator is any picklable callable ``evaluator(request) -> dict`` taking
@@ -47,6 +49,7 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -56,6 +59,7 @@ from rwalk_drake.experiment.evaluation import (
     experiment_fingerprint,
     experiment_yaml,
 )
+from rwalk_drake.experiment.latin_hypercube import Stratum
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.dispatch import (
@@ -76,18 +80,33 @@ from rwalk_drake.tuning.journal import (
 )
 from rwalk_drake.tuning.optimizer import WeightOptimizer
 from rwalk_drake.tuning.report import Replay, TuningResult, finish
-from rwalk_drake.tuning.seeds import tuning_seeds
+from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
 
 
-def disturbance_plan(config: TuningConfig) -> list[tuple[int, bool]]:
-    """``(seed, randomised)`` of each of the run's K disturbances.
+class Disturbance(NamedTuple):
+    """One of a run's K disturbances: the seed of its draw, and how it is drawn."""
 
-    One disturbance: the run's seed and the nominal disturbance; K >= 2: the
-    K seeds of :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, randomised.
+    seed: int
+    randomised: bool
+    stratum: Stratum | None = None
+
+
+def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
+    """The run's K disturbances, the same for every call.
+
+    One disturbance: the run's seed and the nominal disturbance. K >= 2: the
+    K seeds of :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, randomised;
+    with ``disturbance_draws`` "stratified" draw k is stratum k of a Latin
+    hypercube whose permutations come from
+    :func:`~rwalk_drake.tuning.seeds.design_seed`.
     """
     if config.disturbances == 1:
-        return [(int(config.seed), False)]
-    return [(s, True) for s in tuning_seeds(config.seed, config.disturbances)]
+        return [Disturbance(int(config.seed), False)]
+    seeds = tuning_seeds(config.seed, config.disturbances)
+    if config.disturbance_draws == "independent":
+        return [Disturbance(s, True) for s in seeds]
+    design = design_seed(config.seed)
+    return [Disturbance(s, True, Stratum(k, len(seeds), design)) for k, s in enumerate(seeds)]
 
 
 def _same_point(a: Sequence[float], b: Sequence[float]) -> bool:
@@ -255,13 +274,14 @@ def tune(
                         weights=weights_of[n],
                         scenario=config.scenario,
                         duration=None if config.duration is None else float(config.duration),
-                        seed=seed,
-                        randomised=randomised,
+                        seed=disturbance.seed,
+                        randomised=disturbance.randomised,
                         experiment=experiment,
+                        stratum=disturbance.stratum,
                     ),
                 ): (n, k)
                 for n in pending
-                for k, (seed, randomised) in enumerate(disturbances)
+                for k, disturbance in enumerate(disturbances)
             }
             outcomes: dict[int, dict[int, dict]] = {n: {} for n in pending}
             failure: TuningError | None = None
@@ -269,7 +289,7 @@ def tune(
                 number, k = futures[future]
                 searched = dict(zip(config.names, points[number], strict=True))
                 try:
-                    outcome = _outcome(future.result(), disturbances[k][0], searched)
+                    outcome = _outcome(future.result(), disturbances[k].seed, searched)
                 except TuningError as err:
                     failure = failure or err
                     continue

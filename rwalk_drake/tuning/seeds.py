@@ -7,7 +7,9 @@ are stream :data:`TUNING_STREAM` of s, the robustness trials' are stream
 held-out disturbance is never one the tuning saw (a coincidence of two 63-bit
 seeds has a probability of about K * N / 2**63), and :func:`held_out_seeds`
 also drops any seed of the tuning's first :data:`EXCLUDED_TUNING_SEEDS`.
-The bootstrap of the intervals draws from :data:`BOOTSTRAP_STREAM`.
+The bootstrap of the intervals draws from :data:`BOOTSTRAP_STREAM`, and the
+permutations of a stratified (Latin hypercube) design of the tuning's K
+disturbances from :data:`DESIGN_STREAM`.
 """
 
 import numpy as np
@@ -15,6 +17,7 @@ import numpy as np
 TUNING_STREAM = 0
 HELD_OUT_STREAM = 1
 BOOTSTRAP_STREAM = 2
+DESIGN_STREAM = 3
 
 #: How many of the tuning's seeds :func:`held_out_seeds` keeps clear of.
 EXCLUDED_TUNING_SEEDS = 64
@@ -29,6 +32,11 @@ def stream_seed(seed: int, stream: int, index: int) -> int:
 def tuning_seeds(seed: int, count: int) -> list[int]:
     """The K disturbance seeds of a tuning run: fixed for the whole run (common random numbers)."""
     return [stream_seed(seed, TUNING_STREAM, i) for i in range(count)]
+
+
+def design_seed(seed: int) -> int:
+    """Seed of the Latin hypercube permutations of a tuning run with ``seed``."""
+    return stream_seed(seed, DESIGN_STREAM, 0)
 
 
 def held_out_seeds(seed: int, count: int) -> list[int]:

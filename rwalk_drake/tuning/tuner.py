@@ -16,6 +16,7 @@ from rwalk_drake.tuning.config import (
     ACQ_FUNCS,
     ACQ_OPTIMIZERS,
     COST_TRANSFORMS,
+    DISTURBANCE_DRAWS,
     PAPER_DIMENSIONS,
     SCENARIOS,
     SEARCH_SPACES,
@@ -29,7 +30,7 @@ from rwalk_drake.tuning.config import (
 from rwalk_drake.tuning.dispatch import default_evaluator, run_evaluation
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 from rwalk_drake.tuning.journal import LOG_NAME, RESULT_NAME, RUN_NAME, read_log
-from rwalk_drake.tuning.loop import disturbance_plan, tune
+from rwalk_drake.tuning.loop import Disturbance, disturbance_plan, tune
 from rwalk_drake.tuning.report import (
     CONVERGENCE_NAME,
     REPLAY_NAME,
@@ -43,6 +44,7 @@ __all__ = [
     "ACQ_OPTIMIZERS",
     "CONVERGENCE_NAME",
     "COST_TRANSFORMS",
+    "DISTURBANCE_DRAWS",
     "LOG_NAME",
     "PAPER_DIMENSIONS",
     "REPLAY_NAME",
@@ -53,6 +55,7 @@ __all__ = [
     "SPLIT_DIMENSIONS",
     "SURROGATE_NAME",
     "WEIGHT_NAMES",
+    "Disturbance",
     "EvaluationRequest",
     "Evaluator",
     "TuningConfig",

@@ -1,0 +1,87 @@
+"""Stratified disturbance draws: K draws that form a Latin hypercube over a scenario's ranges.
+
+A scenario's randomised disturbance is a sequence of uniform draws (the low
+friction coefficient, then each push's start jitter, magnitude and direction;
+see :func:`rwalk_drake.experiment.scenarios.make_walk_config`). K independent
+draws can all miss an end of a range: with K = 4 and friction in [0.08, 0.15],
+the chance that none falls below 0.095 is (1 - 0.214)^4 = 0.38. A Latin
+hypercube of K draws splits every range into K equal bands and gives each
+draw a different band of every quantity, so the K draws always cover the
+whole range of each one, its worst end included (McKay, Beckman and Conover
+1979).
+
+Draw ``index`` of a design meets, in its d-th uniform quantity, the band
+``permutation_d[index]`` of K, where ``permutation_d`` is a permutation of
+range(K) drawn from ``numpy.random.default_rng([design_seed, d])``: the same
+for all K draws of the design, independent across quantities. The position
+inside the band comes from the draw's own generator (its disturbance seed).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+
+from rwalk_drake.common.errors import ConfigError
+
+
+@dc.dataclass(frozen=True)
+class Stratum:
+    """Which draw of a Latin hypercube design a randomised disturbance is.
+
+    Args:
+        index: the draw, 0 <= index < count.
+        count: K, the draws in the design, >= 1.
+        design_seed: seed of the design's permutations, >= 0 (shared by its K draws).
+    """
+
+    index: int
+    count: int
+    design_seed: int
+
+    def validate(self) -> Stratum:
+        """Checks the fields; returns self.
+
+        Raises:
+            ConfigError: a field that is not an integer in its range.
+        """
+        for name, value, low in (("count", self.count, 1), ("design_seed", self.design_seed, 0)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
+                raise ConfigError(f"stratum {name} must be an integer >= {low}; got {value!r}.")
+        if (
+            isinstance(self.index, bool)
+            or not isinstance(self.index, int)
+            or not 0 <= self.index < self.count
+        ):
+            raise ConfigError(
+                f"stratum index must be an integer in [0, {self.count}); got {self.index!r}."
+            )
+        return self
+
+
+class LatinHypercubeDraws:
+    """A stand-in for ``numpy.random.Generator.uniform`` that draws one stratum of a design.
+
+    Args:
+        stratum: the draw of the design.
+        rng: the draw's own generator (the position inside each band).
+    """
+
+    def __init__(self, stratum: Stratum, rng: np.random.Generator) -> None:
+        self._stratum = stratum.validate()
+        self._rng = rng
+        self._quantity = 0
+
+    def band(self, quantity: int) -> int:
+        """The band, in range(K), of this draw's ``quantity``-th uniform quantity."""
+        s = self._stratum
+        permutation = np.random.default_rng([s.design_seed, quantity]).permutation(s.count)
+        return int(permutation[s.index])
+
+    def uniform(self, low: float, high: float) -> float:
+        """The next quantity, uniform in [low, high] within this draw's band of it."""
+        band = self.band(self._quantity)
+        self._quantity += 1
+        fraction = (band + self._rng.random()) / self._stratum.count
+        return float(low + (high - low) * fraction)

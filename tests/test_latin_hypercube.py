@@ -1,0 +1,94 @@
+"""Stratified disturbance draws: K draws of a scenario form a Latin hypercube over its ranges."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.experiment.evaluation import EvaluationRequest
+from rwalk_drake.experiment.latin_hypercube import LatinHypercubeDraws, Stratum
+from rwalk_drake.experiment.scenarios import make_walk_config, packaged_scenarios
+from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
+
+
+def _design(scenario: str, count: int, seed: int = 0):
+    seeds = tuning_seeds(seed, count)
+    design = design_seed(seed)
+    return [
+        make_walk_config(
+            scenario, 1.0, 1.0, seed=s, randomised=True, stratum=Stratum(k, count, design)
+        )
+        for k, s in enumerate(seeds)
+    ]
+
+
+def _band(value: float, low: float, high: float, count: int) -> int:
+    return min(int((value - low) / (high - low) * count), count - 1)
+
+
+@pytest.mark.parametrize("count", [1, 4, 7])
+def test_every_band_of_every_quantity_holds_one_draw(count):
+    case = packaged_scenarios()["push_friction"]
+    configs = _design("push_friction", count)
+    frictions = [c.plant.friction for c in configs]
+    assert sorted(_band(f, *case.friction_range, count) for f in frictions) == list(range(count))
+    low, high = case.pushes.magnitude_range
+    for index in range(len(case.pushes.times)):
+        magnitudes = [float(np.linalg.norm(c.pushes[index].force)) for c in configs]
+        assert sorted(_band(m, low, high, count) for m in magnitudes) == list(range(count))
+        forces = [c.pushes[index].force for c in configs]
+        directions = [math.atan2(f[1], f[0]) for f in forces]
+        bands = sorted(_band(d, *case.pushes.direction_range, count) for d in directions)
+        assert bands == list(range(count))
+
+
+def test_the_worst_end_of_the_friction_range_is_always_met():
+    """Independent draws miss the lowest quarter of the range for some seeds; the design never."""
+    low, high = packaged_scenarios()["friction"].friction_range
+    quarter = low + (high - low) / 4
+    missed_independent = 0
+    for seed in range(20):
+        stratified = [c.plant.friction for c in _design("friction", 4, seed)]
+        assert min(stratified) < quarter
+        independent = [
+            make_walk_config("friction", 1.0, 1.0, seed=s, randomised=True).plant.friction
+            for s in tuning_seeds(seed, 4)
+        ]
+        missed_independent += min(independent) >= quarter
+    assert missed_independent > 0
+
+
+def test_same_design_same_draws_and_another_design_other_bands():
+    a = [c.plant.friction for c in _design("friction", 5, seed=3)]
+    assert a == [c.plant.friction for c in _design("friction", 5, seed=3)]
+    b = [c.plant.friction for c in _design("friction", 5, seed=4)]
+    assert a != b
+
+
+def test_draws_are_inside_their_band():
+    draws = LatinHypercubeDraws(Stratum(2, 4, 11), np.random.default_rng(5))
+    for quantity in range(6):
+        band = draws.band(quantity)
+        value = draws.uniform(10.0, 20.0)
+        assert 10.0 + 2.5 * band <= value <= 10.0 + 2.5 * (band + 1)
+
+
+@pytest.mark.parametrize(
+    "stratum, match",
+    [
+        (Stratum(4, 4, 0), r"stratum index must be an integer in \[0, 4\); got 4"),
+        (Stratum(0, 0, 0), r"stratum count must be an integer >= 1; got 0"),
+        (Stratum(0, 2, -1), r"stratum design_seed must be an integer >= 0; got -1"),
+    ],
+)
+def test_a_bad_stratum_is_named(stratum, match):
+    with pytest.raises(ConfigError, match=match):
+        stratum.validate()
+
+
+def test_a_stratum_needs_a_randomised_disturbance():
+    with pytest.raises(ConfigError, match="a stratum needs a randomised disturbance"):
+        EvaluationRequest({"beta": 1.0}, "friction", stratum=Stratum(0, 2, 0)).validate()
+    with pytest.raises(ConfigError, match="a stratum needs a randomised disturbance"):
+        make_walk_config("friction", 1.0, 1.0, stratum=Stratum(0, 2, 0))
