@@ -13,6 +13,13 @@ and a rerun resumes what is there. At the end it writes OUT/results.md (tables
 beside the paper's numbers) and the convergence figures OUT/convergence_<scenario>.png; the text of
 OUT/results_discussion.md, if present, is appended to results.md.
 
+With K >= 2 the K disturbances are by default a Latin hypercube over the
+scenario's ranges (``--draws stratified``; docs/tuning.md). ``--split-case``
+(default push_friction) also tunes that case's four split weights (beta_x,
+beta_y, gamma_x, gamma_y: the paper's future work) under OUT/tuning/<case>-4d/
+and validates them on the same held-out disturbances as its 2-D tuning
+(OUT/validation/<case>-tuned4d/), side by side in results.md.
+
     python examples/reproduce_paper.py --out docs             # the full run
     python examples/reproduce_paper.py --calls 3 --trials 1 --disturbances 1 --duration 1 \
         --out /tmp/r  # tiny
@@ -25,8 +32,14 @@ import shutil
 import time
 
 from rwalk_drake.experiment.scenarios import SCENARIOS, packaged_scenarios
-from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness
-from rwalk_drake.tuning.tuner import TuningConfig, tune
+from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness, paired_difference
+from rwalk_drake.tuning.tuner import (
+    DISTURBANCE_DRAWS,
+    SPLIT_DIMENSIONS,
+    TuningConfig,
+    dimensions_for,
+    tune,
+)
 
 #: The paper's reported optima and calls to settle (shared/paper/formulation.md).
 PAPER = {
@@ -123,6 +136,17 @@ def main() -> None:
     parser.add_argument(
         "--disturbances", type=int, default=4, help="disturbances per tuning call (K)"
     )
+    parser.add_argument(
+        "--draws",
+        choices=DISTURBANCE_DRAWS,
+        default="stratified",
+        help="how the K disturbances are drawn (default: a Latin hypercube over the ranges)",
+    )
+    parser.add_argument(
+        "--split-case",
+        default="push_friction",
+        help="also tune this case's four split weights and validate them ('' skips)",
+    )
     parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
@@ -134,6 +158,8 @@ def main() -> None:
             parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
     if min(args.calls, args.trials, args.workers, args.disturbances) < 1 or args.duration <= 0:
         parser.error("--calls, --trials, --workers, --disturbances must be >= 1 and --duration > 0")
+    if args.split_case and args.split_case not in scenarios:
+        parser.error(f"--split-case '{args.split_case}' must be one of --scenarios {scenarios}")
 
     start = time.perf_counter()
     rows, validation_rows, timings = [], [], {}
@@ -148,6 +174,7 @@ def main() -> None:
             duration=args.duration,
             # K identical rollouts would only cost time where nothing is randomised.
             disturbances=args.disturbances if _has_disturbance(scenario) else 1,
+            disturbance_draws=args.draws,
         )
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
         log = folder / "evaluations.jsonl"
@@ -191,18 +218,129 @@ def main() -> None:
             _recorded_time(args.out / "validation" / f"{scenario}-{label}")
             for label in ("initial", "tuned")
         )
+    split = _split_case(args, timings) if args.split_case else None
     total = time.perf_counter() - start
-    _write_results(args, rows, validation_rows, timings, total)
+    _write_results(args, rows, validation_rows, timings, total, split)
     print(f"wrote {args.out / 'results.md'} after {total / 60:.1f} min")
 
 
-def _write_results(args, rows, validation_rows, timings, total) -> None:
+def _split_case(args, timings: dict) -> dict:
+    """Tunes the split case's four weights and validates them; returns what results.md shows."""
+    scenario = args.split_case
+    t0 = time.perf_counter()
+    folder = args.out / "tuning" / f"{scenario}-4d"
+    config = TuningConfig(
+        scenario=scenario,
+        calls=args.calls,
+        seed=args.seed,
+        workers=args.workers,
+        duration=args.duration,
+        disturbances=args.disturbances if _has_disturbance(scenario) else 1,
+        disturbance_draws=args.draws,
+        dimensions=dimensions_for(SPLIT_DIMENSIONS),
+    )
+    print(f"== {CASE[scenario]} {scenario}: tuning the four split weights", flush=True)
+    log = folder / "evaluations.jsonl"
+    before = len(log.read_text().splitlines()) if log.is_file() else 0
+    result = tune(config, folder, resume=log.is_file())
+    _record_time(folder, t0, did_work=len(log.read_text().splitlines()) > before)
+    shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}-4d.png")
+    timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
+    weights = {k: result.best_weights[k] for k in SPLIT_DIMENSIONS}
+    print(f"== {CASE[scenario]} {scenario}: validating the four tuned weights", flush=True)
+    out = args.out / "validation" / f"{scenario}-tuned4d"
+    t1 = time.perf_counter()
+    existed = (out / "validation.json").is_file()
+    summary = _validate(weights, scenario, args, out)
+    fresh = not existed or (out / "validation.json").stat().st_mtime > time.time() - (
+        time.perf_counter() - t1 + 1.0
+    )
+    _record_time(out, t1, did_work=fresh)
+    timings[f"validate_{scenario}-4d"] = _recorded_time(out)
+    validation = args.out / "validation"
+    two_d = json.loads((validation / f"{scenario}-tuned" / "validation.json").read_text())
+    initial = json.loads((validation / f"{scenario}-initial" / "validation.json").read_text())
+    return {
+        "scenario": scenario,
+        "weights": weights,
+        "best_cost": result.best_cost,
+        "best_call": result.best_call,
+        "settle": result.calls_to_settle,
+        "falls": sum(1 for r in result.history if r["fell"]),
+        "summary": summary,
+        "two_d": two_d,
+        "initial": initial,
+        "paired": paired_difference(summary["records"], two_d["records"], VALIDATION_SEED),
+    }
+
+
+def _split_lines(args, rows, split: dict) -> list[str]:
+    """The section of results.md on the four-weight tuning of the split case."""
+    scenario = split["scenario"]
+    two_d = next(r for r in rows if r["scenario"] == scenario)
+    w = split["weights"]
+    paired = split["paired"]
+    lines = [
+        "",
+        "## Four weights: the paper's future work",
+        "",
+        f"Case {CASE[scenario]} {scenario} tuned again over (beta_x, beta_y, gamma_x, gamma_y), "
+        "each in [0, 1000] (the ZMP and RCoF weights split into sagittal x and lateral y), "
+        f"with the same {args.calls} calls, disturbances and seed as its 2-D tuning, and "
+        "validated on the same held-out disturbances.",
+        "",
+        "| weights | tuned values | J at the optimum (call) | calls to settle | falls among "
+        "the calls | falls / trials | fall rate (95%) | mean J (95%) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    settings = (
+        ("(1000, 1000)", "beta = gamma = 1000", None, None, None, split["initial"]),
+        (
+            "2-D tuned",
+            f"beta {two_d['best']['beta']:.1f}, gamma {two_d['best']['gamma']:.1f}",
+            f"{two_d['best_cost']:.2f} ({two_d['best_call']})",
+            two_d["settle"],
+            two_d["falls"],
+            split["two_d"],
+        ),
+        (
+            "4-D tuned",
+            f"beta_x {w['beta_x']:.1f}, beta_y {w['beta_y']:.1f}, gamma_x {w['gamma_x']:.1f}, "
+            f"gamma_y {w['gamma_y']:.1f}",
+            f"{split['best_cost']:.2f} ({split['best_call']})",
+            split["settle"],
+            split["falls"],
+            split["summary"],
+        ),
+    )
+    for label, values, best, settle, falls, s in settings:
+        lines.append(
+            f"| {label} | {values} | {best or '-'} | {'-' if settle is None else settle} | "
+            f"{'-' if falls is None else f'{falls} of {args.calls}'} | "
+            f"{s['falls']} / {s['trials']} | {s['fall_rate']:.2f} "
+            f"[{s['fall_rate_ci95'][0]:.2f}, {s['fall_rate_ci95'][1]:.2f}] | "
+            f"{s['cost_mean']:.2f} [{s['cost_mean_ci95'][0]:.2f}, {s['cost_mean_ci95'][1]:.2f}] |"
+        )
+    lines += [
+        "",
+        "Paired on the same held-out disturbances, 4-D minus 2-D tuned: mean J difference "
+        f"{paired['cost_difference_mean']:.2f} (95% bootstrap interval "
+        f"[{paired['cost_difference_ci95'][0]:.2f}, {paired['cost_difference_ci95'][1]:.2f}]); "
+        f"trials where only the 4-D weights fell: {paired['falls_only_these']}, only the 2-D "
+        f"ones: {paired['falls_only_other']}, both: {paired['falls_both']}.",
+        "",
+        f"![{scenario} 4-D](convergence_{scenario}-4d.png)",
+    ]
+    return lines
+
+
+def _write_results(args, rows, validation_rows, timings, total, split=None) -> None:
     lines = [
         "# The paper's four cases, reproduced",
         "",
         "Written by `examples/reproduce_paper.py "
         f"--calls {args.calls} --trials {args.trials} --disturbances {args.disturbances} "
-        f"--duration {args.duration:g} "
+        f"--draws {args.draws} --split-case '{args.split_case}' --duration {args.duration:g} "
         f"--workers {args.workers} --seed {args.seed}` on this project's 2-core "
         f"machine; the steps' wall times are at the end (this invocation took "
         f"{total / 60:.1f} min, resuming what was there).",
@@ -212,9 +350,14 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         + (
             "the scenario's nominal disturbance"
             if args.disturbances == 1
-            else f"{args.disturbances} disturbances drawn from the scenario's ranges, the "
-            "same for every call (case (a), which randomises nothing, is tuned on its one "
-            "rollout and validated by one trial)"
+            else f"{args.disturbances} disturbances drawn from the scenario's ranges"
+            + (
+                " as a Latin hypercube (each range split into K bands, one draw per band)"
+                if args.draws == "stratified"
+                else " independently"
+            )
+            + ", the same for every call (case (a), which randomises nothing, is tuned on "
+            "its one rollout and validated by one trial)"
         )
         + " (docs/scenarios.md); J is the paper's objective "
         "(sum of squared CoM velocity errors every 0.01 s, plus 1000 times the height "
@@ -258,6 +401,8 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
             f"{s['cost_mean']:.2f} [{s['cost_mean_ci95'][0]:.2f}, "
             f"{s['cost_mean_ci95'][1]:.2f}] | {s['cost_std']:.2f} |"
         )
+    if split is not None:
+        lines += _split_lines(args, rows, split)
     lines += ["", "## Convergence", "", *CONVERGENCE_CAPTION, ""]
     for r in rows:
         lines.append(f"![{r['scenario']}](convergence_{r['scenario']}.png)")
@@ -274,6 +419,14 @@ def _write_results(args, rows, validation_rows, timings, total) -> None:
         "|---|---|",
     ]
     lines += [f"| {name} | {seconds / 60:.1f} |" for name, seconds in timings.items()]
+    four = sum(v for k, v in timings.items() if not k.endswith("-4d"))
+    split_time = sum(v for k, v in timings.items() if k.endswith("-4d"))
+    lines += [
+        "",
+        f"The four cases' tunings and validations: {four / 60:.1f} min of wall time"
+        + (f"; the four-weight tuning, validated: {split_time / 60:.1f} min" if split else "")
+        + ".",
+    ]
     discussion = args.out / "results_discussion.md"
     if discussion.is_file():  # The reading of these numbers, written by a person.
         lines += ["", discussion.read_text().rstrip()]

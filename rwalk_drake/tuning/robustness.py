@@ -102,7 +102,18 @@ def _summary(records: list[dict], seed: int, which: int) -> dict:
     }
 
 
-def _paired(a: list[dict], b: list[dict], seed: int) -> dict:
+def paired_difference(a: list[dict], b: list[dict], seed: int) -> dict:
+    """The paired comparison of two settings' trials on the same disturbances, in order.
+
+    Args:
+        a, b: the trial records (``cost``, ``fell``) of the two settings, trial by trial.
+        seed: the validation's seed (the bootstrap draws from its stream).
+
+    Returns:
+        ``cost_difference_mean`` (J of a minus J of b, averaged over the trials)
+        with its bootstrap 95% interval ``cost_difference_ci95``, and the
+        trials where only a, only b, or both fell.
+    """
     difference = np.array([x["cost"] - y["cost"] for x, y in zip(a, b, strict=True)])
     pairs = [(x["fell"], y["fell"]) for x, y in zip(a, b, strict=True)]
     return {
@@ -234,7 +245,7 @@ def measure_robustness(
         summary["comparison"] = {
             **_summary(records[1], seed, 1),
             "weights": {k: float(v) for k, v in against.items()},
-            "paired": _paired(records[0], records[1], seed),
+            "paired": paired_difference(records[0], records[1], seed),
             "records": records[1],
         }
     if out_dir is not None:
