@@ -486,6 +486,7 @@ def test_every_call_meets_the_same_k_disturbances(tmp_path):
         )
     summary = json.loads((tmp_path / "result.json").read_text())
     assert summary["disturbances"] == 3
+    assert summary["disturbance_draws"] == "stratified"
     assert result.best_cost == min(r["cost"] for r in lines)
 
 

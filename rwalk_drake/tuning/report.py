@@ -95,6 +95,8 @@ def finish(
             "duration": None if config.duration is None else float(config.duration),
             "workers": int(config.workers),
             "disturbances": int(config.disturbances),
+            # How the K disturbances were drawn (None: the one nominal disturbance).
+            "disturbance_draws": config.disturbance_draws if config.disturbances > 1 else None,
             "search_space": config.search_space,
             "cost_transform": config.cost_transform,
             "evaluation_wall_time_s": float(np.nansum([r["wall_time_s"] for r in records])),
