@@ -93,6 +93,40 @@ def _describe(scenario: str) -> str:
     return "; ".join(parts) or "nothing to randomise"
 
 
+def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None):
+    """Tunes ``scenario`` into ``folder`` (resuming what is there); keeps the wall time."""
+    t0 = time.perf_counter()
+    config = TuningConfig(
+        scenario=scenario,
+        calls=args.calls,
+        seed=args.seed,
+        workers=args.workers,
+        duration=args.duration,
+        # K identical rollouts would only cost time where nothing is randomised.
+        disturbances=args.disturbances if _has_disturbance(scenario) else 1,
+        disturbance_draws=args.draws,
+    )
+    if dimensions is not None:
+        config.dimensions = dimensions
+    log = folder / "evaluations.jsonl"
+    before = len(log.read_text().splitlines()) if log.is_file() else 0
+    result = tune(config, folder, resume=log.is_file())
+    _record_time(folder, t0, did_work=len(log.read_text().splitlines()) > before)
+    return result
+
+
+def _validate_timed(weights, scenario, args, folder: pathlib.Path) -> dict:
+    """:func:`_validate`, keeping the wall time of the run that did the trials."""
+    existed = (folder / "validation.json").is_file()
+    t1 = time.perf_counter()
+    summary = _validate(weights, scenario, args, folder)
+    fresh = not existed or (folder / "validation.json").stat().st_mtime > time.time() - (
+        time.perf_counter() - t1 + 1.0
+    )
+    _record_time(folder, t1, did_work=fresh)
+    return summary
+
+
 def _has_disturbance(scenario: str) -> bool:
     """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
     case = packaged_scenarios()[scenario]
@@ -164,23 +198,9 @@ def main() -> None:
     start = time.perf_counter()
     rows, validation_rows, timings = [], [], {}
     for scenario in scenarios:
-        t0 = time.perf_counter()
         folder = args.out / "tuning" / scenario
-        config = TuningConfig(
-            scenario=scenario,
-            calls=args.calls,
-            seed=args.seed,
-            workers=args.workers,
-            duration=args.duration,
-            # K identical rollouts would only cost time where nothing is randomised.
-            disturbances=args.disturbances if _has_disturbance(scenario) else 1,
-            disturbance_draws=args.draws,
-        )
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
-        log = folder / "evaluations.jsonl"
-        before = len(log.read_text().splitlines()) if log.is_file() else 0
-        result = tune(config, folder, resume=log.is_file())
-        _record_time(folder, t0, did_work=len(log.read_text().splitlines()) > before)
+        result = _tune(args, scenario, folder)
         shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}.png")
         if (folder / "surrogate.png").is_file():
             shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
@@ -199,20 +219,13 @@ def main() -> None:
             }
         )
         timings[f"tune_{scenario}"] = _recorded_time(folder)
-        t0 = time.perf_counter()
         for label, weights in (
             ("initial", {"beta": 1000.0, "gamma": 1000.0}),
             ("tuned", {k: best[k] for k in ("beta", "gamma")}),
         ):
             print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
             folder = args.out / "validation" / f"{scenario}-{label}"
-            existed = (folder / "validation.json").is_file()
-            t1 = time.perf_counter()
-            summary = _validate(weights, scenario, args, folder)
-            fresh = not existed or (folder / "validation.json").stat().st_mtime > time.time() - (
-                time.perf_counter() - t1 + 1.0
-            )
-            _record_time(folder, t1, did_work=fresh)
+            summary = _validate_timed(weights, scenario, args, folder)
             validation_rows.append((scenario, label, weights, summary))
         timings[f"validate_{scenario}"] = sum(
             _recorded_time(args.out / "validation" / f"{scenario}-{label}")
@@ -227,35 +240,15 @@ def main() -> None:
 def _split_case(args, timings: dict) -> dict:
     """Tunes the split case's four weights and validates them; returns what results.md shows."""
     scenario = args.split_case
-    t0 = time.perf_counter()
     folder = args.out / "tuning" / f"{scenario}-4d"
-    config = TuningConfig(
-        scenario=scenario,
-        calls=args.calls,
-        seed=args.seed,
-        workers=args.workers,
-        duration=args.duration,
-        disturbances=args.disturbances if _has_disturbance(scenario) else 1,
-        disturbance_draws=args.draws,
-        dimensions=dimensions_for(SPLIT_DIMENSIONS),
-    )
     print(f"== {CASE[scenario]} {scenario}: tuning the four split weights", flush=True)
-    log = folder / "evaluations.jsonl"
-    before = len(log.read_text().splitlines()) if log.is_file() else 0
-    result = tune(config, folder, resume=log.is_file())
-    _record_time(folder, t0, did_work=len(log.read_text().splitlines()) > before)
+    result = _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
     shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}-4d.png")
     timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
     weights = {k: result.best_weights[k] for k in SPLIT_DIMENSIONS}
     print(f"== {CASE[scenario]} {scenario}: validating the four tuned weights", flush=True)
     out = args.out / "validation" / f"{scenario}-tuned4d"
-    t1 = time.perf_counter()
-    existed = (out / "validation.json").is_file()
-    summary = _validate(weights, scenario, args, out)
-    fresh = not existed or (out / "validation.json").stat().st_mtime > time.time() - (
-        time.perf_counter() - t1 + 1.0
-    )
-    _record_time(out, t1, did_work=fresh)
+    summary = _validate_timed(weights, scenario, args, out)
     timings[f"validate_{scenario}-4d"] = _recorded_time(out)
     validation = args.out / "validation"
     two_d = json.loads((validation / f"{scenario}-tuned" / "validation.json").read_text())
