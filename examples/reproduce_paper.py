@@ -347,6 +347,9 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
             + (
                 " as a Latin hypercube (each range split into K bands, one draw per band)"
                 if args.draws == "stratified"
+                else " as a Latin hypercube with each quantity's K values evenly spaced "
+                "over its range, both ends included"
+                if args.draws == "ends"
                 else " independently"
             )
             + ", the same for every call (case (a), which randomises nothing, is tuned on "

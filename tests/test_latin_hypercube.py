@@ -12,12 +12,17 @@ from rwalk_drake.experiment.scenarios import make_walk_config, packaged_scenario
 from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
 
 
-def _design(scenario: str, count: int, seed: int = 0):
+def _design(scenario: str, count: int, seed: int = 0, include_ends: bool = False):
     seeds = tuning_seeds(seed, count)
     design = design_seed(seed)
     return [
         make_walk_config(
-            scenario, 1.0, 1.0, seed=s, randomised=True, stratum=Stratum(k, count, design)
+            scenario,
+            1.0,
+            1.0,
+            seed=s,
+            randomised=True,
+            stratum=Stratum(k, count, design, include_ends=include_ends),
         )
         for k, s in enumerate(seeds)
     ]
@@ -74,12 +79,40 @@ def test_draws_are_inside_their_band():
         assert 10.0 + 2.5 * band <= value <= 10.0 + 2.5 * (band + 1)
 
 
+@pytest.mark.parametrize("count", [2, 4, 5])
+def test_a_design_with_ends_meets_both_ends_of_every_range(count):
+    case = packaged_scenarios()["push_friction"]
+    configs = _design("push_friction", count, include_ends=True)
+    low, high = case.friction_range
+    lattice = np.linspace(low, high, count)
+    np.testing.assert_allclose(sorted(c.plant.friction for c in configs), lattice, rtol=1e-12)
+    low, high = case.pushes.magnitude_range
+    for index in range(len(case.pushes.times)):
+        magnitudes = sorted(float(np.linalg.norm(c.pushes[index].force)) for c in configs)
+        np.testing.assert_allclose(magnitudes, np.linspace(low, high, count), rtol=1e-9)
+
+
+def test_a_design_with_ends_does_not_depend_on_the_draws_own_seeds():
+    """The lattice replaces the jitter inside each band: other disturbance seeds, same draws."""
+    design = design_seed(0)
+    a = make_walk_config(
+        "friction", 1.0, 1.0, seed=1, randomised=True, stratum=Stratum(1, 3, design, True)
+    )
+    b = make_walk_config(
+        "friction", 1.0, 1.0, seed=2, randomised=True, stratum=Stratum(1, 3, design, True)
+    )
+    assert a.plant.friction == b.plant.friction
+    one = LatinHypercubeDraws(Stratum(0, 1, 0, include_ends=True), np.random.default_rng(0))
+    assert one.uniform(0.08, 0.15) == pytest.approx(0.115)
+
+
 @pytest.mark.parametrize(
     "stratum, match",
     [
         (Stratum(4, 4, 0), r"stratum index must be an integer in \[0, 4\); got 4"),
         (Stratum(0, 0, 0), r"stratum count must be an integer >= 1; got 0"),
         (Stratum(0, 2, -1), r"stratum design_seed must be an integer >= 0; got -1"),
+        (Stratum(0, 2, 0, 1), r"stratum include_ends must be a bool; got 1"),
     ],
 )
 def test_a_bad_stratum_is_named(stratum, match):

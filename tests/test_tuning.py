@@ -508,6 +508,28 @@ def test_independent_draws_have_no_stratum_and_are_part_of_the_fingerprint(tmp_p
         )
 
 
+def test_draws_with_ends_are_strata_on_the_lattice_and_part_of_the_fingerprint(tmp_path):
+    config = fast_config(calls=2, seed=4, disturbances=3, disturbance_draws="ends")
+    design = design_seed(4)
+    assert disturbance_plan(config) == [
+        (s, True, Stratum(k, 3, design, include_ends=True))
+        for k, s in enumerate(tuning_seeds(4, 3))
+    ]
+    tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
+    summary = json.loads((tmp_path / "result.json").read_text())
+    assert summary["disturbance_draws"] == "ends"
+    stratified = dataclasses.replace(config, disturbance_draws="stratified")
+    with pytest.raises(ConfigError, match="disturbance_draws='ends'"):
+        tune(
+            stratified,
+            tmp_path,
+            evaluators.disturbed_bowl,
+            resume=True,
+            executor=InlineExecutor(),
+            progress=None,
+        )
+
+
 def test_one_disturbance_is_the_nominal_one(tmp_path):
     config = fast_config(calls=2, seed=9)
     assert disturbance_plan(config) == [(9, False, None)]

@@ -153,8 +153,9 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         choices=DISTURBANCE_DRAWS,
         default=None,
         help="how the K >= 2 disturbances are drawn: a Latin hypercube over the scenario's "
-        "ranges (every range covered, its worst end included) or independently "
-        "(default: stratified)",
+        "ranges (stratified: one draw in each of K bands of every range; ends: the same "
+        "with the K values evenly spaced from one end of each range to the other, both "
+        "included) or independently (default: stratified)",
     )
     parser.add_argument(
         "--search-space",

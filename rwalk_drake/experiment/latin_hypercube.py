@@ -15,6 +15,13 @@ Draw ``index`` of a design meets, in its d-th uniform quantity, the band
 range(K) drawn from ``numpy.random.default_rng([design_seed, d])``: the same
 for all K draws of the design, independent across quantities. The position
 inside the band comes from the draw's own generator (its disturbance seed).
+
+A design with ``include_ends`` places its K values of every quantity evenly
+from the low end of the range to the high end, both included (band b of K at
+the fraction b / (K - 1); the middle for K = 1): the same Latin hypercube of
+bands without the jitter inside them, so that the K draws always meet each
+range's extremes (for instance the lowest friction coefficient) instead of
+stopping up to one band short of them.
 """
 
 from __future__ import annotations
@@ -34,11 +41,14 @@ class Stratum:
         index: the draw, 0 <= index < count.
         count: K, the draws in the design, >= 1.
         design_seed: seed of the design's permutations, >= 0 (shared by its K draws).
+        include_ends: place the K values of each quantity evenly over its
+            range, ends included, instead of at a random position in each band.
     """
 
     index: int
     count: int
     design_seed: int
+    include_ends: bool = False
 
     def validate(self) -> Stratum:
         """Checks the fields; returns self.
@@ -57,6 +67,8 @@ class Stratum:
             raise ConfigError(
                 f"stratum index must be an integer in [0, {self.count}); got {self.index!r}."
             )
+        if not isinstance(self.include_ends, bool):
+            raise ConfigError(f"stratum include_ends must be a bool; got {self.include_ends!r}.")
         return self
 
 
@@ -80,8 +92,16 @@ class LatinHypercubeDraws:
         return int(permutation[s.index])
 
     def uniform(self, low: float, high: float) -> float:
-        """The next quantity, uniform in [low, high] within this draw's band of it."""
+        """The next quantity in [low, high]: in this draw's band of it, or at its lattice point.
+
+        With ``include_ends`` the value is ``low + (high - low) * band / (K - 1)``
+        (``(low + high) / 2`` for K = 1) and the draw's generator is not used.
+        """
         band = self.band(self._quantity)
         self._quantity += 1
-        fraction = (band + self._rng.random()) / self._stratum.count
+        count = self._stratum.count
+        if self._stratum.include_ends:
+            fraction = 0.5 if count == 1 else band / (count - 1)
+        else:
+            fraction = (band + self._rng.random()) / count
         return float(low + (high - low) * fraction)

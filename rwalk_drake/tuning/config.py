@@ -31,7 +31,7 @@ SEARCH_SPACES = ("log", "linear")
 COST_TRANSFORMS = ("log", "capped", "raw")
 #: How the K >= 2 disturbances of a run are drawn: a Latin hypercube over the
 #: scenario's ranges (every range covered, its ends included), or independently.
-DISTURBANCE_DRAWS = ("stratified", "independent")
+DISTURBANCE_DRAWS = ("stratified", "ends", "independent")
 
 
 @dc.dataclass
@@ -104,8 +104,11 @@ class TuningConfig:
         disturbance_draws: how the K >= 2 disturbances are drawn, one of
             DISTURBANCE_DRAWS: "stratified" (the default: a Latin hypercube,
             :mod:`~rwalk_drake.experiment.latin_hypercube`, so that the K
-            draws cover every range of the scenario, its worst end included)
-            or "independent" (K independent uniform draws).
+            draws cover every band of each range of the scenario), "ends"
+            (the same Latin hypercube with each quantity's K values evenly
+            spaced over its range, both ends included, so that the draws meet
+            its extremes, the worst included) or "independent" (K independent
+            uniform draws).
     """
 
     scenario: str = "none"

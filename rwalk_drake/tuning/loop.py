@@ -96,9 +96,10 @@ def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
 
     One disturbance: the run's seed and the nominal disturbance. K >= 2: the
     K seeds of :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, randomised;
-    with ``disturbance_draws`` "stratified" draw k is stratum k of a Latin
-    hypercube whose permutations come from
-    :func:`~rwalk_drake.tuning.seeds.design_seed`.
+    with ``disturbance_draws`` "stratified" or "ends" draw k is stratum k of a
+    Latin hypercube whose permutations come from
+    :func:`~rwalk_drake.tuning.seeds.design_seed` ("ends": its values on the
+    lattice that includes both ends of every range).
     """
     if config.disturbances == 1:
         return [Disturbance(int(config.seed), False)]
@@ -106,7 +107,11 @@ def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
     if config.disturbance_draws == "independent":
         return [Disturbance(s, True) for s in seeds]
     design = design_seed(config.seed)
-    return [Disturbance(s, True, Stratum(k, len(seeds), design)) for k, s in enumerate(seeds)]
+    ends = config.disturbance_draws == "ends"
+    return [
+        Disturbance(s, True, Stratum(k, len(seeds), design, include_ends=ends))
+        for k, s in enumerate(seeds)
+    ]
 
 
 def _same_point(a: Sequence[float], b: Sequence[float]) -> bool:
