@@ -10,6 +10,13 @@ excluded from every figure. Reported, per update:
 * ``jacobians_per_update``: AutoDiff step Jacobians computed (mean; median, max);
 * ``seconds_in_jacobians_per_update``: wall time spent on them, s (mean);
 * the rest of the update (rollouts, cost, backward pass), ms (median);
+* ``internal_model_step_ms``: one 0.01 s SAP step of the controller's internal
+  model, timed after the run at the knots of its last nominal (median);
+* ``update_floor_ms``: what an update of this scheme cannot avoid, the
+  horizon's model steps of its one rollout plus its mean Jacobians
+  (``horizon * internal_model_step_ms + jacobians_per_update *
+  ms_per_jacobian``), and ``update_ms_above_floor_median``, the rest (cost,
+  kinematics, backward pass, box QP, bookkeeping);
 
 plus the whole run's real-time factor and the machine. ``plant_step_ms`` is
 the time of one 0.002 s SAP step of the simulated plant standing
@@ -115,12 +122,15 @@ def run(case: str, duration: float) -> dict:
     run_s = time.perf_counter() - tic
 
     memory = controller.memory(controller_context)
+    model_step_ms = internal_model_step_ms(controller, memory.policy)
     step_s = np.asarray(solve_seconds)
     if step_s.size == 0:
         raise SystemExit(f"no controller update in {duration} s: use a longer --duration")
     jac_s = np.asarray(jacobian_seconds)
     rest_ms = 1e3 * (step_s[: jac_s.size] - jac_s)
     q = plant.GetPositions(plant.GetMyContextFromRoot(context))
+    horizon = int(np.shape(memory.policy.us)[0])
+    floor_ms = horizon * model_step_ms + 1e3 * float(jac_s.mean())
     return {
         "case": case,
         "duration_s": duration,
@@ -137,10 +147,33 @@ def run(case: str, duration: float) -> dict:
         "seconds_in_jacobians_per_update": float(jac_s.mean()),
         "ms_per_jacobian": 1e3 * float(jac_s.sum()) / max(sum(jacobians), 1),
         "update_ms_outside_jacobians_median": float(np.median(rest_ms)),
+        "internal_model_step_ms": model_step_ms,
+        "update_floor_ms": floor_ms,
+        "update_ms_above_floor_median": 1e3 * float(np.median(step_s)) - floor_ms,
         "startup_solve_s": startup_s,
         "real_time_factor": run_s / duration,
         "final_pelvis_height_m": float(q[6]),
     }
+
+
+def internal_model_step_ms(controller: IlqgController, policy, repeats: int = 10) -> float:
+    """Median wall time of one step of the controller's internal model, ms.
+
+    Every knot ``(xs[k], us[k])`` of the last nominal is stepped ``repeats``
+    times, with the contact mode of the model as the controller left it;
+    a tiny perturbation of the state at every repeat keeps the plant's
+    caches from answering.
+    """
+    model = controller.model
+    times = []
+    for k in range(np.shape(policy.us)[0]):
+        for r in range(repeats):
+            x = np.array(policy.xs[k], dtype=float)
+            x[-1] += 1e-12 * (r + 1)
+            tic = time.perf_counter()
+            model.step(x, policy.us[k])
+            times.append(time.perf_counter() - tic)
+    return 1e3 * float(np.median(times))
 
 
 def machine() -> dict:

@@ -20,6 +20,7 @@ from reference_tracking_cost import rotation_log as drake_rotation_log
 from rwalk_drake.control.internal_model import WholeBodyModel, rotation_exp, rotation_log
 from rwalk_drake.control.tracking_cost import WholeBodyCost, WholeBodyCostConfig
 from rwalk_drake.control.whole_body_problem import (
+    KnotValueMemo,
     LinearizationCache,
     RelinearizationConfig,
     WholeBodyProblem,
@@ -222,3 +223,76 @@ def test_relinearization_config_errors_name_the_field():
         RelinearizationConfig(every=0).validate()
     with pytest.raises(ValueError, match=r"relinearization\.tolerance must be a finite number"):
         RelinearizationConfig(tolerance=-1.0).validate()
+
+
+# -- remembered knot values -----------------------------------------------------
+
+
+def test_remembered_knot_values_are_the_fresh_ones_on_the_shifted_nominal(model, costs):
+    """The next problem's nominal is this one's, one knot later: its values come
+    from memory for every knot but the new last one, equal to the bit."""
+    new, _ = costs
+    reference = SwingingReference()
+    memo = KnotValueMemo()
+    xs, us = random_states(model, HORIZON + 2, seed=3)
+    first = WholeBodyProblem(
+        model,
+        new,
+        reference,
+        0.0,
+        HORIZON,
+        LinearizationCache(),
+        RelinearizationConfig(),
+        values=memo,
+    )
+    for k in range(HORIZON):
+        first.running_cost_value(xs[k], us[k], k)
+    first.final_cost_value(xs[HORIZON])
+    assert memo.hits == 0
+    plain = WholeBodyProblem(
+        model, new, reference, DT, HORIZON, LinearizationCache(), RelinearizationConfig()
+    )
+    later = WholeBodyProblem(
+        model,
+        new,
+        reference,
+        DT,
+        HORIZON,
+        LinearizationCache(),
+        RelinearizationConfig(),
+        values=memo,
+    )
+    assert min(key[0] for key in memo.values) == 1, "knot 0 of the first problem is forgotten"
+    for k in range(HORIZON):
+        assert later.running_cost_value(xs[k + 1], us[k + 1], k) == plain.running_cost_value(
+            xs[k + 1], us[k + 1], k
+        )
+    # Knot HORIZON - 1 of the later problem is the first one's final knot, a
+    # different cost (final weights, no torque): not taken from memory.
+    assert memo.hits == HORIZON - 1
+    assert later.final_cost_value(xs[HORIZON + 1]) == plain.final_cost_value(xs[HORIZON + 1])
+    # Another reference: nothing remembered applies.
+    other = WholeBodyProblem(
+        model,
+        new,
+        SwingingReference(),
+        DT,
+        HORIZON,
+        LinearizationCache(),
+        RelinearizationConfig(),
+        values=memo,
+    )
+    assert memo.values == {}
+    other.running_cost_value(xs[1], us[1], 0)
+    assert memo.hits == HORIZON - 1
+
+
+def test_kinematics_after_step_derivatives_are_those_of_the_asked_state(model):
+    """step_derivatives writes the double plant's positions: the next kinematics
+    query at the state set before must not take the plant's state as still set."""
+    xs, us = random_states(model, 2, seed=8)
+    before = model.kinematics(xs[0], jacobian=False)
+    model.step_derivatives(xs[1], us[1])
+    again = model.kinematics(xs[0], jacobian=False)
+    np.testing.assert_array_equal(again.positions, before.positions)
+    np.testing.assert_array_equal(again.com_position, before.com_position)

@@ -39,6 +39,7 @@ from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelCon
 from rwalk_drake.control.standing_reference import StandingReference
 from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost, WholeBodyCostConfig
 from rwalk_drake.control.whole_body_problem import (
+    KnotValueMemo,
     LinearizationCache,
     RelinearizationConfig,
     WholeBodyProblem,
@@ -126,6 +127,7 @@ class ControllerMemory:
     Attributes:
         policy: The latest iLQG policy (None before the first solve).
         cache: Jacobians reused across updates.
+        values: Knot cost values reused across updates (the shifted nominal's).
         regularisation: Regularisation at the end of the last solve.
         solves: Number of solves so far.
         failures: Solves that did not produce a usable policy (NaN dynamics or
@@ -139,6 +141,7 @@ class ControllerMemory:
 
     policy: IlqgPolicy | None = None
     cache: LinearizationCache = dataclasses.field(default_factory=LinearizationCache)
+    values: KnotValueMemo = dataclasses.field(default_factory=KnotValueMemo)
     regularisation: float = 1e-3
     solves: int = 0
     failures: int = 0
@@ -147,7 +150,7 @@ class ControllerMemory:
     def copy(self) -> "ControllerMemory":
         """An independent copy; the policy (immutable) and the cached Jacobian
         arrays (never written after they are computed) are shared."""
-        return dataclasses.replace(self, cache=self.cache.copy())
+        return dataclasses.replace(self, cache=self.cache.copy(), values=self.values.copy())
 
     def __deepcopy__(self, memo) -> "ControllerMemory":
         # Drake copies abstract state for each new context and around every
@@ -275,6 +278,7 @@ class IlqgController(LeafSystem):
             new_memory.cache,
             config.relinearization,
             force_full=startup or memory.policy is None,
+            values=new_memory.values,
         )
         if memory.policy is None or startup:
             warm = np.zeros((config.horizon, self._model.nu))

@@ -238,6 +238,7 @@ class WholeBodyModel:
         self._contact_mode = (True, True)
         self._filter_ids: list[tuple[CollisionFilterManager, object]] = []
         self._state_is_set = False
+        self._state_key = b""
 
     # -- contact schedule ---------------------------------------------------
     def set_contact_mode(self, left: bool, right: bool) -> None:
@@ -317,6 +318,7 @@ class WholeBodyModel:
                 np.full((self.nx, self.nu), nan),
             )
         q, v = x[: self.nq], x[self.nq :]
+        self._state_is_set = False  # The double plant's positions are written below.
         self.plant.SetPositions(self._plant_context, q)
         N = self.plant.MakeVelocityToQDotMap(self._plant_context).toarray()
         seed_q = np.zeros((self.nq, self.nx + self.nu))
@@ -350,15 +352,16 @@ class WholeBodyModel:
     def set_state(self, x: FloatArray) -> None:
         """Set the double plant's state (for the kinematic queries below).
 
-        A state equal to the one already set is left alone, so that the
-        plant's cached kinematics survive (the cost at a knot and the step
-        from it share them).
+        A state equal, bit for bit, to the one this method set last is left
+        alone, so that the plant's cached kinematics survive (the cost at a
+        knot and the step from it share them). Whatever else writes the
+        double plant's state clears ``_state_is_set``.
         """
-        if not (
-            self._state_is_set
-            and np.array_equal(self.plant.GetPositionsAndVelocities(self._plant_context), x)
-        ):
+        x = np.ascontiguousarray(x, dtype=float)
+        key = x.tobytes()
+        if not (self._state_is_set and key == self._state_key):
             self.plant.SetPositionsAndVelocities(self._plant_context, x)
+            self._state_key = key
             self._state_is_set = True
 
     def kinematics(self, x: FloatArray, jacobian: bool = True) -> Kinematics:

@@ -112,6 +112,41 @@ class LinearizationCache:
             del self.entries[key]
 
 
+@dataclasses.dataclass
+class KnotValueMemo:
+    """Cost values of knots already evaluated, for the next problems on the same reference.
+
+    A real-time iteration takes the previous solution, shifted by one knot, as
+    its nominal: the line search compares with the cost of that nominal, whose
+    knots are (but for the last) the states and controls whose values the
+    previous line-search trial has just computed. A value is a function of the
+    knot's time index, whether it is the final knot, its state and its control
+    (for one reference), so it is remembered under exactly those, compared
+    bit for bit: a hit returns the number the evaluation would compute.
+
+    Attributes:
+        reference: The reference the values belong to (another one clears them).
+        values: ``(time index, final, state bytes, control bytes)`` -> value.
+        hits: Values answered from memory so far (for benchmarks).
+    """
+
+    reference: object = None
+    values: dict[tuple[int, bool, bytes, bytes], float] = dataclasses.field(default_factory=dict)
+    hits: int = 0
+
+    def copy(self) -> "KnotValueMemo":
+        """A copy with its own table."""
+        return KnotValueMemo(self.reference, dict(self.values), self.hits)
+
+    def start(self, reference: object, index: int) -> None:
+        """Serve ``reference`` from time index ``index`` on: forget what cannot recur."""
+        if reference is not self.reference:
+            self.reference, self.values = reference, {}
+        else:
+            for key in [key for key in self.values if key[0] < index]:
+                del self.values[key]
+
+
 class WholeBodyProblem(IlqgProblem):
     """Track ``reference`` over ``horizon`` knots of the internal model from ``t0``.
 
@@ -124,6 +159,7 @@ class WholeBodyProblem(IlqgProblem):
         cache: Jacobians shared between successive solves.
         relinearization: Which knots get fresh Jacobians.
         force_full: Relinearise every knot (no reuse), e.g. at start-up.
+        values: Cost values shared between successive solves (None: none kept).
     """
 
     def __init__(
@@ -136,6 +172,7 @@ class WholeBodyProblem(IlqgProblem):
         cache: LinearizationCache,
         relinearization: RelinearizationConfig,
         force_full: bool = False,
+        values: KnotValueMemo | None = None,
     ) -> None:
         super().__init__(model.nx, model.nu, horizon, model.time_step, model.u_min, model.u_max)
         self.model = model
@@ -146,6 +183,9 @@ class WholeBodyProblem(IlqgProblem):
         self.relinearization = relinearization
         self.force_full = force_full
         self._index0 = round(t0 / model.time_step)
+        self.values = values
+        if values is not None:
+            values.start(reference, self._index0)
         times = [self.time_of(k) for k in range(horizon + 1)]
         # The reference at every knot, evaluated once for all rollouts and derivatives.
         self.targets = cost.targets(
@@ -275,11 +315,30 @@ class WholeBodyProblem(IlqgProblem):
         return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0])
 
     def running_cost_value(self, x: FloatArray, u: FloatArray, k: int) -> float:
-        return self.cost.value(self.model.kinematics(x, jacobian=False), x, u, self.targets, k)
+        return self._value(x, u, k)
 
     def final_cost_value(self, x: FloatArray) -> float:
-        kinematics = self.model.kinematics(x, jacobian=False)
-        return self.cost.value(kinematics, x, None, self.targets, self.horizon)
+        return self._value(x, None, self.horizon)
+
+    def _value(self, x: FloatArray, u: FloatArray | None, k: int) -> float:
+        """The cost of knot ``k`` at ``(x, u)`` (``u`` None: the final knot), remembered."""
+        memo = self.values
+        if memo is None:
+            return self.cost.value(self.model.kinematics(x, jacobian=False), x, u, self.targets, k)
+        final = u is None
+        key = (
+            self._index0 + k,
+            final,
+            np.ascontiguousarray(x, dtype=float).tobytes(),
+            b"" if final else np.ascontiguousarray(u, dtype=float).tobytes(),
+        )
+        value = memo.values.get(key)
+        if value is not None:
+            memo.hits += 1
+            return value
+        value = self.cost.value(self.model.kinematics(x, jacobian=False), x, u, self.targets, k)
+        memo.values[key] = value
+        return value
 
 
 def _knot_targets(targets: KnotTargets, k: int) -> KnotTargets:
