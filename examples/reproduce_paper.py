@@ -14,7 +14,9 @@ beside the paper's numbers) and the convergence figures OUT/convergence_<scenari
 OUT/results_discussion.md, if present, is appended to results.md.
 
 With K >= 2 the K disturbances are by default a Latin hypercube over the
-scenario's ranges (``--draws stratified``; docs/tuning.md). ``--split-case``
+scenario's ranges whose K values of each quantity are evenly spaced from one
+end of its range to the other (``--draws ends``; docs/tuning.md; the tuner's
+own default, ``stratified``, stops up to one band short of the ends). ``--split-case``
 (default push_friction) also tunes that case's four split weights (beta_x,
 beta_y, gamma_x, gamma_y: the paper's future work) under OUT/tuning/<case>-4d/
 and validates them on the same held-out disturbances as its 2-D tuning
@@ -173,8 +175,9 @@ def main() -> None:
     parser.add_argument(
         "--draws",
         choices=DISTURBANCE_DRAWS,
-        default="stratified",
-        help="how the K disturbances are drawn (default: a Latin hypercube over the ranges)",
+        default="ends",
+        help="how the K disturbances are drawn (default: ends, a Latin hypercube over the "
+        "ranges with each quantity's K values evenly spaced from one end to the other)",
     )
     parser.add_argument(
         "--split-case",
