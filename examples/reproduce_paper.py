@@ -66,6 +66,15 @@ SURROGATE_CAPTION = [
 ]
 
 
+#: How results.md names each design of the K draws (DISTURBANCE_DRAWS).
+_DRAWS_PHRASE = {
+    "stratified": " as a Latin hypercube (each range split into K bands, one draw per band)",
+    "ends": " as a Latin hypercube with each quantity's K values evenly spaced over its "
+    "range, both ends included",
+    "independent": " independently",
+}
+
+
 def _record_time(folder: pathlib.Path, start: float, did_work: bool) -> None:
     """Keep the wall time of the run that did the work (a resumed run that
     evaluated nothing new leaves the earlier figure)."""
@@ -117,18 +126,6 @@ def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None):
     return result
 
 
-def _validate_timed(weights, scenario, args, folder: pathlib.Path) -> dict:
-    """:func:`_validate`, keeping the wall time of the run that did the trials."""
-    existed = (folder / "validation.json").is_file()
-    t1 = time.perf_counter()
-    summary = _validate(weights, scenario, args, folder)
-    fresh = not existed or (folder / "validation.json").stat().st_mtime > time.time() - (
-        time.perf_counter() - t1 + 1.0
-    )
-    _record_time(folder, t1, did_work=fresh)
-    return summary
-
-
 def _has_disturbance(scenario: str) -> bool:
     """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
     case = packaged_scenarios()[scenario]
@@ -136,6 +133,11 @@ def _has_disturbance(scenario: str) -> bool:
 
 
 def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
+    """Validates ``weights`` into ``out``, or reads the validation already there.
+
+    The wall time is recorded only by a run that did trials, so a resumed run
+    keeps the figure of the one that did them.
+    """
     # A scenario with nothing to randomise gives the same rollout in every trial.
     trials = args.trials if _has_disturbance(scenario) else 1
     summary_path = out / "validation.json"
@@ -149,7 +151,8 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
         )
         if same:
             return summary
-    return measure_robustness(
+    start = time.perf_counter()
+    summary = measure_robustness(
         {"alpha": 1.0, **weights},
         scenario,
         trials,
@@ -158,6 +161,8 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
         duration=args.duration,
         out_dir=out,
     )
+    _record_time(out, start, did_work=True)
+    return summary
 
 
 def main() -> None:
@@ -228,7 +233,7 @@ def main() -> None:
         ):
             print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
             folder = args.out / "validation" / f"{scenario}-{label}"
-            summary = _validate_timed(weights, scenario, args, folder)
+            summary = _validate(weights, scenario, args, folder)
             validation_rows.append((scenario, label, weights, summary))
         timings[f"validate_{scenario}"] = sum(
             _recorded_time(args.out / "validation" / f"{scenario}-{label}")
@@ -251,7 +256,7 @@ def _split_case(args, timings: dict) -> dict:
     weights = {k: result.best_weights[k] for k in SPLIT_DIMENSIONS}
     print(f"== {CASE[scenario]} {scenario}: validating the four tuned weights", flush=True)
     out = args.out / "validation" / f"{scenario}-tuned4d"
-    summary = _validate_timed(weights, scenario, args, out)
+    summary = _validate(weights, scenario, args, out)
     timings[f"validate_{scenario}-4d"] = _recorded_time(out)
     validation = args.out / "validation"
     two_d = json.loads((validation / f"{scenario}-tuned" / "validation.json").read_text())
@@ -347,14 +352,7 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
             "the scenario's nominal disturbance"
             if args.disturbances == 1
             else f"{args.disturbances} disturbances drawn from the scenario's ranges"
-            + (
-                " as a Latin hypercube (each range split into K bands, one draw per band)"
-                if args.draws == "stratified"
-                else " as a Latin hypercube with each quantity's K values evenly spaced "
-                "over its range, both ends included"
-                if args.draws == "ends"
-                else " independently"
-            )
+            + (_DRAWS_PHRASE[args.draws])
             + ", the same for every call (case (a), which randomises nothing, is tuned on "
             "its one rollout and validated by one trial)"
         )

@@ -490,22 +490,27 @@ def test_every_call_meets_the_same_k_disturbances(tmp_path):
     assert result.best_cost == min(r["cost"] for r in lines)
 
 
+def assert_resume_refuses(config, folder, draws: str) -> None:
+    """Resuming ``config``'s run in ``folder`` with other draws is refused, naming its own."""
+    other = dataclasses.replace(config, disturbance_draws=draws)
+    with pytest.raises(ConfigError, match=f"disturbance_draws='{config.disturbance_draws}'"):
+        tune(
+            other,
+            folder,
+            evaluators.disturbed_bowl,
+            resume=True,
+            executor=InlineExecutor(),
+            progress=None,
+        )
+
+
 def test_independent_draws_have_no_stratum_and_are_part_of_the_fingerprint(tmp_path):
     config = fast_config(calls=2, seed=4, disturbances=3, disturbance_draws="independent")
     assert disturbance_plan(config) == [(s, True, None) for s in tuning_seeds(4, 3)]
     tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
     for record in read_lines(tmp_path / LOG_NAME):
         assert all(e["stratum_seen"] is None for e in record["disturbances"])
-    stratified = dataclasses.replace(config, disturbance_draws="stratified")
-    with pytest.raises(ConfigError, match="disturbance_draws='independent'"):
-        tune(
-            stratified,
-            tmp_path,
-            evaluators.disturbed_bowl,
-            resume=True,
-            executor=InlineExecutor(),
-            progress=None,
-        )
+    assert_resume_refuses(config, tmp_path, "stratified")
 
 
 def test_draws_with_ends_are_strata_on_the_lattice_and_part_of_the_fingerprint(tmp_path):
@@ -518,16 +523,7 @@ def test_draws_with_ends_are_strata_on_the_lattice_and_part_of_the_fingerprint(t
     tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
     summary = json.loads((tmp_path / "result.json").read_text())
     assert summary["disturbance_draws"] == "ends"
-    stratified = dataclasses.replace(config, disturbance_draws="stratified")
-    with pytest.raises(ConfigError, match="disturbance_draws='ends'"):
-        tune(
-            stratified,
-            tmp_path,
-            evaluators.disturbed_bowl,
-            resume=True,
-            executor=InlineExecutor(),
-            progress=None,
-        )
+    assert_resume_refuses(config, tmp_path, "stratified")
 
 
 def test_one_disturbance_is_the_nominal_one(tmp_path):

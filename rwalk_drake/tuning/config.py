@@ -30,7 +30,8 @@ SEARCH_SPACES = ("log", "linear")
 #: What the surrogate models: log(1 + J), min(J, cost_cap), or J.
 COST_TRANSFORMS = ("log", "capped", "raw")
 #: How the K >= 2 disturbances of a run are drawn: a Latin hypercube over the
-#: scenario's ranges (every range covered, its ends included), or independently.
+#: scenario's ranges (one draw in each of K bands; or on the lattice that
+#: includes both ends of each range), or independently.
 DISTURBANCE_DRAWS = ("stratified", "ends", "independent")
 
 
