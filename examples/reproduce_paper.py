@@ -71,6 +71,9 @@ _DRAWS_PHRASE = {
     "stratified": " as a Latin hypercube (each range split into K bands, one draw per band)",
     "ends": " as a Latin hypercube with each quantity's K values evenly spaced over its "
     "range, both ends included",
+    "corner": " as a Latin hypercube with each quantity's K values evenly spaced over its "
+    "range, both ends included, and draw 0 at the joint worst corner (lowest friction with "
+    "the strongest pushes)",
     "independent": " independently",
 }
 

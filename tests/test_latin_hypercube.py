@@ -12,7 +12,13 @@ from rwalk_drake.experiment.scenarios import make_walk_config, packaged_scenario
 from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
 
 
-def _design(scenario: str, count: int, seed: int = 0, include_ends: bool = False):
+def _design(
+    scenario: str,
+    count: int,
+    seed: int = 0,
+    include_ends: bool = False,
+    worst_corner: bool = False,
+):
     seeds = tuning_seeds(seed, count)
     design = design_seed(seed)
     return [
@@ -22,10 +28,14 @@ def _design(scenario: str, count: int, seed: int = 0, include_ends: bool = False
             1.0,
             seed=s,
             randomised=True,
-            stratum=Stratum(k, count, design, include_ends=include_ends),
+            stratum=Stratum(k, count, design, include_ends, worst_corner),
         )
         for k, s in enumerate(seeds)
     ]
+
+
+def _magnitudes(config) -> list[float]:
+    return [float(np.linalg.norm(push.force)) for push in config.pushes]
 
 
 def _band(value: float, low: float, high: float, count: int) -> int:
@@ -106,6 +116,47 @@ def test_a_design_with_ends_does_not_depend_on_the_draws_own_seeds():
     assert one.uniform(0.08, 0.15) == pytest.approx(0.115)
 
 
+@pytest.mark.parametrize("count", [2, 4, 5])
+def test_a_corner_design_puts_draw_0_at_the_lowest_friction_and_the_strongest_pushes(count):
+    case = packaged_scenarios()["push_friction"]
+    corner = _design("push_friction", count, include_ends=True, worst_corner=True)
+    assert corner[0].plant.friction == pytest.approx(case.friction_range[0], rel=1e-12)
+    np.testing.assert_allclose(_magnitudes(corner[0]), case.pushes.magnitude_range[1], rtol=1e-9)
+    # Still a Latin hypercube on the lattice: every quantity meets each of its K values once.
+    ends = _design("push_friction", count, include_ends=True)
+    lattice = np.linspace(*case.friction_range, count)
+    np.testing.assert_allclose(sorted(c.plant.friction for c in corner), lattice, rtol=1e-12)
+    for index in range(len(case.pushes.times)):
+        magnitudes = sorted(_magnitudes(c)[index] for c in corner)
+        np.testing.assert_allclose(magnitudes, sorted(_magnitudes(c)[index] for c in ends))
+    # The quantities without a worst end (start times, directions) keep the ends design's draws.
+    for a, b in zip(corner, ends, strict=True):
+        for push_a, push_b in zip(a.pushes, b.pushes, strict=True):
+            assert push_a.start == push_b.start
+            direction_a = math.atan2(push_a.force[1], push_a.force[0])
+            assert direction_a == pytest.approx(math.atan2(push_b.force[1], push_b.force[0]))
+
+
+def test_without_the_corner_the_worst_ends_rarely_meet():
+    """The motivation: independent permutations pair the ends at random (K = 4: 1 in 16)."""
+    case = packaged_scenarios()["push_friction"]
+    strongest = case.pushes.magnitude_range[1]
+    met = 0
+    for seed in range(20):
+        for config in _design("push_friction", 4, seed, include_ends=True):
+            lowest = config.plant.friction == pytest.approx(case.friction_range[0])
+            met += lowest and all(m == pytest.approx(strongest) for m in _magnitudes(config))
+        corner = _design("push_friction", 4, seed, include_ends=True, worst_corner=True)[0]
+        assert corner.plant.friction == pytest.approx(case.friction_range[0])
+    assert met <= 5
+
+
+def test_a_bad_worst_end_is_named():
+    draws = LatinHypercubeDraws(Stratum(0, 3, 0, True, True), np.random.default_rng(0))
+    with pytest.raises(ConfigError, match=r"worst end .* \['low', 'high'\] or None; got 'top'"):
+        draws.uniform(0.0, 1.0, worst="top")
+
+
 @pytest.mark.parametrize(
     "stratum, match",
     [
@@ -113,6 +164,7 @@ def test_a_design_with_ends_does_not_depend_on_the_draws_own_seeds():
         (Stratum(0, 0, 0), r"stratum count must be an integer >= 1; got 0"),
         (Stratum(0, 2, -1), r"stratum design_seed must be an integer >= 0; got -1"),
         (Stratum(0, 2, 0, 1), r"stratum include_ends must be a bool; got 1"),
+        (Stratum(0, 2, 0, True, "yes"), r"stratum worst_corner must be a bool; got 'yes'"),
     ],
 )
 def test_a_bad_stratum_is_named(stratum, match):

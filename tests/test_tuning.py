@@ -526,6 +526,19 @@ def test_draws_with_ends_are_strata_on_the_lattice_and_part_of_the_fingerprint(t
     assert_resume_refuses(config, tmp_path, "stratified")
 
 
+def test_corner_draws_are_ends_with_a_worst_corner_and_part_of_the_fingerprint(tmp_path):
+    config = fast_config(calls=2, seed=4, disturbances=3, disturbance_draws="corner")
+    design = design_seed(4)
+    assert disturbance_plan(config) == [
+        (s, True, Stratum(k, 3, design, include_ends=True, worst_corner=True))
+        for k, s in enumerate(tuning_seeds(4, 3))
+    ]
+    tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
+    summary = json.loads((tmp_path / "result.json").read_text())
+    assert summary["disturbance_draws"] == "corner"
+    assert_resume_refuses(config, tmp_path, "ends")
+
+
 def test_one_disturbance_is_the_nominal_one(tmp_path):
     config = fast_config(calls=2, seed=9)
     assert disturbance_plan(config) == [(9, False, None)]

@@ -155,7 +155,8 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         help="how the K >= 2 disturbances are drawn: a Latin hypercube over the scenario's "
         "ranges (stratified: one draw in each of K bands of every range; ends: the same "
         "with the K values evenly spaced from one end of each range to the other, both "
-        "included) or independently (default: stratified)",
+        "included; corner: ends with draw 0 at the lowest friction and the strongest "
+        "pushes together) or independently (default: stratified)",
     )
     parser.add_argument(
         "--search-space",

@@ -22,6 +22,16 @@ the fraction b / (K - 1); the middle for K = 1): the same Latin hypercube of
 bands without the jitter inside them, so that the K draws always meet each
 range's extremes (for instance the lowest friction coefficient) instead of
 stopping up to one band short of them.
+
+A design with ``worst_corner`` also puts draw 0 at the joint worst corner: in
+every quantity whose worst end is known (the caller says which, for instance
+the lowest friction coefficient and the largest push), draw 0 meets the band
+of that end, and the draw that the permutation gave it meets draw 0's band
+instead. The design stays a Latin hypercube, but its K draws no longer pair
+the ends of different quantities at random: with K = 4 and independent
+permutations, the draw with the lowest friction meets the strongest pushes of
+both pushes with probability 1/16, so a tuning could be robust to each end on
+its own and still fall where they meet.
 """
 
 from __future__ import annotations
@@ -31,6 +41,9 @@ import dataclasses as dc
 import numpy as np
 
 from rwalk_drake.common.errors import ConfigError
+
+#: The ends of a range that :meth:`LatinHypercubeDraws.uniform` can name as the worst.
+WORST_ENDS = ("low", "high")
 
 
 @dc.dataclass(frozen=True)
@@ -43,12 +56,15 @@ class Stratum:
         design_seed: seed of the design's permutations, >= 0 (shared by its K draws).
         include_ends: place the K values of each quantity evenly over its
             range, ends included, instead of at a random position in each band.
+        worst_corner: give draw 0 the worst band of every quantity whose
+            worst end is known.
     """
 
     index: int
     count: int
     design_seed: int
     include_ends: bool = False
+    worst_corner: bool = False
 
     def validate(self) -> Stratum:
         """Checks the fields; returns self.
@@ -67,8 +83,10 @@ class Stratum:
             raise ConfigError(
                 f"stratum index must be an integer in [0, {self.count}); got {self.index!r}."
             )
-        if not isinstance(self.include_ends, bool):
-            raise ConfigError(f"stratum include_ends must be a bool; got {self.include_ends!r}.")
+        for name in ("include_ends", "worst_corner"):
+            value = getattr(self, name)
+            if not isinstance(value, bool):
+                raise ConfigError(f"stratum {name} must be a bool; got {value!r}.")
         return self
 
 
@@ -85,19 +103,36 @@ class LatinHypercubeDraws:
         self._rng = rng
         self._quantity = 0
 
-    def band(self, quantity: int) -> int:
-        """The band, in range(K), of this draw's ``quantity``-th uniform quantity."""
+    def band(self, quantity: int, worst: str | None = None) -> int:
+        """The band, in range(K), of this draw's ``quantity``-th uniform quantity.
+
+        Args:
+            quantity: the quantity's place in the sequence of draws.
+            worst: which end of the quantity's range is the worst, "low" or
+                "high", or None if neither is (only a ``worst_corner`` design
+                uses it).
+        """
         s = self._stratum
         permutation = np.random.default_rng([s.design_seed, quantity]).permutation(s.count)
+        if s.worst_corner and worst is not None:
+            if worst not in WORST_ENDS:
+                raise ConfigError(
+                    f"the worst end of a quantity must be one of {list(WORST_ENDS)} or None; "
+                    f"got {worst!r}."
+                )
+            holder = int(np.flatnonzero(permutation == (0 if worst == "low" else s.count - 1))[0])
+            permutation[[0, holder]] = permutation[[holder, 0]]
         return int(permutation[s.index])
 
-    def uniform(self, low: float, high: float) -> float:
+    def uniform(self, low: float, high: float, worst: str | None = None) -> float:
         """The next quantity in [low, high]: in this draw's band of it, or at its lattice point.
 
         With ``include_ends`` the value is ``low + (high - low) * band / (K - 1)``
         (``(low + high) / 2`` for K = 1) and the draw's generator is not used.
+        ``worst`` ("low", "high" or None) names the range's worst end, which a
+        ``worst_corner`` design gives to draw 0.
         """
-        band = self.band(self._quantity)
+        band = self.band(self._quantity, worst)
         self._quantity += 1
         count = self._stratum.count
         if self._stratum.include_ends:

@@ -46,6 +46,21 @@ from rwalk_drake.sim.push_disturbance import Push
 SCENARIOS_FILE = "scenarios.yaml"
 
 
+def uniform_draw(
+    rng: np.random.Generator | LatinHypercubeDraws, low: float, high: float, worst: str
+) -> float:
+    """The next uniform draw in [low, high] of a quantity whose ``worst`` end is known.
+
+    A stronger push and a lower friction coefficient are the harder
+    disturbances: a Latin hypercube design with ``worst_corner`` gives that
+    end to its draw 0 (:mod:`~rwalk_drake.experiment.latin_hypercube`); an
+    independent draw ignores it.
+    """
+    if isinstance(rng, LatinHypercubeDraws):
+        return rng.uniform(low, high, worst=worst)
+    return float(rng.uniform(low, high))
+
+
 @dataclasses.dataclass
 class PushSchedule:
     """Pushes on the torso: nominal values and the ranges of their randomisation.
@@ -96,7 +111,7 @@ class PushSchedule:
                 start, magnitude, direction = t, self.magnitude, self.direction
             else:
                 start = max(0.0, t + rng.uniform(-self.time_jitter, self.time_jitter))
-                magnitude = rng.uniform(*self.magnitude_range)
+                magnitude = uniform_draw(rng, *self.magnitude_range, worst="high")
                 direction = rng.uniform(*self.direction_range)
             force = [magnitude * math.cos(direction), magnitude * math.sin(direction), 0.0]
             pushes.append(
@@ -295,7 +310,11 @@ def make_walk_config(
         rng = LatinHypercubeDraws(stratum, rng)
     friction = config.nominal_friction
     if case.friction_drop:
-        friction = case.low_friction if rng is None else float(rng.uniform(*case.friction_range))
+        friction = (
+            case.low_friction
+            if rng is None
+            else uniform_draw(rng, *case.friction_range, worst="low")
+        )
     config.plant = dataclasses.replace(config.plant, friction=friction)
     config.pushes = case.pushes.pushes(rng) if case.push else []
     config.validate()

@@ -32,7 +32,7 @@ COST_TRANSFORMS = ("log", "capped", "raw")
 #: How the K >= 2 disturbances of a run are drawn: a Latin hypercube over the
 #: scenario's ranges (one draw in each of K bands; or on the lattice that
 #: includes both ends of each range), or independently.
-DISTURBANCE_DRAWS = ("stratified", "ends", "independent")
+DISTURBANCE_DRAWS = ("stratified", "ends", "corner", "independent")
 
 
 @dc.dataclass
@@ -108,7 +108,9 @@ class TuningConfig:
             draws cover every band of each range of the scenario), "ends"
             (the same Latin hypercube with each quantity's K values evenly
             spaced over its range, both ends included, so that the draws meet
-            its extremes, the worst included) or "independent" (K independent
+            its extremes, the worst included), "corner" (the "ends" design
+            with draw 0 at the joint worst corner: lowest friction and
+            strongest pushes together) or "independent" (K independent
             uniform draws).
     """
 

@@ -96,10 +96,11 @@ def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
 
     One disturbance: the run's seed and the nominal disturbance. K >= 2: the
     K seeds of :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, randomised;
-    with ``disturbance_draws`` "stratified" or "ends" draw k is stratum k of a
-    Latin hypercube whose permutations come from
+    with ``disturbance_draws`` "stratified", "ends" or "corner" draw k is
+    stratum k of a Latin hypercube whose permutations come from
     :func:`~rwalk_drake.tuning.seeds.design_seed` ("ends": its values on the
-    lattice that includes both ends of every range).
+    lattice that includes both ends of every range; "corner": the same, with
+    draw 0 at every range's worst end).
     """
     if config.disturbances == 1:
         return [Disturbance(int(config.seed), False)]
@@ -107,9 +108,12 @@ def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
     if config.disturbance_draws == "independent":
         return [Disturbance(s, True) for s in seeds]
     design = design_seed(config.seed)
-    ends = config.disturbance_draws == "ends"
+    corner = config.disturbance_draws == "corner"
+    ends = corner or config.disturbance_draws == "ends"
     return [
-        Disturbance(s, True, Stratum(k, len(seeds), design, include_ends=ends))
+        Disturbance(
+            s, True, Stratum(k, len(seeds), design, include_ends=ends, worst_corner=corner)
+        )
         for k, s in enumerate(seeds)
     ]
 
