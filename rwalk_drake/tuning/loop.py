@@ -111,9 +111,7 @@ def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
     corner = config.disturbance_draws == "corner"
     ends = corner or config.disturbance_draws == "ends"
     return [
-        Disturbance(
-            s, True, Stratum(k, len(seeds), design, include_ends=ends, worst_corner=corner)
-        )
+        Disturbance(s, True, Stratum(k, len(seeds), design, include_ends=ends, worst_corner=corner))
         for k, s in enumerate(seeds)
     ]
 
