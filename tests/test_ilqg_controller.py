@@ -18,8 +18,10 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import PortDataType
+from threadpoolctl import threadpool_info, threadpool_limits
 
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.control import ilqg_controller
 from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
 from rwalk_drake.control.ilqg_controller import (
     STATUS_CODES,
@@ -168,6 +170,29 @@ def test_one_periodic_update_from_standing():
     assert figures["controller_step_ms_p95"] == pytest.approx(1e3 * stats.solve_seconds)
     assert figures["controller_failures"] == 0
     assert solve_time_statistics(rows[:3])["controller_step_ms_median"] == pytest.approx(500.0)
+
+
+def _blas_threads() -> set[int]:
+    return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+
+def test_updates_run_on_one_blas_thread_and_leave_the_callers_limit(controller, monkeypatch):
+    """A script that never limited BLAS gets the command line's single-threaded solves."""
+    seen: list[set[int]] = []
+    original = ilqg_controller.solve
+
+    def recording_solve(*args, **kwargs):
+        seen.append(_blas_threads())
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(ilqg_controller, "solve", recording_solve)
+    with threadpool_limits(limits=2, user_api="blas"):
+        assert _blas_threads() == {2}
+        simulator = simulator_with_inputs(controller, standing_state(controller))
+        simulator.Initialize()
+        simulator.AdvanceTo(0.015)  # the update at t = 0.01
+        assert seen == [{1}, {1}]  # the start-up solve and one update
+        assert _blas_threads() == {2}
 
 
 def test_startup_solve_is_deterministic(controller, initialized):

@@ -8,6 +8,8 @@ Python user who wants the same calls it, or the two functions it is made of.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import logging
 
 #: The limits set by :func:`limit_blas_threads` (kept so they are not collected).
@@ -32,6 +34,27 @@ def limit_blas_threads() -> None:
     from threadpoolctl import threadpool_limits
 
     _blas_limits = threadpool_limits(limits=1, user_api="blas")
+
+
+@functools.cache
+def _threadpool_controller() -> object:
+    import numpy  # noqa: F401  (load the BLAS libraries before looking for them)
+    import scipy.linalg  # noqa: F401
+    from threadpoolctl import ThreadpoolController
+
+    return ThreadpoolController()
+
+
+def one_blas_thread() -> contextlib.AbstractContextManager:
+    """A context in which BLAS runs on one thread; the caller's limits come back after it.
+
+    The iLQG controller runs each update in it, so that a script that never
+    called :func:`limit_blas_threads` gets the same speed and the same numbers
+    as the command line: on this 2-core machine, with another job on the other
+    core, a 2 s walk took 15.6-20.0 s with the default BLAS threads and
+    7.7-8.0 s with one. Entering and leaving costs about 20 us.
+    """
+    return _threadpool_controller().limit(limits=1, user_api="blas")  # type: ignore[attr-defined]
 
 
 class DropHalfSpaceDeformableWarning(logging.Filter):

@@ -34,6 +34,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
 from rwalk_drake.common.checks import integer_at_least
+from rwalk_drake.common.runtime import one_blas_thread
 from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
 from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
 from rwalk_drake.control.standing_reference import StandingReference
@@ -263,6 +264,12 @@ class IlqgController(LeafSystem):
         self._solve(context, state, startup=False)
 
     def _solve(self, context: Context, state: State, startup: bool) -> None:
+        # Small matrices: threaded BLAS only adds synchronisation (see
+        # one_blas_thread); the caller's limits are restored after the update.
+        with one_blas_thread():
+            self._solve_single_threaded(context, state, startup)
+
+    def _solve_single_threaded(self, context: Context, state: State, startup: bool) -> None:
         memory = self.memory(context)
         x0 = np.array(self._state_port.Eval(context), dtype=float)
         reference: TrackingReference = self._plan_port.Eval(context)
