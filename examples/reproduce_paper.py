@@ -4,11 +4,13 @@ For each scenario (none, push, friction, push_friction) this runs the Bayesian
 optimisation (``rwalk_drake.tuning.tuner.tune``: 30 calls from (1000, 1000), 5 s
 walks, seed 0, each call scored on K = ``--disturbances`` disturbances drawn from
 the scenario's ranges; K = 1 is the paper's nominal disturbance), then measures
-the initial weights (1000, 1000) and the tuned ones on the same held-out
+the initial weights (1000, 1000) and the tuned ones (the tuner's recommendation:
+the call without a fall of lowest surrogate mean J) on the same held-out
 randomised disturbances of the scenario
 (``rwalk_drake.tuning.robustness.measure_robustness``: seeds of the held-out
 stream of 1000, disjoint from the tuning's). Every evaluation is logged as it
-finishes under OUT/tuning/<scenario>/ and OUT/validation/<scenario>-<initial|tuned>/,
+finishes under OUT/tuning/<scenario>/ and OUT/validation/<scenario>-<initial|tuned>/
+(and <scenario>-best-observed/ when the lowest J seen came from another call),
 and a rerun resumes what is there. At the end it writes OUT/results.md (tables
 beside the paper's numbers) and the convergence figures OUT/convergence_<scenario>.png; the text of
 OUT/results_discussion.md, if present, is appended to results.md.
@@ -217,12 +219,16 @@ def main() -> None:
             shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
         first = result.history[0]
         best = result.best_weights
+        chosen = result.recommended
         rows.append(
             {
                 "scenario": scenario,
                 "best": best,
                 "best_cost": result.best_cost,
                 "best_call": result.best_call,
+                "tuned": chosen.weights,
+                "tuned_cost": chosen.cost,
+                "tuned_call": chosen.call,
                 "settle": result.calls_to_settle,
                 "initial_cost": first["cost"],
                 "initial_fell": first["fell"],
@@ -230,17 +236,22 @@ def main() -> None:
             }
         )
         timings[f"tune_{scenario}"] = _recorded_time(folder)
-        for label, weights in (
+        # The tuned weights are the recommended ones (lowest surrogate mean);
+        # where the lowest J seen came from another call, that one is
+        # validated beside them.
+        settings = [
             ("initial", {"beta": 1000.0, "gamma": 1000.0}),
-            ("tuned", {k: best[k] for k in ("beta", "gamma")}),
-        ):
+            ("tuned", {k: chosen.weights[k] for k in ("beta", "gamma")}),
+        ]
+        if chosen.call != result.best_call:
+            settings.append(("best-observed", {k: best[k] for k in ("beta", "gamma")}))
+        for label, weights in settings:
             print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
             folder = args.out / "validation" / f"{scenario}-{label}"
             summary = _validate(weights, scenario, args, folder)
             validation_rows.append((scenario, label, weights, summary))
         timings[f"validate_{scenario}"] = sum(
-            _recorded_time(args.out / "validation" / f"{scenario}-{label}")
-            for label in ("initial", "tuned")
+            _recorded_time(args.out / "validation" / f"{scenario}-{label}") for label, _ in settings
         )
     split = _split_case(args, timings) if args.split_case else None
     total = time.perf_counter() - start
@@ -256,7 +267,7 @@ def _split_case(args, timings: dict) -> dict:
     result = _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
     shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}-4d.png")
     timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
-    weights = {k: result.best_weights[k] for k in SPLIT_DIMENSIONS}
+    weights = {k: result.recommended.weights[k] for k in SPLIT_DIMENSIONS}
     print(f"== {CASE[scenario]} {scenario}: validating the four tuned weights", flush=True)
     out = args.out / "validation" / f"{scenario}-tuned4d"
     summary = _validate(weights, scenario, args, out)
@@ -267,8 +278,8 @@ def _split_case(args, timings: dict) -> dict:
     return {
         "scenario": scenario,
         "weights": weights,
-        "best_cost": result.best_cost,
-        "best_call": result.best_call,
+        "tuned_cost": result.recommended.cost,
+        "tuned_call": result.recommended.call,
         "settle": result.calls_to_settle,
         "falls": sum(1 for r in result.history if r["fell"]),
         "summary": summary,
@@ -293,7 +304,7 @@ def _split_lines(args, rows, split: dict) -> list[str]:
         f"with the same {args.calls} calls, disturbances and seed as its 2-D tuning, and "
         "validated on the same held-out disturbances.",
         "",
-        "| weights | tuned values | J at the optimum (call) | calls to settle | falls among "
+        "| weights | tuned values | J there (call) | calls to settle | falls among "
         "the calls | falls / trials | fall rate (95%) | mean J (95%) |",
         "|---|---|---|---|---|---|---|---|",
     ]
@@ -301,8 +312,8 @@ def _split_lines(args, rows, split: dict) -> list[str]:
         ("(1000, 1000)", "beta = gamma = 1000", None, None, None, split["initial"]),
         (
             "2-D tuned",
-            f"beta {two_d['best']['beta']:.1f}, gamma {two_d['best']['gamma']:.1f}",
-            f"{two_d['best_cost']:.2f} ({two_d['best_call']})",
+            f"beta {two_d['tuned']['beta']:.1f}, gamma {two_d['tuned']['gamma']:.1f}",
+            f"{two_d['tuned_cost']:.2f} ({two_d['tuned_call']})",
             two_d["settle"],
             two_d["falls"],
             split["two_d"],
@@ -311,7 +322,7 @@ def _split_lines(args, rows, split: dict) -> list[str]:
             "4-D tuned",
             f"beta_x {w['beta_x']:.1f}, beta_y {w['beta_y']:.1f}, gamma_x {w['gamma_x']:.1f}, "
             f"gamma_y {w['gamma_y']:.1f}",
-            f"{split['best_cost']:.2f} ({split['best_call']})",
+            f"{split['tuned_cost']:.2f} ({split['tuned_call']})",
             split["settle"],
             split["falls"],
             split["summary"],
@@ -366,17 +377,24 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
         "",
         "## Tuned weights beside the paper's",
         "",
+        "The tuned weights are the tuner's recommendation: of the calls without a fall, the "
+        "one where the surrogate's mean J is lowest (docs/tuning.md). The lowest J seen is "
+        "the paper's running minimum; where it came from another call, that call's weights "
+        "are validated as well (`best-observed`).",
+        "",
         "| case | paper beta, gamma | tuned beta, gamma | paper: calls to settle | "
-        "calls to settle | J at (1000, 1000) | J at the optimum (call) | falls among the calls |",
-        "|---|---|---|---|---|---|---|---|",
+        "calls to settle | J at (1000, 1000) | J at the tuned weights (call) | lowest J seen "
+        "(call) | falls among the calls |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         p = PAPER[r["scenario"]]
-        b = r["best"]
+        t = r["tuned"]
         lines.append(
             f"| {CASE[r['scenario']]} {r['scenario']} | {p['beta']:g}, {p['gamma']:g} | "
-            f"{b['beta']:.1f}, {b['gamma']:.1f} | {p['settle']} | {r['settle']} | "
+            f"{t['beta']:.1f}, {t['gamma']:.1f} | {p['settle']} | {r['settle']} | "
             f"{r['initial_cost']:.2f}{' (fell)' if r['initial_fell'] else ''} | "
+            f"{r['tuned_cost']:.2f} ({r['tuned_call']}) | "
             f"{r['best_cost']:.2f} ({r['best_call']}) | {r['falls']} of {args.calls} |"
         )
     lines += [

@@ -169,7 +169,7 @@ def test_progress_lines(tmp_path):
     """One line per call in completion order, which the workers decide: no order assumed."""
     lines = []
     tune(fast_config(calls=3), tmp_path, evaluators.bowl, progress=lines.append)
-    calls, summary = lines[:-1], lines[-1]
+    calls, summary, recommended = lines[:-2], lines[-2], lines[-1]
     assert len(calls) == 3
     assert sorted(line[: line.index("]") + 1] for line in calls) == ["[1/3]", "[2/3]", "[3/3]"]
     first = [line for line in calls if " call 1  " in line]
@@ -178,6 +178,7 @@ def test_progress_lines(tmp_path):
     for line in calls:
         assert "best=" in line and "elapsed" in line and "left ~" in line, line
     assert summary.startswith("best J=")
+    assert recommended.startswith("recommended (lowest surrogate mean J=")
 
 
 # ---------------------------------------------------------------------------

@@ -358,4 +358,10 @@ def tune(
         + ", ".join(f"{k}={v:.2f}" for k, v in result.best_weights.items())
         + f"; settled after {result.calls_to_settle} calls; wrote {out / RESULT_NAME}"
     )
+    chosen = result.recommended
+    say(
+        f"recommended (lowest surrogate mean J={chosen.surrogate_cost:.4g}, measured "
+        f"J={chosen.cost:.4g}) at call {chosen.call}: "
+        + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
+    )
     return result

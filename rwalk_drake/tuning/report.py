@@ -1,7 +1,10 @@
 """What a tuning run leaves behind: ``result.json`` and its figures.
 
 ``result.json`` holds ``best_<weight>`` for each searched weight,
-``best_cost``, ``best_call``, ``best_fell``, ``best_weights``, ``calls``,
+``best_cost``, ``best_call``, ``best_fell``, ``best_weights`` (the lowest J
+observed), ``recommended_weights``, ``recommended_call``,
+``recommended_cost``, ``recommended_surrogate_cost`` and ``recommendation``
+(the weights to use: :mod:`~rwalk_drake.tuning.recommendation`), ``calls``,
 ``calls_to_settle``, ``falls`` and the run's settings; ``convergence.png`` is
 the paper's Fig. 3 and ``surrogate.png`` the surrogate's mean over the weights.
 """
@@ -16,6 +19,7 @@ from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.journal import RESULT_NAME
 from rwalk_drake.tuning.optimizer import surrogate_mean
+from rwalk_drake.tuning.recommendation import RULE, Recommendation, recommend
 
 CONVERGENCE_NAME = "convergence.png"
 SURROGATE_NAME = "surrogate.png"
@@ -32,7 +36,7 @@ class TuningResult:
     """What :func:`tune` found.
 
     Args:
-        best_weights: the searched weights of the lowest cost (name -> value).
+        best_weights: the searched weights of the lowest cost observed (name -> value).
         best_cost: the lowest cost J.
         best_call: the 1-based call that found it.
         calls: evaluations in the history.
@@ -40,6 +44,8 @@ class TuningResult:
             less than 1% to the end.
         history: the evaluation records in call order (as in evaluations.jsonl).
         out_dir: the output folder.
+        recommended: the weights to use, of lowest surrogate mean
+            (:func:`~rwalk_drake.tuning.recommendation.recommend`).
     """
 
     best_weights: dict[str, float]
@@ -49,6 +55,7 @@ class TuningResult:
     calls_to_settle: int
     history: list[dict]
     out_dir: Path
+    recommended: Recommendation
 
 
 def calls_to_settle(costs: Sequence[float], tolerance: float = SETTLE_TOLERANCE) -> int:
@@ -80,6 +87,7 @@ def finish(
     best = records[best_index]
     best_weights = {name: float(best[name]) for name in config.names}
     settle = calls_to_settle(costs)
+    recommended = recommend(config, records)
     summary: dict = {f"best_{name}": value for name, value in best_weights.items()}
     summary.update(
         {
@@ -87,6 +95,11 @@ def finish(
             "best_call": int(best["call"]),
             "best_fell": bool(best["fell"]),
             "best_weights": {"alpha": float(config.alpha), **best_weights},
+            "recommended_weights": {"alpha": float(config.alpha), **recommended.weights},
+            "recommended_call": recommended.call,
+            "recommended_cost": recommended.cost,
+            "recommended_surrogate_cost": recommended.surrogate_cost,
+            "recommendation": RULE,
             "calls": len(records),
             "calls_to_settle": settle,
             "falls": sum(1 for r in records if r["fell"]),
@@ -139,4 +152,5 @@ def finish(
         calls_to_settle=settle,
         history=records,
         out_dir=out,
+        recommended=recommended,
     )

@@ -1,0 +1,80 @@
+"""Which evaluated weights a tuning recommends: the lowest surrogate mean, not the lowest J seen.
+
+The lowest J observed is the paper's answer (its Fig. 3 plots the running
+minimum), and on a deterministic objective it is the right one. Under
+disturbances the objective is noisy in the weights: a rollout that survives a
+strong push by a hair scores like a robust one, and its neighbour one unit
+away falls. Measured in case (d) with the corner draws
+(``runs/reproduce_corner``): call 4 at (530.8, 61.8) had the lowest mean J of
+its four draws, 37.2 with no fall, while call 10 at (531.6, 62.3) fell on the
+harshest draw; held out, the weights of call 4 fell in 2 of 20 trials.
+
+The Gaussian process of the tuning models this noise (scikit-optimize's GP has
+a Gaussian noise term), so its posterior mean at an evaluated point averages
+the point's J with its neighbours'. :func:`recommend` returns the evaluated
+point of lowest posterior mean among the calls without a fall (all calls if
+every one fell), from a GP fitted afresh on the whole history with the run's
+seed: the same journal gives the same recommendation, whether the run was
+resumed or not. A call is never recommended for being where the surrogate
+extrapolates; only weights that were simulated are.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+from collections.abc import Sequence
+
+import numpy as np
+
+from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.optimizer import surrogate_mean
+
+#: How ``result.json`` names the rule (its ``recommendation`` field).
+RULE = "the evaluated weights without a fall of lowest surrogate mean J"
+
+
+@dc.dataclass(frozen=True)
+class Recommendation:
+    """The weights a tuning recommends.
+
+    Args:
+        call: the 1-based call that evaluated them.
+        weights: the searched weights (name -> value).
+        cost: the J that call measured.
+        surrogate_cost: the surrogate's mean J there, in units of J.
+    """
+
+    call: int
+    weights: dict[str, float]
+    cost: float
+    surrogate_cost: float
+
+
+def recommend(config: TuningConfig, records: Sequence[dict]) -> Recommendation:
+    """The evaluated point of lowest surrogate mean among the calls without a fall.
+
+    Args:
+        config: the run's settings (weights, search space, cost transform, seed).
+        records: the evaluation records in call order (``evaluations.jsonl``).
+
+    Raises:
+        ValueError: ``records`` is empty.
+    """
+    if not records:
+        raise ValueError("recommend needs at least one evaluation record")
+    names = config.names
+    points = np.array([[float(r[name]) for name in names] for r in records])
+    if len(records) == 1:  # nothing to fit a surrogate on
+        means = np.array([float(records[0]["cost"])])
+    else:
+        means = np.asarray(surrogate_mean(config, records)(points), dtype=float)
+    walked = np.array([not r["fell"] for r in records])
+    candidates = np.flatnonzero(walked) if walked.any() else np.arange(len(records))
+    index = int(candidates[np.argmin(means[candidates])])
+    record = records[index]
+    return Recommendation(
+        call=int(record["call"]),
+        weights={name: float(record[name]) for name in names},
+        cost=float(record["cost"]),
+        surrogate_cost=float(means[index]),
+    )
