@@ -349,6 +349,32 @@ def _split_lines(args, rows, split: dict) -> list[str]:
     return lines
 
 
+def _paired_lines(validation_rows) -> list[str]:
+    """Each case's tuned (and best-observed) weights against (1000, 1000), paired by trial."""
+    lines = [
+        "",
+        "Paired on the same held-out disturbances, against (1000, 1000) "
+        "(a negative difference: lower J than the initial weights):",
+        "",
+        "| case | weights | mean J difference (95%) | trials where only these fell | "
+        "only (1000, 1000) fell | both fell |",
+        "|---|---|---|---|---|---|",
+    ]
+    initial = {scenario: s for scenario, label, _, s in validation_rows if label == "initial"}
+    for scenario, label, _, s in validation_rows:
+        if label == "initial" or s["trials"] < 2:
+            continue
+        paired = paired_difference(s["records"], initial[scenario]["records"], VALIDATION_SEED)
+        low, high = paired["cost_difference_ci95"]
+        lines.append(
+            f"| {CASE[scenario]} {scenario} | {label} | "
+            f"{paired['cost_difference_mean']:.2f} [{low:.2f}, {high:.2f}] | "
+            f"{paired['falls_only_these']} | {paired['falls_only_other']} | "
+            f"{paired['falls_both']} |"
+        )
+    return lines
+
+
 def _write_results(args, rows, validation_rows, timings, total, split=None) -> None:
     lines = [
         "# The paper's four cases, reproduced",
@@ -419,6 +445,7 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
             f"{s['cost_mean']:.2f} [{s['cost_mean_ci95'][0]:.2f}, "
             f"{s['cost_mean_ci95'][1]:.2f}] | {s['cost_std']:.2f} |"
         )
+    lines += _paired_lines(validation_rows)
     if split is not None:
         lines += _split_lines(args, rows, split)
     lines += ["", "## Convergence", "", *CONVERGENCE_CAPTION, ""]
