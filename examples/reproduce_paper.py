@@ -272,6 +272,18 @@ def _split_case(args, timings: dict) -> dict:
     out = args.out / "validation" / f"{scenario}-tuned4d"
     summary = _validate(weights, scenario, args, out)
     timings[f"validate_{scenario}-4d"] = _recorded_time(out)
+    best_observed = None
+    if result.recommended.call != result.best_call:
+        print(f"== {CASE[scenario]} {scenario}: validating the four best-observed weights")
+        out = args.out / "validation" / f"{scenario}-best-observed4d"
+        best_weights = {k: result.best_weights[k] for k in SPLIT_DIMENSIONS}
+        best_observed = {
+            "weights": best_weights,
+            "cost": result.best_cost,
+            "call": result.best_call,
+            "summary": _validate(best_weights, scenario, args, out),
+        }
+        timings[f"validate_{scenario}-4d"] += _recorded_time(out)
     validation = args.out / "validation"
     two_d = json.loads((validation / f"{scenario}-tuned" / "validation.json").read_text())
     initial = json.loads((validation / f"{scenario}-initial" / "validation.json").read_text())
@@ -286,6 +298,7 @@ def _split_case(args, timings: dict) -> dict:
         "two_d": two_d,
         "initial": initial,
         "paired": paired_difference(summary["records"], two_d["records"], VALIDATION_SEED),
+        "best_observed": best_observed,
     }
 
 
@@ -328,6 +341,20 @@ def _split_lines(args, rows, split: dict) -> list[str]:
             split["summary"],
         ),
     )
+    if split["best_observed"] is not None:
+        b = split["best_observed"]
+        w = b["weights"]
+        settings += (
+            (
+                "4-D best observed",
+                f"beta_x {w['beta_x']:.1f}, beta_y {w['beta_y']:.1f}, "
+                f"gamma_x {w['gamma_x']:.1f}, gamma_y {w['gamma_y']:.1f}",
+                f"{b['cost']:.2f} ({b['call']})",
+                None,
+                None,
+                b["summary"],
+            ),
+        )
     for label, values, best, settle, falls, s in settings:
         lines.append(
             f"| {label} | {values} | {best or '-'} | {'-' if settle is None else settle} | "
