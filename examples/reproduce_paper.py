@@ -17,7 +17,8 @@ OUT/results_discussion.md, if present, is appended to results.md.
 
 With K >= 2 the K disturbances are by default a Latin hypercube over the
 scenario's ranges whose K values of each quantity are evenly spaced from one
-end of its range to the other (``--draws ends``; docs/tuning.md; the tuner's
+end of its range to the other, with draw 0 at the joint worst corner (lowest
+friction, strongest pushes: ``--draws corner``; docs/tuning.md; the tuner's
 own default, ``stratified``, stops up to one band short of the ends). ``--split-case``
 (default push_friction) also tunes that case's four split weights (beta_x,
 beta_y, gamma_x, gamma_y: the paper's future work) under OUT/tuning/<case>-4d/
@@ -185,9 +186,10 @@ def main() -> None:
     parser.add_argument(
         "--draws",
         choices=DISTURBANCE_DRAWS,
-        default="ends",
-        help="how the K disturbances are drawn (default: ends, a Latin hypercube over the "
-        "ranges with each quantity's K values evenly spaced from one end to the other)",
+        default="corner",
+        help="how the K disturbances are drawn (default: corner, a Latin hypercube over the "
+        "ranges with each quantity's K values evenly spaced from one end to the other and "
+        "draw 0 at the lowest friction with the strongest pushes)",
     )
     parser.add_argument(
         "--split-case",
