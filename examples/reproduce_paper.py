@@ -23,7 +23,8 @@ own default, ``stratified``, stops up to one band short of the ends). ``--split-
 (default push_friction) also tunes that case's four split weights (beta_x,
 beta_y, gamma_x, gamma_y: the paper's future work) under OUT/tuning/<case>-4d/
 and validates them on the same held-out disturbances as its 2-D tuning
-(OUT/validation/<case>-tuned4d/), side by side in results.md.
+(OUT/validation/<case>-tuned4d/, and <case>-best-observed4d/ where the lowest
+J seen came from another call), side by side in results.md.
 
     python examples/reproduce_paper.py --out docs             # the full run
     python examples/reproduce_paper.py --calls 3 --trials 1 --disturbances 1 --duration 1 \
@@ -276,7 +277,10 @@ def _split_case(args, timings: dict) -> dict:
     timings[f"validate_{scenario}-4d"] = _recorded_time(out)
     best_observed = None
     if result.recommended.call != result.best_call:
-        print(f"== {CASE[scenario]} {scenario}: validating the four best-observed weights")
+        print(
+            f"== {CASE[scenario]} {scenario}: validating the four best-observed weights",
+            flush=True,
+        )
         out = args.out / "validation" / f"{scenario}-best-observed4d"
         best_weights = {k: result.best_weights[k] for k in SPLIT_DIMENSIONS}
         best_observed = {

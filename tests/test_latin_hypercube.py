@@ -151,8 +151,9 @@ def test_without_the_corner_the_worst_ends_rarely_meet():
     assert met <= 5
 
 
-def test_a_bad_worst_end_is_named():
-    draws = LatinHypercubeDraws(Stratum(0, 3, 0, True, True), np.random.default_rng(0))
+@pytest.mark.parametrize("stratum", [Stratum(0, 3, 0, True, True), Stratum(0, 3, 0)])
+def test_a_bad_worst_end_is_named_in_every_design(stratum):
+    draws = LatinHypercubeDraws(stratum, np.random.default_rng(0))
     with pytest.raises(ConfigError, match=r"worst end .* \['low', 'high'\] or None; got 'top'"):
         draws.uniform(0.0, 1.0, worst="top")
 

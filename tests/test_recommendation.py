@@ -75,9 +75,15 @@ def test_only_calls_without_a_fall_are_recommended_unless_all_fell():
     ]
     assert recommend(config, records).call == 4
     all_fell = [dict(r, fell=True, cost=700.0 + r["call"]) for r in records]
-    assert recommend(config, all_fell).call in {r["call"] for r in all_fell}
+    chosen = recommend(config, all_fell)
+    points = np.array([[r["beta"], r["gamma"]] for r in all_fell])
+    means = surrogate_mean(config, all_fell)(points)
+    assert chosen.call == all_fell[int(np.argmin(means))]["call"] and chosen.fell
+    assert not recommend(config, records).fell
     one = recommend(config, records[:1])
-    assert (one.call, one.cost, one.surrogate_cost) == (1, 60.0, 60.0)
+    assert (one.call, one.cost, one.surrogate_cost, one.fell) == (1, 60.0, 60.0, False)
+    fell_once = recommend(config, all_fell[:1])
+    assert (fell_once.call, fell_once.fell) == (1, True)
     with pytest.raises(ValueError, match="at least one evaluation record"):
         recommend(config, [])
 
@@ -98,4 +104,5 @@ def test_tune_writes_and_prints_the_recommendation(tmp_path):
     assert summary["recommended_cost"] == expected.cost
     assert math.isclose(summary["recommended_surrogate_cost"], expected.surrogate_cost)
     assert summary["recommendation"] == RULE
+    assert summary["recommended_fell"] is expected.fell
     assert any(line.startswith("recommended (lowest surrogate mean") for line in lines)

@@ -52,3 +52,31 @@ def test_importing_the_package_changes_no_blas_limit_and_no_logger():
     # The process-wide setup is what the command line and the workers call.
     assert {threads for _, threads in result["configured"]["blas"]} == {1}
     assert result["configured"]["filters"]["drake"] == 1
+
+
+def _blas_threads() -> set[int]:
+    from threadpoolctl import threadpool_info
+
+    return {i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+
+
+def test_one_blas_thread_restores_the_callers_limit_when_the_last_context_leaves():
+    """Two solves of one process overlap (threads of one worker): the one that leaves
+    first must not give the other one threaded BLAS back. The exits out of order are
+    made by hand here, in one thread."""
+    from threadpoolctl import threadpool_limits
+
+    from rwalk_drake.common.runtime import one_blas_thread
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        assert _blas_threads() == {2}
+        with one_blas_thread():
+            assert _blas_threads() == {1}
+        assert _blas_threads() == {2}
+        first, second = one_blas_thread(), one_blas_thread()
+        first.__enter__()
+        second.__enter__()
+        first.__exit__(None, None, None)
+        assert _blas_threads() == {1}
+        second.__exit__(None, None, None)
+        assert _blas_threads() == {2}

@@ -278,9 +278,12 @@ def run_tune_command(args: argparse.Namespace) -> int:
             resume=args.resume,
             replay=None if args.no_replay else _replay_writer(config, experiment, args),
         )
+    chosen = result.recommended
     print(
-        f"rwalk tune: best J={result.best_cost:.4g}; wrote {out / 'result.json'}, "
-        "convergence.png, surrogate.png"
+        f"rwalk tune: best J={result.best_cost:.4g}; recommended weights (call "
+        f"{chosen.call}): "
+        + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
+        + f"; wrote {out / 'result.json'}, convergence.png, surrogate.png"
     )
     return 0
 

@@ -11,6 +11,8 @@ from __future__ import annotations
 import contextlib
 import functools
 import logging
+import threading
+from collections.abc import Iterator
 
 #: The limits set by :func:`limit_blas_threads` (kept so they are not collected).
 _blas_limits: object | None = None
@@ -45,7 +47,14 @@ def _threadpool_controller() -> object:
     return ThreadpoolController()
 
 
-def one_blas_thread() -> contextlib.AbstractContextManager:
+#: Guards the nesting count of :func:`one_blas_thread` (BLAS limits are per process).
+_one_thread_lock = threading.Lock()
+_one_thread_depth = 0
+_one_thread_limiter: object | None = None
+
+
+@contextlib.contextmanager
+def one_blas_thread() -> Iterator[None]:
     """A context in which BLAS runs on one thread; the caller's limits come back after it.
 
     The iLQG controller runs each update in it, so that a script that never
@@ -53,8 +62,26 @@ def one_blas_thread() -> contextlib.AbstractContextManager:
     as the command line: on this 2-core machine, with another job on the other
     core, a 2 s walk took 15.6-20.0 s with the default BLAS threads and
     7.7-8.0 s with one. Entering and leaving costs about 20 us.
+
+    BLAS limits belong to the process, so contexts entered by several threads
+    (two controllers solving in the threads of one worker) share one limit:
+    the first to enter sets it, the last to leave restores the caller's.
     """
-    return _threadpool_controller().limit(limits=1, user_api="blas")  # type: ignore[attr-defined]
+    global _one_thread_depth, _one_thread_limiter
+    with _one_thread_lock:
+        if _one_thread_depth == 0:
+            _one_thread_limiter = _threadpool_controller().limit(  # type: ignore[attr-defined]
+                limits=1, user_api="blas"
+            )
+        _one_thread_depth += 1
+    try:
+        yield
+    finally:
+        with _one_thread_lock:
+            _one_thread_depth -= 1
+            if _one_thread_depth == 0:
+                _one_thread_limiter.restore_original_limits()  # type: ignore[union-attr]
+                _one_thread_limiter = None
 
 
 class DropHalfSpaceDeformableWarning(logging.Filter):

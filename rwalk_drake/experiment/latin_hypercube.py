@@ -113,13 +113,13 @@ class LatinHypercubeDraws:
                 uses it).
         """
         s = self._stratum
+        if worst is not None and worst not in WORST_ENDS:
+            raise ConfigError(
+                f"the worst end of a quantity must be one of {list(WORST_ENDS)} or None; "
+                f"got {worst!r}."
+            )
         permutation = np.random.default_rng([s.design_seed, quantity]).permutation(s.count)
         if s.worst_corner and worst is not None:
-            if worst not in WORST_ENDS:
-                raise ConfigError(
-                    f"the worst end of a quantity must be one of {list(WORST_ENDS)} or None; "
-                    f"got {worst!r}."
-                )
             holder = int(np.flatnonzero(permutation == (0 if worst == "low" else s.count - 1))[0])
             permutation[[0, holder]] = permutation[[holder, 0]]
         return int(permutation[s.index])

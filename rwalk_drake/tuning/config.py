@@ -31,7 +31,8 @@ SEARCH_SPACES = ("log", "linear")
 COST_TRANSFORMS = ("log", "capped", "raw")
 #: How the K >= 2 disturbances of a run are drawn: a Latin hypercube over the
 #: scenario's ranges (one draw in each of K bands; or on the lattice that
-#: includes both ends of each range), or independently.
+#: includes both ends of each range; or that lattice with draw 0 at the joint
+#: worst corner), or independently.
 DISTURBANCE_DRAWS = ("stratified", "ends", "corner", "independent")
 
 

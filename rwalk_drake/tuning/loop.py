@@ -361,7 +361,7 @@ def tune(
     chosen = result.recommended
     say(
         f"recommended (lowest surrogate mean J={chosen.surrogate_cost:.4g}, measured "
-        f"J={chosen.cost:.4g}) at call {chosen.call}: "
-        + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
+        f"J={chosen.cost:.4g}{', fell: every call fell' if chosen.fell else ''}) "
+        f"at call {chosen.call}: " + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
     )
     return result

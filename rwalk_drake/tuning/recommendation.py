@@ -5,9 +5,10 @@ minimum), and on a deterministic objective it is the right one. Under
 disturbances the objective is noisy in the weights: a rollout that survives a
 strong push by a hair scores like a robust one, and its neighbour one unit
 away falls. Measured in case (d) with the corner draws
-(``runs/reproduce_corner``): call 4 at (530.8, 61.8) had the lowest mean J of
-its four draws, 37.2 with no fall, while call 10 at (531.6, 62.3) fell on the
-harshest draw; held out, the weights of call 4 fell in 2 of 20 trials.
+(``runs/reproduce_corner``): call 4 at (530.8, 61.8) had the lowest J of the
+run (a call's J is the mean over its four draws), 37.2 with no fall, while
+call 10 at (531.6, 62.3) fell on the harshest draw; held out, the weights of
+call 4 fell in 2 of 20 trials.
 
 The Gaussian process of the tuning models this noise (scikit-optimize's GP has
 a Gaussian noise term), so its posterior mean at an evaluated point averages
@@ -16,7 +17,13 @@ point of lowest posterior mean among the calls without a fall (all calls if
 every one fell), from a GP fitted afresh on the whole history with the run's
 seed: the same journal gives the same recommendation, whether the run was
 resumed or not. A call is never recommended for being where the surrogate
-extrapolates; only weights that were simulated are.
+extrapolates; only weights that were simulated are. If every call fell, the
+recommendation is the call of lowest surrogate mean among all, and its
+``fell`` says so.
+
+The rule is not always the better one: in the 4-D tuning of case (d) with
+the corner draws, the recommended call 29 walked all 20 held-out trials with
+mean J 34.8, and the lowest J seen, call 2, walked them with 21.2.
 """
 
 from __future__ import annotations
@@ -30,7 +37,10 @@ from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.optimizer import surrogate_mean
 
 #: How ``result.json`` names the rule (its ``recommendation`` field).
-RULE = "the evaluated weights without a fall of lowest surrogate mean J"
+RULE = (
+    "the evaluated weights without a fall of lowest surrogate mean J "
+    "(of all calls if every call fell)"
+)
 
 
 @dc.dataclass(frozen=True)
@@ -41,13 +51,16 @@ class Recommendation:
         call: the 1-based call that evaluated them.
         weights: the searched weights (name -> value).
         cost: the J that call measured.
-        surrogate_cost: the surrogate's mean J there, in units of J.
+        surrogate_cost: the surrogate's mean there, back-transformed to units
+            of J (with the log transform, ``expm1`` of the mean of log(1 + J)).
+        fell: whether that call fell (only when every call fell).
     """
 
     call: int
     weights: dict[str, float]
     cost: float
     surrogate_cost: float
+    fell: bool = False
 
 
 def recommend(config: TuningConfig, records: Sequence[dict]) -> Recommendation:
@@ -77,4 +90,5 @@ def recommend(config: TuningConfig, records: Sequence[dict]) -> Recommendation:
         weights={name: float(record[name]) for name in names},
         cost=float(record["cost"]),
         surrogate_cost=float(means[index]),
+        fell=bool(record["fell"]),
     )

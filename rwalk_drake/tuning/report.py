@@ -3,7 +3,8 @@
 ``result.json`` holds ``best_<weight>`` for each searched weight,
 ``best_cost``, ``best_call``, ``best_fell``, ``best_weights`` (the lowest J
 observed), ``recommended_weights``, ``recommended_call``,
-``recommended_cost``, ``recommended_surrogate_cost`` and ``recommendation``
+``recommended_cost``, ``recommended_surrogate_cost``, ``recommended_fell`` and
+``recommendation``
 (the weights to use: :mod:`~rwalk_drake.tuning.recommendation`), ``calls``,
 ``calls_to_settle``, ``falls`` and the run's settings; ``convergence.png`` is
 the paper's Fig. 3 and ``surrogate.png`` the surrogate's mean over the weights.
@@ -99,6 +100,7 @@ def finish(
             "recommended_call": recommended.call,
             "recommended_cost": recommended.cost,
             "recommended_surrogate_cost": recommended.surrogate_cost,
+            "recommended_fell": recommended.fell,
             "recommendation": RULE,
             "calls": len(records),
             "calls_to_settle": settle,

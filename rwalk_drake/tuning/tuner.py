@@ -31,6 +31,7 @@ from rwalk_drake.tuning.dispatch import default_evaluator, run_evaluation
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 from rwalk_drake.tuning.journal import LOG_NAME, RESULT_NAME, RUN_NAME, read_log
 from rwalk_drake.tuning.loop import Disturbance, disturbance_plan, tune
+from rwalk_drake.tuning.recommendation import Recommendation, recommend
 from rwalk_drake.tuning.report import (
     CONVERGENCE_NAME,
     REPLAY_NAME,
@@ -58,6 +59,7 @@ __all__ = [
     "Disturbance",
     "EvaluationRequest",
     "Evaluator",
+    "Recommendation",
     "TuningConfig",
     "TuningError",
     "TuningResult",
@@ -69,6 +71,7 @@ __all__ = [
     "disturbance_plan",
     "load_tuning_config",
     "read_log",
+    "recommend",
     "run_evaluation",
     "tune",
 ]
