@@ -8,7 +8,11 @@ import pytest
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.evaluation import EvaluationRequest
 from rwalk_drake.experiment.latin_hypercube import LatinHypercubeDraws, Stratum
-from rwalk_drake.experiment.scenarios import make_walk_config, packaged_scenarios
+from rwalk_drake.experiment.scenarios import (
+    is_whole_turn,
+    make_walk_config,
+    packaged_scenarios,
+)
 from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
 
 
@@ -100,6 +104,53 @@ def test_a_design_with_ends_meets_both_ends_of_every_range(count):
     for index in range(len(case.pushes.times)):
         magnitudes = sorted(float(np.linalg.norm(c.pushes[index].force)) for c in configs)
         np.testing.assert_allclose(magnitudes, np.linspace(low, high, count), rtol=1e-9)
+
+
+@pytest.mark.parametrize("draws", ["ends", "corner"])
+@pytest.mark.parametrize("count", [2, 4, 5])
+def test_a_lattice_design_gives_a_push_k_different_directions_around_the_circle(count, draws):
+    """The direction range [-pi, pi] is a whole turn: its ends are one direction, used once."""
+    case = packaged_scenarios()["push"]
+    configs = _design("push", count, include_ends=True, worst_corner=draws == "corner")
+    low, high = case.pushes.direction_range
+    expected = low + (high - low) * np.arange(count) / count
+    for index in range(len(case.pushes.times)):
+        directions = sorted(
+            math.atan2(c.pushes[index].force[1], c.pushes[index].force[0]) for c in configs
+        )
+        # atan2 maps the direction -pi to +pi: compare on the circle.
+        wrapped = sorted((d - low) % (2 * math.pi) + low for d in directions)
+        np.testing.assert_allclose(wrapped, expected, atol=1e-12)
+        gaps = np.diff(wrapped + [wrapped[0] + 2 * math.pi])
+        np.testing.assert_allclose(gaps, 2 * math.pi / count, atol=1e-12)
+
+
+def test_a_range_that_is_not_a_whole_turn_keeps_both_ends():
+    draws = [
+        LatinHypercubeDraws(Stratum(k, 3, 7, include_ends=True), np.random.default_rng(k))
+        for k in range(3)
+    ]
+    half_turn = sorted(d.uniform(0.0, math.pi, periodic=False) for d in draws)
+    np.testing.assert_allclose(half_turn, [0.0, math.pi / 2, math.pi])
+    draws = [
+        LatinHypercubeDraws(Stratum(k, 3, 7, include_ends=True), np.random.default_rng(k))
+        for k in range(3)
+    ]
+    whole_turn = sorted(d.uniform(0.0, 2 * math.pi, periodic=True) for d in draws)
+    np.testing.assert_allclose(whole_turn, [0.0, 2 * math.pi / 3, 4 * math.pi / 3])
+
+
+def test_only_a_whole_turn_is_periodic():
+    assert is_whole_turn(-math.pi, math.pi)
+    assert is_whole_turn(0.0, 2 * math.pi)
+    assert not is_whole_turn(0.0, math.pi)
+    assert not is_whole_turn(-math.pi, 1.5 * math.pi)
+
+
+def test_a_periodic_quantity_with_a_worst_end_is_an_error():
+    draws = LatinHypercubeDraws(Stratum(0, 2, 0, include_ends=True), np.random.default_rng(0))
+    with pytest.raises(ConfigError, match="periodic quantity has no worst end"):
+        draws.uniform(-math.pi, math.pi, worst="low", periodic=True)
 
 
 def test_a_design_with_ends_does_not_depend_on_the_draws_own_seeds():

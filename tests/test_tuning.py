@@ -21,13 +21,14 @@ from pydrake.common.yaml import yaml_load_typed
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.evaluation import EvaluationRequest
-from rwalk_drake.experiment.latin_hypercube import Stratum
+from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION, Stratum
 from rwalk_drake.tuning import loop
 from rwalk_drake.tuning import tuner as tuning
 from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
 from rwalk_drake.tuning.tuner import (
     LOG_NAME,
+    RUN_NAME,
     SPLIT_DIMENSIONS,
     TuningConfig,
     TuningError,
@@ -538,6 +539,25 @@ def test_corner_draws_are_ends_with_a_worst_corner_and_part_of_the_fingerprint(t
     summary = json.loads((tmp_path / "result.json").read_text())
     assert summary["disturbance_draws"] == "corner"
     assert_resume_refuses(config, tmp_path, "ends")
+
+
+def test_a_lattice_run_drawn_before_the_periodic_directions_is_not_resumed(tmp_path):
+    """Version 1 of the lattice repeated the direction range's ends: its runs differ."""
+    config = fast_config(calls=2, seed=4, disturbances=2, disturbance_draws="corner")
+    tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
+    run = json.loads((tmp_path / RUN_NAME).read_text())
+    assert run["fingerprint"]["lattice_version"] == LATTICE_VERSION == 2
+    del run["fingerprint"]["lattice_version"]
+    (tmp_path / RUN_NAME).write_text(json.dumps(run))
+    with pytest.raises(ConfigError, match="lattice_version=None"):
+        tune(
+            config,
+            tmp_path,
+            evaluators.disturbed_bowl,
+            resume=True,
+            executor=InlineExecutor(),
+            progress=None,
+        )
 
 
 def test_one_disturbance_is_the_nominal_one(tmp_path):

@@ -21,7 +21,11 @@ from the low end of the range to the high end, both included (band b of K at
 the fraction b / (K - 1); the middle for K = 1): the same Latin hypercube of
 bands without the jitter inside them, so that the K draws always meet each
 range's extremes (for instance the lowest friction coefficient) instead of
-stopping up to one band short of them.
+stopping up to one band short of them. A periodic quantity (an angle whose
+range is a whole turn, where the two ends are the same direction) is placed at
+the fraction b / K instead, so that its K values are K different directions
+evenly around the circle (-180, -90, 0 and 90 degrees for K = 4) and none is
+repeated.
 
 A design with ``worst_corner`` also puts draw 0 at the joint worst corner: in
 every quantity whose worst end is known (the caller says which, for instance
@@ -41,6 +45,12 @@ import dataclasses as dc
 import numpy as np
 
 from rwalk_drake.common.errors import ConfigError
+
+#: The version of the lattice of ``include_ends`` designs, part of a tuning
+#: run's fingerprint: 2 places a periodic quantity (a push direction over a
+#: whole turn) at band / K; version 1 placed it at band / (K - 1) like the
+#: others, which gave the same direction at both ends of its range.
+LATTICE_VERSION = 2
 
 #: The ends of a range that :meth:`LatinHypercubeDraws.uniform` can name as the worst.
 WORST_ENDS = ("low", "high")
@@ -124,19 +134,35 @@ class LatinHypercubeDraws:
             permutation[[0, holder]] = permutation[[holder, 0]]
         return int(permutation[s.index])
 
-    def uniform(self, low: float, high: float, worst: str | None = None) -> float:
+    def uniform(
+        self, low: float, high: float, worst: str | None = None, periodic: bool = False
+    ) -> float:
         """The next quantity in [low, high]: in this draw's band of it, or at its lattice point.
 
         With ``include_ends`` the value is ``low + (high - low) * band / (K - 1)``
         (``(low + high) / 2`` for K = 1) and the draw's generator is not used.
         ``worst`` ("low", "high" or None) names the range's worst end, which a
-        ``worst_corner`` design gives to draw 0.
+        ``worst_corner`` design gives to draw 0. ``periodic`` says that ``low``
+        and ``high`` are the same point (an angle over a whole turn): with
+        ``include_ends`` the lattice is then ``low + (high - low) * band / K``,
+        which does not repeat that point; a periodic quantity has no worst end.
+
+        Raises:
+            ConfigError: a ``worst`` that is not one of :data:`WORST_ENDS` or
+                None, or a ``worst`` given for a periodic quantity.
         """
+        if periodic and worst is not None:
+            raise ConfigError(
+                f"a periodic quantity has no worst end (its two ends are one point); got {worst!r}."
+            )
         band = self.band(self._quantity, worst)
         self._quantity += 1
         count = self._stratum.count
         if self._stratum.include_ends:
-            fraction = 0.5 if count == 1 else band / (count - 1)
+            if count == 1:
+                fraction = 0.5
+            else:
+                fraction = band / count if periodic else band / (count - 1)
         else:
             fraction = (band + self._rng.random()) / count
         return float(low + (high - low) * fraction)

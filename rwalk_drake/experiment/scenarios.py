@@ -47,18 +47,34 @@ SCENARIOS_FILE = "scenarios.yaml"
 
 
 def uniform_draw(
-    rng: np.random.Generator | LatinHypercubeDraws, low: float, high: float, worst: str
+    rng: np.random.Generator | LatinHypercubeDraws,
+    low: float,
+    high: float,
+    worst: str | None = None,
+    periodic: bool = False,
 ) -> float:
-    """The next uniform draw in [low, high] of a quantity whose ``worst`` end is known.
+    """The next uniform draw in [low, high] of a disturbance quantity.
 
-    A stronger push and a lower friction coefficient are the harder
-    disturbances: a Latin hypercube design with ``worst_corner`` gives that
-    end to its draw 0 (:mod:`~rwalk_drake.experiment.latin_hypercube`); an
-    independent draw ignores it.
+    Args:
+        rng: an independent generator, or one draw of a Latin hypercube design.
+        low, high: the range.
+        worst: the range's harder end, "low" or "high", if it has one: a
+            stronger push and a lower friction coefficient are the harder
+            disturbances, and a design with ``worst_corner`` gives that end to
+            its draw 0 (:mod:`~rwalk_drake.experiment.latin_hypercube`).
+        periodic: the range's two ends are the same point (an angle over a
+            whole turn), so a lattice design must not place a value at both.
+
+    An independent draw ignores ``worst`` and ``periodic``.
     """
     if isinstance(rng, LatinHypercubeDraws):
-        return rng.uniform(low, high, worst=worst)
+        return rng.uniform(low, high, worst=worst, periodic=periodic)
     return float(rng.uniform(low, high))
+
+
+def is_whole_turn(low: float, high: float) -> bool:
+    """Whether the angle range [low, high], rad, is one whole turn (its ends one direction)."""
+    return math.isclose(high - low, 2.0 * math.pi, rel_tol=0.0, abs_tol=1e-9)
 
 
 @dataclasses.dataclass
@@ -78,7 +94,9 @@ class PushSchedule:
         magnitude_range: Randomised: the magnitude is drawn uniformly in
             [low, high], N.
         direction_range: Randomised: the direction is drawn uniformly in
-            [low, high], rad.
+            [low, high], rad. A whole turn (high - low = 2 pi, the default) is
+            periodic: a lattice design spaces its K directions evenly around
+            the circle instead of putting one at each end.
     """
 
     body: str = "torso"
@@ -112,7 +130,9 @@ class PushSchedule:
             else:
                 start = max(0.0, t + rng.uniform(-self.time_jitter, self.time_jitter))
                 magnitude = uniform_draw(rng, *self.magnitude_range, worst="high")
-                direction = rng.uniform(*self.direction_range)
+                direction = uniform_draw(
+                    rng, *self.direction_range, periodic=is_whole_turn(*self.direction_range)
+                )
             force = [magnitude * math.cos(direction), magnitude * math.sin(direction), 0.0]
             pushes.append(
                 Push(

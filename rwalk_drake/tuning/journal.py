@@ -20,6 +20,7 @@ from typing import Any
 
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe, write_json
+from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 
@@ -59,6 +60,9 @@ def run_fingerprint(config: TuningConfig, evaluator: str, experiment_sha256: str
     if config.disturbances > 1:
         # Only K >= 2 draws disturbances (a run of one nominal one resumes either way).
         fingerprint["disturbance_draws"] = config.disturbance_draws
+        if config.disturbance_draws in ("ends", "corner"):
+            # A run drawn on the earlier lattice (no such key) is not resumed on this one.
+            fingerprint["lattice_version"] = LATTICE_VERSION
     return fingerprint
 
 
