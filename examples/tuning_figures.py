@@ -3,7 +3,8 @@
 For each run folder (written by ``rwalk tune --out DIR``), reads DIR/run.json and
 DIR/evaluations.jsonl and writes DIR/convergence.png and DIR/surrogate.png; the
 surrogate is a Gaussian process fitted afresh to the logged evaluations with the
-run's settings. With ``--copy-to DOCS`` the figures are also written as
+run's settings, with the lowest J seen (star) and the recommendation (diamond).
+With ``--copy-to DOCS`` the figures are also written as
 DOCS/convergence_<scenario>.png and DOCS/surrogate_<scenario>.png.
 
     python examples/tuning_figures.py docs/tuning/* --copy-to docs
@@ -20,6 +21,7 @@ from rwalk_drake.plotting.tuning import plot_convergence, plot_surrogate, tuning
 from rwalk_drake.tuning.config import TuningConfig, WeightDimension
 from rwalk_drake.tuning.journal import read_log
 from rwalk_drake.tuning.optimizer import surrogate_mean
+from rwalk_drake.tuning.recommendation import recommend
 
 
 def redraw(folder: pathlib.Path) -> tuple[str, list[pathlib.Path]]:
@@ -52,6 +54,7 @@ def redraw(folder: pathlib.Path) -> tuple[str, list[pathlib.Path]]:
         fell=fell,
         title=title,
         log_axes=config.search_space == "log",
+        recommended=np.array([recommend(config, records).weights[n] for n in names]),
     )
     return config.scenario, [convergence, surrogate]
 

@@ -88,6 +88,21 @@ def test_surrogate_has_log_colours_falls_apart_and_margins():
     plt.close(fig)
 
 
+def test_surrogate_marks_the_lowest_j_seen_and_the_recommendation_apart():
+    fig = _surrogate(recommended=np.array([500.0, 0.0]))
+    ax = fig.axes[0]
+    (star,) = _lines_with_marker(ax, "*")
+    (diamond,) = _lines_with_marker(ax, "D")
+    assert (star.get_xdata()[0], star.get_ydata()[0]) == (0.0, 0.0)
+    assert (diamond.get_xdata()[0], diamond.get_ydata()[0]) == (500.0, 0.0)
+    labels = [text.get_text() for text in fig.legends[0].get_texts()]
+    assert "lowest J seen" in labels and "recommended" in labels
+    plt.close(fig)
+    fig = _surrogate()
+    assert not _lines_with_marker(fig.axes[0], "D")
+    plt.close(fig)
+
+
 def test_surrogate_on_the_log_search_space_spreads_small_weights():
     fig = _surrogate(log_axes=True)
     ax = fig.axes[0]

@@ -13,6 +13,7 @@ from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.optimizer import surrogate_mean
 from rwalk_drake.tuning.recommendation import RULE, recommend
+from rwalk_drake.tuning.report import RECOMMENDED_REPLAY_NAME, REPLAY_NAME, finish
 from rwalk_drake.tuning.tuner import tune
 
 
@@ -106,3 +107,37 @@ def test_tune_writes_and_prints_the_recommendation(tmp_path):
     assert summary["recommendation"] == RULE
     assert summary["recommended_fell"] is expected.fell
     assert any(line.startswith("recommended (lowest surrogate mean") for line in lines)
+
+
+def _writing_replay(calls: list):
+    def replay(weights: dict[str, float], path) -> None:
+        calls.append(path.name)
+        path.write_text(json.dumps(weights))
+
+    return replay
+
+
+@pytest.mark.parametrize("history", ["lucky", "smooth"])
+def test_the_recommendation_has_its_own_replay(tmp_path, history):
+    """best_replay.html records the lowest J seen, recommended_replay.html the recommendation."""
+    config = TuningConfig(scenario="push_friction")
+    if history == "lucky":
+        records = _noisy_history()
+    else:
+        records = [r for r in _noisy_history() if r["beta"] < 500.0]
+    for record in records:
+        record["wall_time_s"] = 1.0
+    calls: list[str] = []
+    result = finish(config, tmp_path, records, None, _writing_replay(calls), plots=False)
+    best = json.loads((tmp_path / REPLAY_NAME).read_text())
+    recommended = json.loads((tmp_path / RECOMMENDED_REPLAY_NAME).read_text())
+    assert best == {"alpha": 1.0, **result.best_weights}
+    assert recommended == {"alpha": 1.0, **result.recommended.weights}
+    if history == "lucky":
+        assert result.recommended.call != result.best_call
+        assert recommended != best
+        assert calls == [REPLAY_NAME, RECOMMENDED_REPLAY_NAME]
+    else:
+        # The same call: its rollout is copied, not simulated twice.
+        assert result.recommended.call == result.best_call
+        assert calls == [REPLAY_NAME]

@@ -152,7 +152,11 @@ def test_finds_the_bowl_minimum_in_20_calls(tmp_path):
     assert summary["calls_to_settle"] == calls_to_settle(costs)
     assert (tmp_path / "convergence.png").stat().st_size > 10_000
     assert (tmp_path / "surrogate.png").stat().st_size > 10_000
-    assert replays == [({"alpha": 1.0, **result.best_weights}, tmp_path / "best_replay.html")]
+    # The writer here writes no file, so the recommendation is replayed, not copied.
+    assert replays == [
+        ({"alpha": 1.0, **result.best_weights}, tmp_path / "best_replay.html"),
+        ({"alpha": 1.0, **result.recommended.weights}, tmp_path / "recommended_replay.html"),
+    ]
 
 
 def test_split_dimensions_start_at_the_upper_bounds(tmp_path):

@@ -194,7 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Tune beta and gamma in [0, 1000] (alpha = 1) with a Gaussian-process "
         "surrogate against full-body rollouts of a scenario, starting at (1000, 1000). "
         "Writes DIR/evaluations.jsonl as it goes (--resume continues it), then "
-        "DIR/result.json, DIR/convergence.png, DIR/surrogate.png and DIR/best_replay.html.",
+        "DIR/result.json, DIR/convergence.png, DIR/surrogate.png, DIR/best_replay.html "
+        "and DIR/recommended_replay.html.",
     )
     cli_tuning.add_tune_arguments(tune)
     tune.set_defaults(run=cli_tuning.run_tune_command)

@@ -132,7 +132,9 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         help="a TuningConfig YAML (bounds, acquisition, ...); options given override it",
     )
     parser.add_argument(
-        "--no-replay", action="store_true", help="do not write DIR/best_replay.html"
+        "--no-replay",
+        action="store_true",
+        help="do not write DIR/best_replay.html and DIR/recommended_replay.html",
     )
     parser.add_argument(
         "--meshcat",
@@ -204,7 +206,7 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
 
 
 def _replay_writer(config: TuningConfig, experiment: ExperimentConfig, args: argparse.Namespace):
-    """``replay(weights, path)``: one rollout of the best weights (nominal disturbance) to HTML.
+    """``replay(weights, path)``: one rollout of ``weights`` (nominal disturbance) to HTML.
 
     With ``--meshcat`` the rollout is also drawn live in a Meshcat on loopback.
     """
@@ -212,7 +214,8 @@ def _replay_writer(config: TuningConfig, experiment: ExperimentConfig, args: arg
     def replay(weights: dict[str, float], path: Path) -> None:
         from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
 
-        print(f"rwalk tune: recording the best weights' rollout to {path} ...")
+        shown = ", ".join(f"{name}={value:.4g}" for name, value in weights.items())
+        print(f"rwalk tune: recording the rollout of {shown} to {path} ...")
         request = EvaluationRequest(
             weights=weights,
             scenario=config.scenario,

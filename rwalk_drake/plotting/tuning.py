@@ -153,6 +153,7 @@ def surrogate_figure(
     fell: Sequence[bool] | None = None,
     title: str = "",
     log_axes: bool = False,
+    recommended: np.ndarray | None = None,
 ) -> Figure:
     """The figure of :func:`plot_surrogate` (not written)."""
     d = len(names)
@@ -160,8 +161,12 @@ def surrogate_figure(
     costs = np.asarray(costs, dtype=float)
     best = np.asarray(best, dtype=float)
     fell = np.zeros(len(points), dtype=bool) if fell is None else np.asarray(fell, dtype=bool)
+    if recommended is not None:
+        recommended = np.asarray(recommended, dtype=float).reshape(d)
     if d == 1:
-        return _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title, log_axes)
+        return _surrogate_figure_1d(
+            mean, names, bounds, points, costs, fell, title, log_axes, best, recommended
+        )
     pairs = list(itertools.combinations(range(d), 2))
     columns = min(len(pairs), 3)
     rows = int(np.ceil(len(pairs) / columns))
@@ -194,9 +199,14 @@ def surrogate_figure(
                 linewidths=1.5, label="evaluated (fell)", clip_on=False, zorder=3,
             )  # fmt: skip
         ax.plot(
-            best[i], best[j], "*", color="gold", ms=16, mec="k", label="best",
+            best[i], best[j], "*", color="gold", ms=16, mec="k", label="lowest J seen",
             clip_on=False, zorder=4,
         )  # fmt: skip
+        if recommended is not None:
+            ax.plot(
+                recommended[i], recommended[j], "D", mfc="none", mec="tab:cyan", mew=2.0,
+                ms=13, label="recommended", clip_on=False, zorder=5,
+            )  # fmt: skip
         _weight_axis(ax, "x", bounds[i], log_axes)
         _weight_axis(ax, "y", bounds[j], log_axes)
         ax.set_facecolor("0.92")
@@ -209,7 +219,7 @@ def surrogate_figure(
     for ax in list(axes.flat)[len(pairs) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=3, fontsize="small", frameon=False)
+    fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize="small", frameon=False)
     heading = "Surrogate mean of the cost" + (" (slices at the best point)" if d > 2 else "")
     fig.suptitle(heading + (f"\n{title}" if title else ""), fontsize="medium")
     return fig
@@ -227,6 +237,7 @@ def plot_surrogate(
     fell: Sequence[bool] | None = None,
     title: str = "",
     log_axes: bool = False,
+    recommended: np.ndarray | None = None,
 ) -> Path:
     """Heat map(s) of the surrogate's mean cost with the evaluated points; returns ``path``.
 
@@ -236,16 +247,21 @@ def plot_surrogate(
         bounds: (low, high) of each weight.
         points: evaluated points (m, d).
         costs: their costs (m,).
-        best: the best point (d,); with d > 2 the slices pass through it.
+        best: the point of the lowest J seen (d,), a gold star; with d > 2
+            the slices pass through it.
         path: the PNG to write.
         fell: whether each evaluated point fell (red crosses; white dots walked).
         title: the run (see :func:`tuning_title`), after the heading.
         log_axes: draw each weight on the tuner's log search space, u = log10(1 + w)
             (ticks still in w), so that the basin at small weights is visible.
+        recommended: the tuner's recommendation (d,), the weights to use
+            (:mod:`~rwalk_drake.tuning.recommendation`), a cyan diamond; None
+            draws none.
     """
     fig = surrogate_figure(
-        mean, names, bounds, points, costs, best, fell=fell, title=title, log_axes=log_axes
-    )
+        mean, names, bounds, points, costs, best, fell=fell, title=title, log_axes=log_axes,
+        recommended=recommended,
+    )  # fmt: skip
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -297,7 +313,9 @@ def _weight_axis(ax, which: str, bounds: tuple[float, float], log_axes: bool) ->
     (ax.set_xticks if which == "x" else ax.set_yticks)(ticks, [f"{w:g}" for w in ticks])
 
 
-def _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title, log_axes) -> Figure:
+def _surrogate_figure_1d(
+    mean, names, bounds, points, costs, fell, title, log_axes, best, recommended
+) -> Figure:
     u = _axis_samples(bounds[0], 200, log_axes)
     fig, ax = plt.subplots(figsize=(6.0, 4.0), layout="constrained")
     ax.set_yscale("log")
@@ -305,6 +323,9 @@ def _surrogate_figure_1d(mean, names, bounds, points, costs, fell, title, log_ax
     ax.plot(points[~fell, 0], costs[~fell], "o", color="k", ms=4, label="evaluated (walked)")
     if fell.any():
         ax.plot(points[fell, 0], costs[fell], ms=6, label="evaluated (fell)", **FALL_STYLE)
+    ax.axvline(best[0], color="gold", lw=2.0, label="lowest J seen")
+    if recommended is not None:
+        ax.axvline(recommended[0], color="tab:cyan", lw=1.5, ls="--", label="recommended")
     _weight_axis(ax, "x", bounds[0], log_axes)
     ax.set_xlabel(weight_label(names[0]))
     ax.set_ylabel("cost J (log scale)")

@@ -197,7 +197,9 @@ def tune(
         resume: continue the run logged in DIR/evaluations.jsonl.
         executor: where to evaluate (not shut down here); default: built from
             ``config.executor``, ``config.workers``, ``config.scheduler``.
-        replay: ``replay(best_weights, DIR/best_replay.html)`` called at the end.
+        replay: ``replay(weights, path)`` called at the end for the lowest J seen
+            (DIR/best_replay.html) and, when it is another call, the
+            recommendation (DIR/recommended_replay.html; else a copy).
         progress: receives one line per finished call (None: silent).
         plots: write convergence.png and surrogate.png.
 

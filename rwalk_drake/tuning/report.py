@@ -8,9 +8,13 @@ observed), ``recommended_weights``, ``recommended_call``,
 (the weights to use: :mod:`~rwalk_drake.tuning.recommendation`), ``calls``,
 ``calls_to_settle``, ``falls`` and the run's settings; ``convergence.png`` is
 the paper's Fig. 3 and ``surrogate.png`` the surrogate's mean over the weights.
+With a replay writer, ``best_replay.html`` records the rollout of the lowest J
+seen and ``recommended_replay.html`` that of the recommendation (a copy of the
+first when both are the same call and the writer wrote it).
 """
 
 import dataclasses as dc
+import shutil
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -25,6 +29,7 @@ from rwalk_drake.tuning.recommendation import RULE, Recommendation, recommend
 CONVERGENCE_NAME = "convergence.png"
 SURROGATE_NAME = "surrogate.png"
 REPLAY_NAME = "best_replay.html"
+RECOMMENDED_REPLAY_NAME = "recommended_replay.html"
 
 #: The relative improvement of the best cost below which the tuning counts as settled.
 SETTLE_TOLERANCE = 0.01
@@ -143,9 +148,17 @@ def finish(
             fell=fell,
             title=title,
             log_axes=config.search_space == "log",
+            recommended=np.array([recommended.weights[name] for name in config.names]),
         )
     if replay is not None:
         replay({"alpha": float(config.alpha), **best_weights}, out / REPLAY_NAME)
+        if recommended.call == int(best["call"]) and (out / REPLAY_NAME).is_file():
+            shutil.copyfile(out / REPLAY_NAME, out / RECOMMENDED_REPLAY_NAME)
+        else:
+            replay(
+                {"alpha": float(config.alpha), **recommended.weights},
+                out / RECOMMENDED_REPLAY_NAME,
+            )
     return TuningResult(
         best_weights=best_weights,
         best_cost=costs[best_index],

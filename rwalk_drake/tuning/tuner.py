@@ -34,6 +34,7 @@ from rwalk_drake.tuning.loop import Disturbance, disturbance_plan, tune
 from rwalk_drake.tuning.recommendation import Recommendation, recommend
 from rwalk_drake.tuning.report import (
     CONVERGENCE_NAME,
+    RECOMMENDED_REPLAY_NAME,
     REPLAY_NAME,
     SURROGATE_NAME,
     TuningResult,
@@ -48,6 +49,7 @@ __all__ = [
     "DISTURBANCE_DRAWS",
     "LOG_NAME",
     "PAPER_DIMENSIONS",
+    "RECOMMENDED_REPLAY_NAME",
     "REPLAY_NAME",
     "RESULT_NAME",
     "RUN_NAME",
