@@ -128,7 +128,7 @@ def test_the_recommendation_has_its_own_replay(tmp_path, history):
     for record in records:
         record["wall_time_s"] = 1.0
     calls: list[str] = []
-    result = finish(config, tmp_path, records, None, _writing_replay(calls), plots=False)
+    result = finish(config, tmp_path, records, _writing_replay(calls), plots=False)
     best = json.loads((tmp_path / REPLAY_NAME).read_text())
     recommended = json.loads((tmp_path / RECOMMENDED_REPLAY_NAME).read_text())
     assert best == {"alpha": 1.0, **result.best_weights}

@@ -354,7 +354,7 @@ def tune(
         executor.shutdown(wait=True)
 
     records = [history[n] for n in sorted(history)]
-    result = finish(config, out, records, optimizer, replay, plots)
+    result = finish(config, out, records, replay, plots)
     say(
         f"best J={result.best_cost:.4g} at call {result.best_call}: "
         + ", ".join(f"{k}={v:.2f}" for k, v in result.best_weights.items())

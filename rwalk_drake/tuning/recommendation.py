@@ -29,7 +29,7 @@ mean J 34.8, and the lowest J seen, call 2, walked them with 21.2.
 from __future__ import annotations
 
 import dataclasses as dc
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -63,12 +63,18 @@ class Recommendation:
     fell: bool = False
 
 
-def recommend(config: TuningConfig, records: Sequence[dict]) -> Recommendation:
+def recommend(
+    config: TuningConfig,
+    records: Sequence[dict],
+    mean: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> Recommendation:
     """The evaluated point of lowest surrogate mean among the calls without a fall.
 
     Args:
         config: the run's settings (weights, search space, cost transform, seed).
         records: the evaluation records in call order (``evaluations.jsonl``).
+        mean: the surrogate's mean, ``surrogate_mean(config, records)`` (fitted
+            here if None; pass it to share one fit with a figure).
 
     Raises:
         ValueError: ``records`` is empty.
@@ -80,7 +86,8 @@ def recommend(config: TuningConfig, records: Sequence[dict]) -> Recommendation:
     if len(records) == 1:  # nothing to fit a surrogate on
         means = np.array([float(records[0]["cost"])])
     else:
-        means = np.asarray(surrogate_mean(config, records)(points), dtype=float)
+        mean = surrogate_mean(config, records) if mean is None else mean
+        means = np.asarray(mean(points), dtype=float)
     walked = np.array([not r["fell"] for r in records])
     candidates = np.flatnonzero(walked) if walked.any() else np.arange(len(records))
     index = int(candidates[np.argmin(means[candidates])])

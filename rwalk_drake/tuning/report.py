@@ -84,16 +84,27 @@ def finish(
     config: TuningConfig,
     out: Path,
     records: list[dict],
-    optimizer,
     replay: Replay | None,
     plots: bool,
 ) -> TuningResult:
+    """Writes ``result.json`` (and the figures and replays) of a finished run; returns it.
+
+    Args:
+        config: the run's settings.
+        out: the run's folder DIR.
+        records: every evaluation record, in call order.
+        replay: the replay writer, or None for no HTML.
+        plots: write convergence.png and surrogate.png.
+    """
     costs = [float(r["cost"]) for r in records]
     best_index = int(np.argmin(costs))
     best = records[best_index]
     best_weights = {name: float(best[name]) for name in config.names}
     settle = calls_to_settle(costs)
-    recommended = recommend(config, records)
+    # One GP fitted afresh on the whole journal: the recommendation and the
+    # figure see the same surrogate, resumed run or not.
+    mean = surrogate_mean(config, records)
+    recommended = recommend(config, records, mean)
     summary: dict = {f"best_{name}": value for name, value in best_weights.items()}
     summary.update(
         {
@@ -138,7 +149,7 @@ def finish(
             initial_points=int(config.initial_points),
         )
         plots_tuning.plot_surrogate(
-            surrogate_mean(config, records, optimizer),
+            mean,
             names=config.names,
             bounds=[(d.low, d.high) for d in config.dimensions],
             points=np.array([[float(r[name]) for name in config.names] for r in records]),
