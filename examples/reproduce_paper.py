@@ -75,10 +75,10 @@ SURROGATE_CAPTION = [
 _DRAWS_PHRASE = {
     "stratified": " as a Latin hypercube (each range split into K bands, one draw per band)",
     "ends": " as a Latin hypercube with each quantity's K values evenly spaced over its "
-    "range, both ends included",
+    "range, both ends included (push directions: evenly around the circle)",
     "corner": " as a Latin hypercube with each quantity's K values evenly spaced over its "
-    "range, both ends included, and draw 0 at the joint worst corner (lowest friction with "
-    "the strongest pushes)",
+    "range, both ends included (push directions: evenly around the circle), and draw 0 "
+    "at the joint worst corner (lowest friction with the strongest pushes)",
     "independent": " independently",
 }
 
@@ -190,8 +190,9 @@ def main() -> None:
         choices=DISTURBANCE_DRAWS,
         default="corner",
         help="how the K disturbances are drawn (default: corner, a Latin hypercube over the "
-        "ranges with each quantity's K values evenly spaced from one end to the other and "
-        "draw 0 at the lowest friction with the strongest pushes)",
+        "ranges with each quantity's K values evenly spaced from one end to the other, push "
+        "directions evenly around the circle, and draw 0 at the lowest friction with the "
+        "strongest pushes)",
     )
     parser.add_argument(
         "--split-case",

@@ -43,8 +43,10 @@ def redraw(folder: pathlib.Path) -> tuple[str, list[pathlib.Path]]:
     convergence = plot_convergence(
         costs, fell, folder / "convergence.png", title, initial_points=config.initial_points
     )
+    mean = surrogate_mean(config, records)
+    recommended = recommend(config, records, mean)
     surrogate = plot_surrogate(
-        surrogate_mean(config, records),
+        mean,
         names=names,
         bounds=[(d.low, d.high) for d in dimensions],
         points=np.array([[float(r[n]) for n in names] for r in records]),
@@ -54,7 +56,7 @@ def redraw(folder: pathlib.Path) -> tuple[str, list[pathlib.Path]]:
         fell=fell,
         title=title,
         log_axes=config.search_space == "log",
-        recommended=np.array([recommend(config, records).weights[n] for n in names]),
+        recommended=np.array([recommended.weights[n] for n in names]),
     )
     return config.scenario, [convergence, surrogate]
 

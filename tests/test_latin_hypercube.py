@@ -1,5 +1,6 @@
 """Stratified disturbance draws: K draws of a scenario form a Latin hypercube over its ranges."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -143,8 +144,46 @@ def test_a_range_that_is_not_a_whole_turn_keeps_both_ends():
 def test_only_a_whole_turn_is_periodic():
     assert is_whole_turn(-math.pi, math.pi)
     assert is_whole_turn(0.0, 2 * math.pi)
+    assert is_whole_turn(-2 * math.pi, 0.0)
+    assert is_whole_turn(-3.1416, 3.1416)  # what a YAML file can write
     assert not is_whole_turn(0.0, math.pi)
     assert not is_whole_turn(-math.pi, 1.5 * math.pi)
+    assert not is_whole_turn(-3.14, 3.14)
+
+
+@pytest.mark.parametrize(
+    "direction_range, expected_degrees",
+    [
+        ([0.0, 2 * math.pi], [0.0, 120.0, 240.0]),  # a whole turn: around the circle
+        ([-3.1416, 3.1416], [-180.0, -60.0, 60.0]),
+        ([0.0, math.pi], [0.0, 90.0, 180.0]),  # half a turn: both ends
+    ],
+)
+def test_the_push_schedule_spaces_directions_by_whether_its_range_is_a_whole_turn(
+    direction_range, expected_degrees
+):
+    schedule = dataclasses.replace(
+        packaged_scenarios()["push"].pushes, times=[1.0], direction_range=direction_range
+    )
+    directions = []
+    for k in range(3):
+        draws = LatinHypercubeDraws(Stratum(k, 3, 5, include_ends=True), np.random.default_rng(k))
+        (push,) = schedule.pushes(draws)
+        directions.append(math.degrees(math.atan2(push.force[1], push.force[0])))
+    # Compare on the circle, from the range's low end.
+    low = math.degrees(direction_range[0])
+    wrapped = sorted((d - low) % 360.0 + low for d in directions)
+    if not is_whole_turn(*direction_range):
+        wrapped = sorted(directions)
+    np.testing.assert_allclose(wrapped, expected_degrees, atol=1e-3)
+
+
+def test_a_direction_range_wider_than_a_turn_is_an_error():
+    schedule = dataclasses.replace(
+        packaged_scenarios()["push"].pushes, direction_range=[-2 * math.pi, 2 * math.pi]
+    )
+    with pytest.raises(ConfigError, match="at most one turn"):
+        schedule.validate()
 
 
 def test_a_periodic_quantity_with_a_worst_end_is_an_error():

@@ -547,7 +547,9 @@ def test_corner_draws_are_ends_with_a_worst_corner_and_part_of_the_fingerprint(t
 
 def test_a_lattice_run_drawn_before_the_periodic_directions_is_not_resumed(tmp_path):
     """Version 1 of the lattice repeated the direction range's ends: its runs differ."""
-    config = fast_config(calls=2, seed=4, disturbances=2, disturbance_draws="corner")
+    config = fast_config(
+        calls=2, seed=4, disturbances=2, disturbance_draws="corner", scenario="push"
+    )
     tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
     run = json.loads((tmp_path / RUN_NAME).read_text())
     assert run["fingerprint"]["lattice_version"] == LATTICE_VERSION == 2
@@ -562,6 +564,30 @@ def test_a_lattice_run_drawn_before_the_periodic_directions_is_not_resumed(tmp_p
             executor=InlineExecutor(),
             progress=None,
         )
+
+
+@pytest.mark.parametrize(
+    "scenario, disturbances, draws, versioned",
+    [
+        ("push", 2, "ends", True),
+        ("push_friction", 3, "corner", True),
+        ("friction", 2, "corner", False),  # no push: no direction to draw
+        ("none", 2, "ends", False),
+        ("push", 2, "stratified", False),  # band jitter: unchanged by the lattice
+        ("push", 2, "independent", False),
+        ("push", 1, "corner", False),  # the nominal disturbance
+    ],
+)
+def test_only_runs_that_draw_directions_on_the_lattice_carry_its_version(
+    tmp_path, scenario, disturbances, draws, versioned
+):
+    """Runs whose draws the periodic lattice did not change still resume from older folders."""
+    config = fast_config(
+        calls=2, seed=4, disturbances=disturbances, disturbance_draws=draws, scenario=scenario
+    )
+    tune(config, tmp_path, evaluators.disturbed_bowl, executor=InlineExecutor(), progress=None)
+    fingerprint = json.loads((tmp_path / RUN_NAME).read_text())["fingerprint"]
+    assert ("lattice_version" in fingerprint) is versioned
 
 
 def test_one_disturbance_is_the_nominal_one(tmp_path):

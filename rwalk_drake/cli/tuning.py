@@ -139,7 +139,8 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--meshcat",
         action="store_true",
-        help="show the best weights' rollout live in Drake's Meshcat on localhost (URL printed)",
+        help="show the rollout of the lowest J seen live in Drake's Meshcat on localhost "
+        "(URL printed)",
     )
     parser.add_argument(
         "--disturbances",
@@ -157,8 +158,9 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         help="how the K >= 2 disturbances are drawn: a Latin hypercube over the scenario's "
         "ranges (stratified: one draw in each of K bands of every range; ends: the same "
         "with the K values evenly spaced from one end of each range to the other, both "
-        "included; corner: ends with draw 0 at the lowest friction and the strongest "
-        "pushes together) or independently (default: stratified)",
+        "included, and push directions evenly around the circle; corner: ends with draw "
+        "0 at the lowest friction and the strongest pushes together) or independently "
+        "(default: stratified)",
     )
     parser.add_argument(
         "--search-space",
@@ -208,8 +210,10 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
 def _replay_writer(config: TuningConfig, experiment: ExperimentConfig, args: argparse.Namespace):
     """``replay(weights, path)``: one rollout of ``weights`` (nominal disturbance) to HTML.
 
-    With ``--meshcat`` the rollout is also drawn live in a Meshcat on loopback.
+    With ``--meshcat`` the first rollout recorded (the lowest J seen) is also
+    drawn live in a Meshcat on loopback; the recommendation's is only recorded.
     """
+    live = [bool(getattr(args, "meshcat", False))]
 
     def replay(weights: dict[str, float], path: Path) -> None:
         from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
@@ -223,7 +227,8 @@ def _replay_writer(config: TuningConfig, experiment: ExperimentConfig, args: arg
             seed=config.seed,
             experiment=experiment,
         )
-        meshcat = live_meshcat(args)
+        meshcat = live_meshcat(args) if live[0] else None
+        live[0] = False
         evaluate(request, html=path, meshcat=meshcat)
         keep_viewer(args, meshcat)
 
@@ -287,6 +292,7 @@ def run_tune_command(args: argparse.Namespace) -> int:
         f"{chosen.call}): "
         + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
         + f"; wrote {out / 'result.json'}, convergence.png, surrogate.png"
+        + ("" if args.no_replay else ", best_replay.html, recommended_replay.html")
     )
     return 0
 

@@ -24,8 +24,8 @@ range's extremes (for instance the lowest friction coefficient) instead of
 stopping up to one band short of them. A periodic quantity (an angle whose
 range is a whole turn, where the two ends are the same direction) is placed at
 the fraction b / K instead, so that its K values are K different directions
-evenly around the circle (-180, -90, 0 and 90 degrees for K = 4) and none is
-repeated.
+evenly around the circle (-180, -90, 0 and 90 degrees for K = 4 on [-pi, pi])
+and none is repeated; K = 1 still takes the middle of the range.
 
 A design with ``worst_corner`` also puts draw 0 at the joint worst corner: in
 every quantity whose worst end is known (the caller says which, for instance
@@ -65,7 +65,8 @@ class Stratum:
         count: K, the draws in the design, >= 1.
         design_seed: seed of the design's permutations, >= 0 (shared by its K draws).
         include_ends: place the K values of each quantity evenly over its
-            range, ends included, instead of at a random position in each band.
+            range, ends included (a periodic quantity: evenly around its
+            circle), instead of at a random position in each band.
         worst_corner: give draw 0 the worst band of every quantity whose
             worst end is known.
     """

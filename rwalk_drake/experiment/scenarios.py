@@ -72,9 +72,17 @@ def uniform_draw(
     return float(rng.uniform(low, high))
 
 
+#: How close to 2 pi, rad, the width of an angle range must be to count as a
+#: whole turn (YAML cannot write pi: [-3.1416, 3.1416] is one).
+WHOLE_TURN_TOLERANCE = 1e-4
+
+
 def is_whole_turn(low: float, high: float) -> bool:
-    """Whether the angle range [low, high], rad, is one whole turn (its ends one direction)."""
-    return math.isclose(high - low, 2.0 * math.pi, rel_tol=0.0, abs_tol=1e-9)
+    """Whether the angle range [low, high], rad, is one whole turn (its ends one direction).
+
+    The width ``high - low`` must be 2 pi within :data:`WHOLE_TURN_TOLERANCE`.
+    """
+    return abs((high - low) - 2.0 * math.pi) <= WHOLE_TURN_TOLERANCE
 
 
 @dataclasses.dataclass
@@ -94,7 +102,8 @@ class PushSchedule:
         magnitude_range: Randomised: the magnitude is drawn uniformly in
             [low, high], N.
         direction_range: Randomised: the direction is drawn uniformly in
-            [low, high], rad. A whole turn (high - low = 2 pi, the default) is
+            [low, high], rad, at most one turn wide. A whole turn (high - low
+            = 2 pi within :data:`WHOLE_TURN_TOLERANCE`, the default) is
             periodic: a lattice design spaces its K directions evenly around
             the circle instead of putting one at each end.
     """
@@ -119,7 +128,12 @@ class PushSchedule:
         non_negative("pushes.height", self.height, "m")
         non_negative("pushes.time_jitter", self.time_jitter, "s")
         interval("pushes.magnitude_range", self.magnitude_range, 0.0, unit="N")
-        interval("pushes.direction_range", self.direction_range, unit="rad")
+        low, high = interval("pushes.direction_range", self.direction_range, unit="rad")
+        if high - low > 2.0 * math.pi + WHOLE_TURN_TOLERANCE:
+            raise ConfigError(
+                f"pushes.direction_range must span at most one turn (2 pi rad, e.g. "
+                f"[-3.1416, 3.1416]); got {self.direction_range!r}, {high - low:.4g} rad."
+            )
 
     def pushes(self, rng: np.random.Generator | LatinHypercubeDraws | None) -> list[Push]:
         """The pushes: nominal if ``rng`` is None, else drawn from the ranges (its ``uniform``)."""
@@ -168,6 +182,14 @@ class ScenarioConfig:
     friction_drop: bool = False
     low_friction: float = 0.1
     friction_range: list[float] = dataclasses.field(default_factory=lambda: [0.08, 0.15])
+
+    def has_periodic_draws(self) -> bool:
+        """Whether a randomised disturbance draws a whole-turn angle (a push direction).
+
+        Only such scenarios draw differently on the lattice of version 2
+        (:data:`~rwalk_drake.experiment.latin_hypercube.LATTICE_VERSION`).
+        """
+        return self.push and is_whole_turn(*self.pushes.direction_range)
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""

@@ -220,7 +220,7 @@ def surrogate_figure(
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize="small", frameon=False)
-    heading = "Surrogate mean of the cost" + (" (slices at the best point)" if d > 2 else "")
+    heading = "Surrogate mean of the cost" + (" (slices at the lowest J seen)" if d > 2 else "")
     fig.suptitle(heading + (f"\n{title}" if title else ""), fontsize="medium")
     return fig
 
@@ -255,8 +255,8 @@ def plot_surrogate(
         log_axes: draw each weight on the tuner's log search space, u = log10(1 + w)
             (ticks still in w), so that the basin at small weights is visible.
         recommended: the tuner's recommendation (d,), the weights to use
-            (:mod:`~rwalk_drake.tuning.recommendation`), a cyan diamond; None
-            draws none.
+            (:mod:`~rwalk_drake.tuning.recommendation`), a cyan diamond (with
+            d > 2 drawn on the slices through ``best``); None draws none.
     """
     fig = surrogate_figure(
         mean, names, bounds, points, costs, best, fell=fell, title=title, log_axes=log_axes,

@@ -31,7 +31,8 @@ SEARCH_SPACES = ("log", "linear")
 COST_TRANSFORMS = ("log", "capped", "raw")
 #: How the K >= 2 disturbances of a run are drawn: a Latin hypercube over the
 #: scenario's ranges (one draw in each of K bands; or on the lattice that
-#: includes both ends of each range; or that lattice with draw 0 at the joint
+#: includes both ends of each range, a whole-turn direction range spaced
+#: evenly around the circle instead; or that lattice with draw 0 at the joint
 #: worst corner), or independently.
 DISTURBANCE_DRAWS = ("stratified", "ends", "corner", "independent")
 
@@ -109,7 +110,8 @@ class TuningConfig:
             draws cover every band of each range of the scenario), "ends"
             (the same Latin hypercube with each quantity's K values evenly
             spaced over its range, both ends included, so that the draws meet
-            its extremes, the worst included), "corner" (the "ends" design
+            its extremes, the worst included; a push direction over a whole
+            turn gets K directions evenly around the circle), "corner" (the "ends" design
             with draw 0 at the joint worst corner: lowest friction and
             strongest pushes together) or "independent" (K independent
             uniform draws).

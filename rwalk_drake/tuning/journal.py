@@ -29,7 +29,9 @@ LOG_NAME = "evaluations.jsonl"
 RESULT_NAME = "result.json"
 
 
-def run_fingerprint(config: TuningConfig, evaluator: str, experiment_sha256: str) -> dict:
+def run_fingerprint(
+    config: TuningConfig, evaluator: str, experiment_sha256: str, periodic_draws: bool = False
+) -> dict:
     """The settings that decide the history; a resumed run must match them exactly.
 
     Args:
@@ -37,6 +39,10 @@ def run_fingerprint(config: TuningConfig, evaluator: str, experiment_sha256: str
         evaluator: the evaluator's ``module:qualname``.
         experiment_sha256: the fingerprint of the experiment configuration
             (:func:`rwalk_drake.experiment.evaluation.experiment_fingerprint`).
+        periodic_draws: the scenario draws a whole-turn angle
+            (:meth:`~rwalk_drake.experiment.scenarios.ScenarioConfig.has_periodic_draws`);
+            only then do the ``ends`` and ``corner`` designs depend on the
+            lattice's version, which becomes part of the fingerprint.
 
     ``calls`` (a resumed run may go further), ``workers`` (the batch sizes are
     in the log) and the executor are not part of it.
@@ -60,7 +66,7 @@ def run_fingerprint(config: TuningConfig, evaluator: str, experiment_sha256: str
     if config.disturbances > 1:
         # Only K >= 2 draws disturbances (a run of one nominal one resumes either way).
         fingerprint["disturbance_draws"] = config.disturbance_draws
-        if config.disturbance_draws in ("ends", "corner"):
+        if periodic_draws and config.disturbance_draws in ("ends", "corner"):
             # A run drawn on the earlier lattice (no such key) is not resumed on this one.
             fingerprint["lattice_version"] = LATTICE_VERSION
     return fingerprint

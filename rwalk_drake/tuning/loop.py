@@ -99,7 +99,8 @@ def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
     with ``disturbance_draws`` "stratified", "ends" or "corner" draw k is
     stratum k of a Latin hypercube whose permutations come from
     :func:`~rwalk_drake.tuning.seeds.design_seed` ("ends": its values on the
-    lattice that includes both ends of every range; "corner": the same, with
+    lattice that includes both ends of every range, except a whole-turn
+    direction range, spaced evenly around the circle; "corner": the same, with
     draw 0 at every range's worst end).
     """
     if config.disturbances == 1:
@@ -216,11 +217,14 @@ def tune(
         evaluator = default_evaluator()
     if experiment is None:
         experiment = load_experiment(None)
-    experiment.scenario(config.scenario)
+    scenario = experiment.scenario(config.scenario)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     fingerprint = run_fingerprint(
-        config, evaluator_name(evaluator), experiment_fingerprint(experiment)
+        config,
+        evaluator_name(evaluator),
+        experiment_fingerprint(experiment),
+        periodic_draws=scenario.has_periodic_draws(),
     )
     prepare_folder(out, fingerprint, config, resume, experiment_yaml(experiment))
     log_path = out / LOG_NAME

@@ -133,18 +133,16 @@ class WeightOptimizer:
 
 
 def surrogate_mean(
-    config: TuningConfig, history: Sequence[dict], optimizer: WeightOptimizer | None = None
+    config: TuningConfig, history: Sequence[dict]
 ) -> Callable[[np.ndarray], np.ndarray]:
     """A function mapping points (n, d) in weight units to the surrogate's mean cost (n,).
 
-    Uses the optimiser's last fitted GP, or fits one on the history.
+    The GP is fitted afresh on the whole history with the run's settings and
+    seed, so the same journal gives the same surrogate, resumed run or not.
     """
-    mean = optimizer.mean() if optimizer is not None else None
-    if mean is None:
-        optimizer = WeightOptimizer(config, n_initial_points=1)
-        optimizer.tell(
-            [[float(r[name]) for name in config.names] for r in history],
-            [float(r["cost"]) for r in history],
-        )
-        mean = optimizer.mean()
-    return mean
+    optimizer = WeightOptimizer(config, n_initial_points=1)
+    optimizer.tell(
+        [[float(r[name]) for name in config.names] for r in history],
+        [float(r["cost"]) for r in history],
+    )
+    return optimizer.mean()

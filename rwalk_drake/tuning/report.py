@@ -103,7 +103,7 @@ def finish(
     settle = calls_to_settle(costs)
     # One GP fitted afresh on the whole journal: the recommendation and the
     # figure see the same surrogate, resumed run or not.
-    mean = surrogate_mean(config, records)
+    mean = surrogate_mean(config, records) if plots or len(records) > 1 else None
     recommended = recommend(config, records, mean)
     summary: dict = {f"best_{name}": value for name, value in best_weights.items()}
     summary.update(
@@ -162,6 +162,9 @@ def finish(
             recommended=np.array([recommended.weights[name] for name in config.names]),
         )
     if replay is not None:
+        # A file left by an earlier finish of this folder must not pass for this one's.
+        for name in (REPLAY_NAME, RECOMMENDED_REPLAY_NAME):
+            (out / name).unlink(missing_ok=True)
         replay({"alpha": float(config.alpha), **best_weights}, out / REPLAY_NAME)
         if recommended.call == int(best["call"]) and (out / REPLAY_NAME).is_file():
             shutil.copyfile(out / REPLAY_NAME, out / RECOMMENDED_REPLAY_NAME)
