@@ -219,7 +219,10 @@ def surrogate_figure(
     for ax in list(axes.flat)[len(pairs) :]:
         ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=4, fontsize="small", frameon=False)
+    fig.legend(
+        handles, labels, loc="outside lower center", ncol=2 if columns == 1 else 4,
+        fontsize="small", frameon=False,
+    )  # fmt: skip
     heading = "Surrogate mean of the cost" + (" (slices at the lowest J seen)" if d > 2 else "")
     fig.suptitle(heading + (f"\n{title}" if title else ""), fontsize="medium")
     return fig
