@@ -23,7 +23,10 @@ recommendation is the call of lowest surrogate mean among all, and its
 
 The rule is not always the better one: in the 4-D tuning of case (d) with
 the corner draws, the recommended call 29 walked all 20 held-out trials with
-mean J 34.8, and the lowest J seen, call 2, walked them with 21.2.
+mean J 34.8, and the lowest J seen, call 2, walked them with 21.2; in (d) on
+the periodic lattice (``runs/reproduce_periodic``) the recommended call 21 at
+(661.2, 69.4) fell in 2 of 20 held-out trials and the lowest J seen, call 23
+at (126.4, 65.9), beside a call that fell, walked all 20.
 """
 
 from __future__ import annotations
