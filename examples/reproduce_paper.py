@@ -4,15 +4,28 @@ For each scenario (none, push, friction, push_friction) this runs the Bayesian
 optimisation (``rwalk_drake.tuning.tuner.tune``: 30 calls from (1000, 1000), 5 s
 walks, seed 0, each call scored on K = ``--disturbances`` disturbances drawn from
 the scenario's ranges; K = 1 is the paper's nominal disturbance), then measures
-the initial weights (1000, 1000) and the tuned ones (the tuner's recommendation:
-the call without a fall of lowest surrogate mean J) on the same held-out
+the initial weights (1000, 1000) and the tuned ones on the same held-out
 randomised disturbances of the scenario
 (``rwalk_drake.tuning.robustness.measure_robustness``: seeds of the held-out
 stream of 1000, disjoint from the tuning's). Every evaluation is logged as it
 finishes under OUT/tuning/<scenario>/ and OUT/validation/<scenario>-<initial|tuned>/
 (and <scenario>-best-observed/ when the lowest J seen came from another call),
-and a rerun resumes what is there. At the end it writes OUT/results.md (tables
-beside the paper's numbers) and the convergence figures OUT/convergence_<scenario>.png; the text of
+and a rerun resumes what is there.
+
+The tuned weights are confirmed (``--confirm``, default 3): the 3 walking calls
+of lowest surrogate mean and the walking call of lowest J are re-scored on
+``--confirm-trials`` (8) fresh randomised disturbances, from a seed stream
+disjoint from the tuning's and the held-out ones, and the one with the fewest
+falls, then the lowest mean J, is validated as ``<scenario>-tuned``
+(``rwalk_drake.tuning.confirmation``; OUT/tuning/<scenario>/confirmation.json).
+The tuner's recommendation (the walking call of lowest surrogate mean) and the
+lowest J seen are validated beside it where they are other calls
+(``<scenario>-recommended``, ``<scenario>-best-observed``). ``--confirm 0``
+validates the recommendation as the tuned weights. A validation already done for
+the same weights in another folder of OUT/validation is reused.
+
+At the end it writes OUT/results.md (tables beside the paper's numbers) and the
+convergence figures OUT/convergence_<scenario>.png; the text of
 OUT/results_discussion.md, if present, is appended to results.md.
 
 With K >= 2 the K disturbances are by default a Latin hypercube over the
@@ -23,8 +36,8 @@ own default, ``stratified``, stops up to one band short of the ends). ``--split-
 (default push_friction) also tunes that case's four split weights (beta_x,
 beta_y, gamma_x, gamma_y: the paper's future work) under OUT/tuning/<case>-4d/
 and validates them on the same held-out disturbances as its 2-D tuning
-(OUT/validation/<case>-tuned4d/, and <case>-best-observed4d/ where the lowest
-J seen came from another call), side by side in results.md.
+(OUT/validation/<case>-tuned4d/, and <case>-recommended4d/ and
+<case>-best-observed4d/ where they are other calls), side by side in results.md.
 
     python examples/reproduce_paper.py --out docs             # the full run
     python examples/reproduce_paper.py --calls 3 --trials 1 --disturbances 1 --duration 1 \
@@ -38,6 +51,7 @@ import shutil
 import time
 
 from rwalk_drake.experiment.scenarios import SCENARIOS, packaged_scenarios
+from rwalk_drake.tuning.confirmation import confirm
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import (
     DISTURBANCE_DRAWS,
@@ -131,13 +145,76 @@ def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None):
     before = len(log.read_text().splitlines()) if log.is_file() else 0
     result = tune(config, folder, resume=log.is_file())
     _record_time(folder, t0, did_work=len(log.read_text().splitlines()) > before)
-    return result
+    return config, result
+
+
+def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) -> tuple:
+    """The weights to validate, by label, and the confirmation's scores (None without one).
+
+    Returns ``(tuned, settings, scores)``: the tuned call (``weights``,
+    ``cost``, ``call``), the list of (label, weights) to validate after the
+    initial ones, and the confirmation's candidates.
+    """
+    recommended = result.recommended
+    tuned = {"weights": recommended.weights, "cost": recommended.cost, "call": recommended.call}
+    scores = None
+    if args.confirm and _has_disturbance(scenario):
+        print(
+            f"== {CASE[scenario]} {scenario}: confirming {args.confirm} candidates on "
+            f"{args.confirm_trials} fresh disturbances",
+            flush=True,
+        )
+        t0 = time.perf_counter()
+        before = set((folder / "confirmation").glob("call-*/validation.json"))
+        confirmation = confirm(
+            config,
+            result.history,
+            folder,
+            candidates=args.confirm,
+            trials=args.confirm_trials,
+            workers=args.workers,
+        )
+        after = set((folder / "confirmation").glob("call-*/validation.json"))
+        _record_time(folder / "confirmation", t0, did_work=after != before)
+        scores = confirmation.candidates
+        chosen = next(c for c in scores if c["call"] == confirmation.call)
+        tuned = {
+            "weights": {k: chosen["weights"][k] for k in names},
+            "cost": chosen["cost"],
+            "call": chosen["call"],
+        }
+    settings = [("tuned", {k: tuned["weights"][k] for k in names})]
+    if recommended.call != tuned["call"]:
+        settings.append(("recommended", {k: recommended.weights[k] for k in names}))
+    if result.best_call not in (tuned["call"], recommended.call):
+        settings.append(("best-observed", {k: result.best_weights[k] for k in names}))
+    return tuned, settings, scores
 
 
 def _has_disturbance(scenario: str) -> bool:
     """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
     case = packaged_scenarios()[scenario]
     return bool(case.push or case.friction_drop)
+
+
+#: Every validation in OUT/validation when the run started, by weights, trials and
+#: duration: a label whose weights changed (another confirmed choice) reuses them.
+_KNOWN_VALIDATIONS: dict[str, tuple[dict, dict[str, str]]] = {}
+
+
+def _validation_key(weights: dict, trials: int, args) -> str:
+    return json.dumps([sorted(weights.items()), trials, args.duration])
+
+
+def _remember_validations(folder: pathlib.Path, args) -> None:
+    """Reads every validation under ``folder`` into :data:`_KNOWN_VALIDATIONS`."""
+    for path in sorted(folder.glob("*/validation.json")):
+        summary = json.loads(path.read_text())
+        if "fall_rate_ci95" not in summary:
+            continue
+        files = {p.name: p.read_text() for p in path.parent.iterdir() if p.is_file()}
+        key = _validation_key(summary.get("weights", {}), summary.get("trials"), args)
+        _KNOWN_VALIDATIONS.setdefault(key, (summary, files))
 
 
 def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
@@ -159,6 +236,14 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
         )
         if same:
             return summary
+    known = _KNOWN_VALIDATIONS.get(_validation_key({"alpha": 1.0, **weights}, trials, args))
+    if known is not None:
+        # The same weights validated under another label: the same trials, reused.
+        summary, files = known
+        out.mkdir(parents=True, exist_ok=True)
+        for name, text in files.items():
+            (out / name).write_text(text)
+        return summary
     start = time.perf_counter()
     summary = measure_robustness(
         {"alpha": 1.0, **weights},
@@ -199,6 +284,16 @@ def main() -> None:
         default="push_friction",
         help="also tune this case's four split weights and validate them ('' skips)",
     )
+    parser.add_argument(
+        "--confirm",
+        type=int,
+        default=3,
+        help="walking calls of lowest surrogate mean to confirm on fresh disturbances, with "
+        "the lowest J seen (0: validate the tuner's recommendation as the tuned weights)",
+    )
+    parser.add_argument(
+        "--confirm-trials", type=int, default=8, help="fresh disturbances per candidate"
+    )
     parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
@@ -210,30 +305,35 @@ def main() -> None:
             parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
     if min(args.calls, args.trials, args.workers, args.disturbances) < 1 or args.duration <= 0:
         parser.error("--calls, --trials, --workers, --disturbances must be >= 1 and --duration > 0")
+    if args.confirm < 0 or args.confirm_trials < 1:
+        parser.error("--confirm must be >= 0 and --confirm-trials >= 1")
     if args.split_case and args.split_case not in scenarios:
         parser.error(f"--split-case '{args.split_case}' must be one of --scenarios {scenarios}")
 
     start = time.perf_counter()
+    _remember_validations(args.out / "validation", args)
     rows, validation_rows, timings = [], [], {}
     for scenario in scenarios:
         folder = args.out / "tuning" / scenario
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
-        result = _tune(args, scenario, folder)
+        config, result = _tune(args, scenario, folder)
         shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}.png")
         if (folder / "surrogate.png").is_file():
             shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
         first = result.history[0]
         best = result.best_weights
-        chosen = result.recommended
+        tuned, extra, scores = _settings(args, scenario, folder, config, result, ("beta", "gamma"))
         rows.append(
             {
                 "scenario": scenario,
                 "best": best,
                 "best_cost": result.best_cost,
                 "best_call": result.best_call,
-                "tuned": chosen.weights,
-                "tuned_cost": chosen.cost,
-                "tuned_call": chosen.call,
+                "tuned": tuned["weights"],
+                "tuned_cost": tuned["cost"],
+                "tuned_call": tuned["call"],
+                "recommended_call": result.recommended.call,
+                "confirmation": scores,
                 "settle": result.calls_to_settle,
                 "initial_cost": first["cost"],
                 "initial_fell": first["fell"],
@@ -241,15 +341,9 @@ def main() -> None:
             }
         )
         timings[f"tune_{scenario}"] = _recorded_time(folder)
-        # The tuned weights are the recommended ones (lowest surrogate mean);
-        # where the lowest J seen came from another call, that one is
-        # validated beside them.
-        settings = [
-            ("initial", {"beta": 1000.0, "gamma": 1000.0}),
-            ("tuned", {k: chosen.weights[k] for k in ("beta", "gamma")}),
-        ]
-        if chosen.call != result.best_call:
-            settings.append(("best-observed", {k: best[k] for k in ("beta", "gamma")}))
+        if scores is not None:
+            timings[f"confirm_{scenario}"] = _recorded_time(folder / "confirmation")
+        settings = [("initial", {"beta": 1000.0, "gamma": 1000.0}), *extra]
         for label, weights in settings:
             print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
             folder = args.out / "validation" / f"{scenario}-{label}"
@@ -269,44 +363,52 @@ def _split_case(args, timings: dict) -> dict:
     scenario = args.split_case
     folder = args.out / "tuning" / f"{scenario}-4d"
     print(f"== {CASE[scenario]} {scenario}: tuning the four split weights", flush=True)
-    result = _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
+    config, result = _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
     shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}-4d.png")
     timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
-    weights = {k: result.recommended.weights[k] for k in SPLIT_DIMENSIONS}
-    print(f"== {CASE[scenario]} {scenario}: validating the four tuned weights", flush=True)
-    out = args.out / "validation" / f"{scenario}-tuned4d"
-    summary = _validate(weights, scenario, args, out)
-    timings[f"validate_{scenario}-4d"] = _recorded_time(out)
-    best_observed = None
-    if result.recommended.call != result.best_call:
-        print(
-            f"== {CASE[scenario]} {scenario}: validating the four best-observed weights",
-            flush=True,
-        )
-        out = args.out / "validation" / f"{scenario}-best-observed4d"
-        best_weights = {k: result.best_weights[k] for k in SPLIT_DIMENSIONS}
-        best_observed = {
-            "weights": best_weights,
-            "cost": result.best_cost,
-            "call": result.best_call,
-            "summary": _validate(best_weights, scenario, args, out),
-        }
+    tuned, settings, scores = _settings(args, scenario, folder, config, result, SPLIT_DIMENSIONS)
+    if scores is not None:
+        timings[f"confirm_{scenario}-4d"] = _recorded_time(folder / "confirmation")
+    timings[f"validate_{scenario}-4d"] = 0.0
+    validated = {}
+    for label, weights in settings:
+        print(f"== {CASE[scenario]} {scenario}: validating the four {label} weights", flush=True)
+        out = args.out / "validation" / f"{scenario}-{label}4d"
+        validated[label] = _validate(weights, scenario, args, out)
         timings[f"validate_{scenario}-4d"] += _recorded_time(out)
+    calls = {r["call"]: r for r in result.history}
+    others = [
+        {
+            "label": label,
+            "weights": weights,
+            "cost": float(calls[call]["cost"]),
+            "call": call,
+            "summary": validated[label],
+        }
+        for (label, weights), call in zip(
+            settings[1:],
+            [result.recommended.call if label == "recommended" else result.best_call
+             for label, _ in settings[1:]],
+            strict=True,
+        )
+    ]  # fmt: skip
     validation = args.out / "validation"
     two_d = json.loads((validation / f"{scenario}-tuned" / "validation.json").read_text())
     initial = json.loads((validation / f"{scenario}-initial" / "validation.json").read_text())
+    summary = validated["tuned"]
     return {
         "scenario": scenario,
-        "weights": weights,
-        "tuned_cost": result.recommended.cost,
-        "tuned_call": result.recommended.call,
+        "weights": tuned["weights"],
+        "tuned_cost": tuned["cost"],
+        "tuned_call": tuned["call"],
         "settle": result.calls_to_settle,
         "falls": sum(1 for r in result.history if r["fell"]),
         "summary": summary,
         "two_d": two_d,
         "initial": initial,
         "paired": paired_difference(summary["records"], two_d["records"], VALIDATION_SEED),
-        "best_observed": best_observed,
+        "others": others,
+        "confirmation": scores,
     }
 
 
@@ -349,12 +451,11 @@ def _split_lines(args, rows, split: dict) -> list[str]:
             split["summary"],
         ),
     )
-    if split["best_observed"] is not None:
-        b = split["best_observed"]
+    for b in split["others"]:
         w = b["weights"]
         settings += (
             (
-                "4-D best observed",
+                f"4-D {b['label'].replace('-', ' ')}",
                 f"beta_x {w['beta_x']:.1f}, beta_y {w['beta_y']:.1f}, "
                 f"gamma_x {w['gamma_x']:.1f}, gamma_y {w['gamma_y']:.1f}",
                 f"{b['cost']:.2f} ({b['call']})",
@@ -410,13 +511,50 @@ def _paired_lines(validation_rows) -> list[str]:
     return lines
 
 
+def _confirmation_lines(args, rows, split) -> list[str]:
+    """The candidates of every confirmed tuning and their scores on the fresh disturbances."""
+    tables = [(r["scenario"], "", r["confirmation"]) for r in rows if r["confirmation"]]
+    if split is not None and split["confirmation"]:
+        tables.append((split["scenario"], " 4-D", split["confirmation"]))
+    if not tables:
+        return []
+    lines = [
+        "",
+        "## Confirmation on fresh disturbances",
+        "",
+        f"Each candidate on the same {args.confirm_trials} randomised disturbances of the "
+        "confirmation stream of the run's seed (never one the tuning met or the validation "
+        "holds out; `rwalk_drake/tuning/confirmation.py`). The chosen one is validated as "
+        "the tuned weights.",
+        "",
+        "| case | call | weights | J in the tuning | surrogate mean J | falls / trials "
+        "| mean J (95%) | chosen |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for scenario, suffix, scores in tables:
+        chosen = next(
+            r["tuned_call"] for r in rows if r["scenario"] == scenario
+        ) if not suffix else split["tuned_call"]  # fmt: skip
+        for c in scores:
+            values = ", ".join(f"{v:.1f}" for k, v in c["weights"].items() if k != "alpha")
+            low, high = c["cost_mean_ci95"]
+            lines.append(
+                f"| {CASE[scenario]} {scenario}{suffix} | {c['call']} | {values} | "
+                f"{c['cost']:.2f} | {c['surrogate_cost']:.2f} | {c['falls']} / {c['trials']} | "
+                f"{c['cost_mean']:.2f} [{low:.2f}, {high:.2f}] | "
+                f"{'yes' if c['call'] == chosen else ''} |"
+            )
+    return lines
+
+
 def _write_results(args, rows, validation_rows, timings, total, split=None) -> None:
     lines = [
         "# The paper's four cases, reproduced",
         "",
         "Written by `examples/reproduce_paper.py "
         f"--calls {args.calls} --trials {args.trials} --disturbances {args.disturbances} "
-        f"--draws {args.draws} --split-case '{args.split_case}' --duration {args.duration:g} "
+        f"--draws {args.draws} --confirm {args.confirm} --confirm-trials {args.confirm_trials} "
+        f"--split-case '{args.split_case}' --duration {args.duration:g} "
         f"--workers {args.workers} --seed {args.seed}` on this project's 2-core "
         f"machine; the steps' wall times are at the end (this invocation took "
         f"{total / 60:.1f} min, resuming what was there).",
@@ -438,10 +576,21 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
         "",
         "## Tuned weights beside the paper's",
         "",
-        "The tuned weights are the tuner's recommendation: of the calls without a fall, the "
-        "one where the surrogate's mean J is lowest (docs/tuning.md). The lowest J seen is "
-        "the paper's running minimum; where it came from another call, that call's weights "
-        "are validated as well (`best-observed`).",
+        (
+            f"The tuned weights are confirmed on {args.confirm_trials} fresh disturbances: of "
+            f"the {args.confirm} walking calls of lowest surrogate mean J and the walking call "
+            "of lowest J, the one with the fewest falls, then the lowest mean J there (the "
+            "confirmation section below; case (a), which randomises nothing, takes the "
+            "tuner's recommendation). The tuner's recommendation (the walking call of lowest "
+            "surrogate mean, docs/tuning.md) and the lowest J seen (the paper's running "
+            "minimum) are validated as well where they are other calls (`recommended`, "
+            "`best-observed`)."
+            if args.confirm
+            else "The tuned weights are the tuner's recommendation: of the calls without a "
+            "fall, the one where the surrogate's mean J is lowest (docs/tuning.md). The "
+            "lowest J seen is the paper's running minimum; where it came from another call, "
+            "that call's weights are validated as well (`best-observed`)."
+        ),
         "",
         "| case | paper beta, gamma | tuned beta, gamma | paper: calls to settle | "
         "calls to settle | J at (1000, 1000) | J at the tuned weights (call) | lowest J seen "
@@ -481,6 +630,7 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
             f"{s['cost_mean_ci95'][1]:.2f}] | {s['cost_std']:.2f} |"
         )
     lines += _paired_lines(validation_rows)
+    lines += _confirmation_lines(args, rows, split)
     if split is not None:
         lines += _split_lines(args, rows, split)
     lines += ["", "## Convergence", "", *CONVERGENCE_CAPTION, ""]

@@ -29,7 +29,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -141,6 +141,7 @@ def measure_robustness(
     experiment: ExperimentConfig | None = None,
     out_dir: str | os.PathLike | None = None,
     progress: Callable[[str], None] | None = print,
+    seeds: Sequence[int] | None = None,
 ) -> dict:
     """Runs ``trials`` randomised rollouts of ``weights``; returns (and writes) the summary.
 
@@ -162,6 +163,10 @@ def measure_robustness(
             (default: the defaults of :class:`ExperimentConfig`).
         out_dir: where to write validation.json (None: nowhere).
         progress: receives one line per finished trial (None: silent).
+        seeds: the trials' disturbance seeds, ``trials`` of them (default: the
+            held-out ones, :func:`~rwalk_drake.tuning.seeds.held_out_seeds` of
+            ``seed``); a confirmation passes its own
+            (:func:`~rwalk_drake.tuning.seeds.confirmation_seeds`).
 
     Raises:
         ConfigError: bad arguments or an unusable executor.
@@ -183,7 +188,12 @@ def measure_robustness(
         )
     if evaluator is None:
         evaluator = default_evaluator()
-    seeds = held_out_seeds(seed, trials)
+    if seeds is None:
+        seeds = held_out_seeds(seed, trials)
+    else:
+        seeds = [int(s) for s in seeds]
+        if len(seeds) != trials:
+            raise ConfigError(f"seeds must hold one seed per trial ({trials}); got {len(seeds)}.")
     own = not isinstance(executor, cf.Executor)
     pool = make_executor(executor, workers, scheduler, scheduler_timeout) if own else executor
     say = progress if progress is not None else (lambda line: None)

@@ -1,0 +1,170 @@
+"""Confirmation: a tuning's best walking calls re-scored on fresh disturbances, one chosen."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.confirmation import (
+    CONFIRMATION_NAME,
+    RULE,
+    choose,
+    confirm,
+    confirmation_candidates,
+)
+from rwalk_drake.tuning.executors import InlineExecutor
+from rwalk_drake.tuning.robustness import measure_robustness
+from rwalk_drake.tuning.seeds import (
+    EXCLUDED_HELD_OUT_SEEDS,
+    EXCLUDED_TUNING_SEEDS,
+    confirmation_seeds,
+    held_out_seeds,
+    tuning_seeds,
+)
+
+CONFIG = TuningConfig(scenario="push_friction", seed=3, duration=1.0)
+
+
+def _record(call: int, beta: float, gamma: float, cost: float, fell: bool = False) -> dict:
+    return {"call": call, "beta": beta, "gamma": gamma, "cost": cost, "fell": fell}
+
+
+def _records() -> list[dict]:
+    """Two good regions: a steady one at beta = 1000 and a lucky low J at beta = 100."""
+    return [
+        _record(1, 1000.0, 1000.0, 50.0),
+        _record(2, 0.0, 0.0, 700.0, fell=True),
+        _record(3, 1000.0, 300.0, 40.0),
+        _record(4, 1000.0, 200.0, 38.0),
+        _record(5, 100.0, 60.0, 30.0),
+        _record(6, 110.0, 62.0, 700.0, fell=True),
+        _record(7, 500.0, 500.0, 45.0),
+    ]
+
+
+def fragile_at_low_beta(request):
+    """Falls on every other fresh disturbance when beta < 500; else walks, J 40 + beta / 1000."""
+    beta = request.weights["beta"]
+    fell = beta < 500.0 and request.seed % 2 == 0
+    cost = 700.0 if fell else 40.0 + beta / 1000.0 + (request.seed % 7) / 100.0
+    return {"cost": cost, "fell": fell, "fall_reason": "pushed" if fell else ""}
+
+
+def never_called(request):
+    raise AssertionError("a finished candidate was evaluated again")
+
+
+def test_confirmation_seeds_are_fresh_and_stable():
+    seeds = confirmation_seeds(3, 8)
+    assert seeds == confirmation_seeds(3, 8)
+    assert confirmation_seeds(3, 12)[:8] == seeds  # more trials extend fewer
+    assert len(set(seeds)) == 8
+    assert not set(seeds) & set(tuning_seeds(3, EXCLUDED_TUNING_SEEDS))
+    assert not set(seeds) & set(held_out_seeds(3, EXCLUDED_HELD_OUT_SEEDS))
+    assert confirmation_seeds(4, 8) != seeds
+
+
+def test_candidates_are_the_lowest_surrogate_means_and_the_lowest_j_among_the_walking():
+    records = _records()
+    by_mean = {1: 50.0, 3: 41.0, 4: 39.0, 5: 60.0, 7: 45.0}
+
+    def mean(points):
+        lookup = {(r["beta"], r["gamma"]): by_mean[r["call"]] for r in records if not r["fell"]}
+        return [lookup[(p[0], p[1])] for p in points]
+
+    chosen = confirmation_candidates(CONFIG, records, 2, mean)
+    assert [r["call"] for r, _ in chosen] == [4, 3, 5]  # 5: the lowest J, added
+    assert [m for _, m in chosen] == [39.0, 41.0, 60.0]
+    assert all(not r["fell"] for r, _ in chosen)
+    assert [r["call"] for r, _ in confirmation_candidates(CONFIG, records, 5, mean)] == [
+        4, 3, 7, 1, 5
+    ]  # fmt: skip
+
+
+def test_when_every_call_fell_all_calls_are_candidates():
+    records = [_record(1, 1000.0, 1000.0, 800.0, True), _record(2, 10.0, 10.0, 700.0, True)]
+    chosen = confirmation_candidates(CONFIG, records, 1, lambda p: [800.0, 700.0])
+    assert [r["call"] for r, _ in chosen] == [2]
+
+
+def test_the_choice_is_fewest_falls_then_lowest_mean_then_earliest_call():
+    scores = [
+        {"call": 5, "falls": 1, "cost_mean": 20.0},
+        {"call": 4, "falls": 0, "cost_mean": 39.0},
+        {"call": 3, "falls": 0, "cost_mean": 35.0},
+        {"call": 2, "falls": 0, "cost_mean": 35.0},
+    ]
+    assert choose(scores) == 3
+    with pytest.raises(ConfigError, match="nothing to choose"):
+        choose([])
+
+
+@pytest.mark.parametrize(
+    "candidates, trials, match",
+    [(0, 8, "candidates must be an integer >= 1"), (2, 0, "trials must be an integer >= 1")],
+)
+def test_bad_arguments_are_named(tmp_path, candidates, trials, match):
+    with pytest.raises(ConfigError, match=match):
+        confirm(CONFIG, _records(), tmp_path, candidates=candidates, trials=trials)
+
+
+def test_confirm_prefers_the_candidate_that_walks_the_fresh_disturbances(tmp_path):
+    """The lucky low J at beta = 100 falls on fresh draws; a steady call is chosen."""
+    records = _records()
+    confirmation = confirm(
+        CONFIG,
+        records,
+        tmp_path,
+        candidates=2,
+        trials=6,
+        evaluator=fragile_at_low_beta,
+        executor=InlineExecutor(),
+        progress=None,
+    )
+    calls = [c["call"] for c in confirmation.candidates]
+    assert 5 in calls  # the lowest J seen is always a candidate
+    fragile = next(c for c in confirmation.candidates if c["call"] == 5)
+    assert fragile["falls"] > 0
+    assert confirmation.call != 5
+    chosen = next(c for c in confirmation.candidates if c["call"] == confirmation.call)
+    assert chosen["falls"] == 0
+    assert confirmation.weights == chosen["weights"]
+    assert confirmation.weights["beta"] == 1000.0 and confirmation.weights["alpha"] == 1.0
+    written = json.loads((tmp_path / CONFIRMATION_NAME).read_text())
+    assert written["chosen_call"] == confirmation.call
+    assert written["rule"] == RULE
+    assert written["seeds"] == confirmation_seeds(CONFIG.seed, 6)
+    for c in confirmation.candidates:
+        trials = json.loads(
+            (tmp_path / "confirmation" / f"call-{c['call']}" / "validation.json").read_text()
+        )["records"]
+        assert [t["seed"] for t in trials] == written["seeds"]
+
+    # A rerun reuses every finished candidate: nothing is evaluated again.
+    again = confirm(
+        CONFIG,
+        records,
+        tmp_path,
+        candidates=2,
+        trials=6,
+        evaluator=never_called,
+        executor=InlineExecutor(),
+        progress=None,
+    )
+    assert again == confirmation
+
+
+def test_measure_robustness_needs_one_seed_per_trial():
+    with pytest.raises(ConfigError, match="one seed per trial"):
+        measure_robustness(
+            {"alpha": 1.0, "beta": 1.0, "gamma": 1.0},
+            "push",
+            3,
+            evaluator=fragile_at_low_beta,
+            executor=InlineExecutor(),
+            progress=None,
+            seeds=[1, 2],
+        )
