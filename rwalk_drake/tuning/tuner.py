@@ -8,7 +8,10 @@ The public names of the tuning in one place; the work is split by role:
 - :mod:`rwalk_drake.tuning.seeds`: the disturbance seeds of tuning and trials,
 - :mod:`rwalk_drake.tuning.optimizer`: the scikit-optimize adapter,
 - :mod:`rwalk_drake.tuning.loop`: :func:`tune`,
-- :mod:`rwalk_drake.tuning.report`: ``result.json`` and the figures.
+- :mod:`rwalk_drake.tuning.report`: ``result.json`` and the figures,
+- :mod:`rwalk_drake.tuning.recommendation`: the weights to use,
+- :mod:`rwalk_drake.tuning.confirmation`: :func:`confirm`, the best calls re-scored
+  on fresh disturbances.
 """
 
 from rwalk_drake.experiment.evaluation import EvaluationRequest, Evaluator
@@ -27,6 +30,7 @@ from rwalk_drake.tuning.config import (
     dimensions_for,
     load_tuning_config,
 )
+from rwalk_drake.tuning.confirmation import CONFIRMATION_NAME, Confirmation, confirm
 from rwalk_drake.tuning.dispatch import default_evaluator, run_evaluation
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 from rwalk_drake.tuning.journal import LOG_NAME, RESULT_NAME, RUN_NAME, read_log
@@ -44,6 +48,7 @@ from rwalk_drake.tuning.report import (
 __all__ = [
     "ACQ_FUNCS",
     "ACQ_OPTIMIZERS",
+    "CONFIRMATION_NAME",
     "CONVERGENCE_NAME",
     "COST_TRANSFORMS",
     "DISTURBANCE_DRAWS",
@@ -58,6 +63,7 @@ __all__ = [
     "SPLIT_DIMENSIONS",
     "SURROGATE_NAME",
     "WEIGHT_NAMES",
+    "Confirmation",
     "Disturbance",
     "EvaluationRequest",
     "Evaluator",
@@ -68,6 +74,7 @@ __all__ = [
     "TuningWarning",
     "WeightDimension",
     "calls_to_settle",
+    "confirm",
     "default_evaluator",
     "dimensions_for",
     "disturbance_plan",
