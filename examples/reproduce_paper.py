@@ -81,7 +81,8 @@ CONVERGENCE_CAPTION = [
 SURROGATE_CAPTION = [
     "The surrogate's mean J over (beta, gamma) at the end of the run, log colour",
     "scale; white dots walked, red crosses fell, the star is the lowest J seen and",
-    "the diamond the recommendation (the tuned weights).",
+    "the diamond the tuner's recommendation (the tuned weights are the confirmed",
+    "call, which may be either or another).",
 ]
 
 
