@@ -14,15 +14,17 @@ and a rerun resumes what is there.
 
 The tuned weights are confirmed (``--confirm``, default 3): the 3 walking calls
 of lowest surrogate mean and the walking call of lowest J are re-scored on
-``--confirm-trials`` (8) fresh randomised disturbances, from a seed stream
-disjoint from the tuning's and the held-out ones, and the one with the fewest
+``--confirm-trials`` (8) fresh randomised disturbances, from a seed stream of
+their own (never a tuning draw; independent of the held-out stream of the
+validation's seed), and the one with the fewest
 falls, then the lowest mean J, is validated as ``<scenario>-tuned``
 (``rwalk_drake.tuning.confirmation``; OUT/tuning/<scenario>/confirmation.json).
 The tuner's recommendation (the walking call of lowest surrogate mean) and the
 lowest J seen are validated beside it where they are other calls
 (``<scenario>-recommended``, ``<scenario>-best-observed``). ``--confirm 0``
 validates the recommendation as the tuned weights. A validation already done for
-the same weights in another folder of OUT/validation is reused.
+the same weights, scenario, seed, duration and trials in another folder of
+OUT/validation is reused.
 
 At the end it writes OUT/results.md (tables beside the paper's numbers) and the
 convergence figures OUT/convergence_<scenario>.png; the text of
@@ -46,6 +48,7 @@ and validates them on the same held-out disturbances as its 2-D tuning
 
 import argparse
 import json
+import os
 import pathlib
 import shutil
 import time
@@ -166,7 +169,6 @@ def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) 
             flush=True,
         )
         t0 = time.perf_counter()
-        before = set((folder / "confirmation").glob("call-*/validation.json"))
         confirmation = confirm(
             config,
             result.history,
@@ -175,8 +177,7 @@ def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) 
             trials=args.confirm_trials,
             workers=args.workers,
         )
-        after = set((folder / "confirmation").glob("call-*/validation.json"))
-        _record_time(folder / "confirmation", t0, did_work=after != before)
+        _record_time(folder / "confirmation", t0, did_work=confirmation.evaluated > 0)
         scores = confirmation.candidates
         chosen = next(c for c in scores if c["call"] == confirmation.call)
         tuned = {
@@ -198,23 +199,40 @@ def _has_disturbance(scenario: str) -> bool:
     return bool(case.push or case.friction_drop)
 
 
-#: Every validation in OUT/validation when the run started, by weights, trials and
-#: duration: a label whose weights changed (another confirmed choice) reuses them.
+#: Every validation in OUT/validation when the run started, by scenario, seed,
+#: duration, trials and weights: a label whose weights changed (another
+#: confirmed choice) reuses the trials done under another label.
 _KNOWN_VALIDATIONS: dict[str, tuple[dict, dict[str, str]]] = {}
 
+#: The files of a validation folder that a reuse copies.
+_VALIDATION_FILES = ("validation.json", "wall_time.json")
 
-def _validation_key(weights: dict, trials: int, args) -> str:
-    return json.dumps([sorted(weights.items()), trials, args.duration])
+
+def _validation_key(scenario, seed, duration, trials, weights: dict) -> str:
+    return json.dumps([scenario, seed, duration, trials, sorted(weights.items())])
 
 
-def _remember_validations(folder: pathlib.Path, args) -> None:
+def _remember_validations(folder: pathlib.Path) -> None:
     """Reads every validation under ``folder`` into :data:`_KNOWN_VALIDATIONS`."""
     for path in sorted(folder.glob("*/validation.json")):
-        summary = json.loads(path.read_text())
+        try:
+            summary = json.loads(path.read_text())
+        except ValueError:
+            continue  # cut short by a kill: not reusable
         if "fall_rate_ci95" not in summary:
             continue
-        files = {p.name: p.read_text() for p in path.parent.iterdir() if p.is_file()}
-        key = _validation_key(summary.get("weights", {}), summary.get("trials"), args)
+        files = {
+            name: (path.parent / name).read_text()
+            for name in _VALIDATION_FILES
+            if (path.parent / name).is_file()
+        }
+        key = _validation_key(
+            summary.get("scenario"),
+            summary.get("seed"),
+            summary.get("duration"),
+            summary.get("trials"),
+            summary.get("weights", {}),
+        )
         _KNOWN_VALIDATIONS.setdefault(key, (summary, files))
 
 
@@ -237,13 +255,18 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
         )
         if same:
             return summary
-    known = _KNOWN_VALIDATIONS.get(_validation_key({"alpha": 1.0, **weights}, trials, args))
+    key = _validation_key(
+        scenario, VALIDATION_SEED, args.duration, trials, {"alpha": 1.0, **weights}
+    )
+    known = _KNOWN_VALIDATIONS.get(key)
     if known is not None:
         # The same weights validated under another label: the same trials, reused.
         summary, files = known
         out.mkdir(parents=True, exist_ok=True)
         for name, text in files.items():
-            (out / name).write_text(text)
+            partial = out / (name + ".part")
+            partial.write_text(text)
+            os.replace(partial, out / name)
         return summary
     start = time.perf_counter()
     summary = measure_robustness(
@@ -312,7 +335,7 @@ def main() -> None:
         parser.error(f"--split-case '{args.split_case}' must be one of --scenarios {scenarios}")
 
     start = time.perf_counter()
-    _remember_validations(args.out / "validation", args)
+    _remember_validations(args.out / "validation")
     rows, validation_rows, timings = [], [], {}
     for scenario in scenarios:
         folder = args.out / "tuning" / scenario
@@ -524,9 +547,9 @@ def _confirmation_lines(args, rows, split) -> list[str]:
         "## Confirmation on fresh disturbances",
         "",
         f"Each candidate on the same {args.confirm_trials} randomised disturbances of the "
-        "confirmation stream of the run's seed (never one the tuning met or the validation "
-        "holds out; `rwalk_drake/tuning/confirmation.py`). The chosen one is validated as "
-        "the tuned weights.",
+        "confirmation stream of the run's seed (never one the tuning met; a stream "
+        "independent of the validation's; `rwalk_drake/tuning/confirmation.py`). The chosen "
+        "one is validated as the tuned weights.",
         "",
         "| case | call | weights | J in the tuning | surrogate mean J | falls / trials "
         "| mean J (95%) | chosen |",

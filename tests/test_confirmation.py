@@ -18,10 +18,13 @@ from rwalk_drake.tuning.confirmation import (
 from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.robustness import measure_robustness
 from rwalk_drake.tuning.seeds import (
+    CONFIRMATION_STREAM,
     EXCLUDED_HELD_OUT_SEEDS,
     EXCLUDED_TUNING_SEEDS,
+    _seeds_avoiding,
     confirmation_seeds,
     held_out_seeds,
+    stream_seed,
     tuning_seeds,
 )
 
@@ -57,6 +60,17 @@ def never_called(request):
     raise AssertionError("a finished candidate was evaluated again")
 
 
+def test_held_out_seeds_are_those_of_the_committed_validations():
+    """The validations in docs/ were drawn with these seeds; a refactor must keep them."""
+    assert held_out_seeds(1000, 2) == [6201862061311674118, 2090348470507819661]
+
+
+def test_a_seed_in_the_excluded_set_is_skipped():
+    first, second = stream_seed(3, CONFIRMATION_STREAM, 0), stream_seed(3, CONFIRMATION_STREAM, 1)
+    assert _seeds_avoiding(3, CONFIRMATION_STREAM, 1, set()) == [first]
+    assert _seeds_avoiding(3, CONFIRMATION_STREAM, 1, {first}) == [second]
+
+
 def test_confirmation_seeds_are_fresh_and_stable():
     seeds = confirmation_seeds(3, 8)
     assert seeds == confirmation_seeds(3, 8)
@@ -86,8 +100,14 @@ def test_candidates_are_the_lowest_surrogate_means_and_the_lowest_j_among_the_wa
 
 def test_when_every_call_fell_all_calls_are_candidates():
     records = [_record(1, 1000.0, 1000.0, 800.0, True), _record(2, 10.0, 10.0, 700.0, True)]
-    chosen = confirmation_candidates(CONFIG, records, 1, lambda p: [800.0, 700.0])
-    assert [r["call"] for r, _ in chosen] == [2]
+    chosen = confirmation_candidates(CONFIG, records, 1, lambda p: [700.0, 800.0])
+    # Call 1 by the surrogate, call 2 as the lowest J.
+    assert [r["call"] for r, _ in chosen] == [1, 2]
+
+
+def test_one_record_is_its_own_candidate():
+    chosen = confirmation_candidates(CONFIG, [_record(1, 1000.0, 1000.0, 50.0)], 3)
+    assert [(r["call"], m) for r, m in chosen] == [(1, 50.0)]
 
 
 def test_the_choice_is_fewest_falls_then_lowest_mean_then_earliest_call():
@@ -143,6 +163,8 @@ def test_confirm_prefers_the_candidate_that_walks_the_fresh_disturbances(tmp_pat
         )["records"]
         assert [t["seed"] for t in trials] == written["seeds"]
 
+    assert confirmation.evaluated == len(confirmation.candidates)
+
     # A rerun reuses every finished candidate: nothing is evaluated again.
     again = confirm(
         CONFIG,
@@ -154,11 +176,36 @@ def test_confirm_prefers_the_candidate_that_walks_the_fresh_disturbances(tmp_pat
         executor=InlineExecutor(),
         progress=None,
     )
-    assert again == confirmation
+    assert again.evaluated == 0
+    assert (again.call, again.weights, again.candidates) == (
+        confirmation.call, confirmation.weights, confirmation.candidates
+    )  # fmt: skip
 
 
-def test_measure_robustness_needs_one_seed_per_trial():
-    with pytest.raises(ConfigError, match="one seed per trial"):
+@pytest.mark.parametrize("change", ["trials", "scenario", "duration", "removed"])
+def test_a_rerun_redoes_the_candidates_whose_trials_do_not_match(tmp_path, change):
+    records = _records()
+    kwargs = dict(candidates=1, evaluator=fragile_at_low_beta, executor=InlineExecutor())
+    first = confirm(CONFIG, records, tmp_path, trials=4, progress=None, **kwargs)
+    config, trials = CONFIG, 4
+    if change == "trials":
+        trials = 5
+    elif change == "scenario":
+        config = TuningConfig(scenario="push", seed=3, duration=1.0)
+    elif change == "duration":
+        config = TuningConfig(scenario="push_friction", seed=3, duration=2.0)
+    else:
+        (tmp_path / "confirmation" / f"call-{first.call}" / "validation.json").unlink()
+    again = confirm(config, records, tmp_path, trials=trials, progress=None, **kwargs)
+    assert again.evaluated == len(again.candidates) == len(first.candidates)
+
+
+@pytest.mark.parametrize(
+    "seeds, match",
+    [([1, 2], "one seed per trial"), ([1, 2, True], "integers >= 0"), ([1, 2, 3.5], "integers")],
+)
+def test_measure_robustness_checks_its_seeds(seeds, match):
+    with pytest.raises(ConfigError, match=match):
         measure_robustness(
             {"alpha": 1.0, "beta": 1.0, "gamma": 1.0},
             "push",
@@ -166,5 +213,56 @@ def test_measure_robustness_needs_one_seed_per_trial():
             evaluator=fragile_at_low_beta,
             executor=InlineExecutor(),
             progress=None,
-            seeds=[1, 2],
+            seeds=seeds,
         )
+
+
+def _reproduce_paper_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "reproduce_paper.py"
+    spec = importlib.util.spec_from_file_location("reproduce_paper_under_test", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+class _Simulated(Exception):
+    pass
+
+
+def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_duration(
+    tmp_path, monkeypatch
+):
+    """A label whose weights changed reuses trials of the same case, never another case's."""
+    import argparse
+
+    module = _reproduce_paper_module()
+    weights = {"beta": 1000.0, "gamma": 1000.0}
+    summary = {
+        "trials": 20, "falls": 0, "fall_rate": 0.0, "fall_rate_ci95": [0.0, 0.16],
+        "cost_mean": 56.0, "cost_mean_ci95": [51.0, 61.0], "cost_std": 12.0,
+        "weights": {"alpha": 1.0, **weights}, "scenario": "push",
+        "seed": module.VALIDATION_SEED, "duration": 5.0, "records": [],
+    }  # fmt: skip
+    folder = tmp_path / "validation" / "push-initial"
+    folder.mkdir(parents=True)
+    (folder / "validation.json").write_text(json.dumps(summary))
+    (folder / "wall_time.json").write_text('{"wall_time_s": 60.0}\n')
+    module._KNOWN_VALIDATIONS.clear()
+    module._remember_validations(tmp_path / "validation")
+
+    def simulate(*args, **kwargs):
+        raise _Simulated
+
+    monkeypatch.setattr(module, "measure_robustness", simulate)
+    args = argparse.Namespace(trials=20, duration=5.0, workers=1)
+    reused = module._validate(weights, "push", args, tmp_path / "validation" / "push-tuned")
+    assert reused == summary
+    assert (tmp_path / "validation" / "push-tuned" / "wall_time.json").is_file()
+    with pytest.raises(_Simulated):  # another case: simulated, not copied
+        module._validate(weights, "friction", args, tmp_path / "validation" / "friction-initial")
+    other = argparse.Namespace(trials=20, duration=3.0, workers=1)
+    with pytest.raises(_Simulated):  # another duration
+        module._validate(weights, "push", other, tmp_path / "validation" / "push-short")

@@ -6,18 +6,21 @@ partly to chance. Measured in case (d) on the periodic lattice
 (``runs/reproduce_periodic``): the recommendation
 (:mod:`~rwalk_drake.tuning.recommendation`), call 21 at (661.2, 69.4), fell in
 2 of 20 held-out trials; the lowest J seen, call 23 at (126.4, 65.9), walked
-all 20. On 8 fresh draws both walked, with mean J 35.8 and 28.1.
+all 20. On this module's 8 fresh draws both walked, with mean J 39.7 and 31.4
+(``runs/reproduce_confirm/tuning/push_friction/confirmation.json``).
 
 :func:`confirm` takes as candidates the ``candidates`` walking calls of lowest
 surrogate mean and the walking call of lowest J (all calls if none walked),
 runs each on the same ``trials`` fresh randomised disturbances
 (:func:`~rwalk_drake.tuning.seeds.confirmation_seeds`: never one the tuning
-met, never one a validation with the run's seed holds out), and chooses the
+met, never one that a validation with the run's own seed holds out; a stream
+independent of any other seed's), and chooses the
 candidate with the fewest falls, then the lowest mean J, then the earliest
 call. Each candidate's trials are written to
 ``DIR/confirmation/call-<n>/validation.json`` when they finish, so a rerun
-redoes only the candidates that had not finished; ``DIR/confirmation.json``
-holds the candidates, their scores and the choice.
+redoes only the candidates that had not finished on the same scenario,
+duration, experiment and disturbances; ``DIR/confirmation.json`` holds the
+candidates, their scores and the choice.
 """
 
 from __future__ import annotations
@@ -32,8 +35,8 @@ import numpy as np
 
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import write_json
-from rwalk_drake.experiment.evaluation import Evaluator
-from rwalk_drake.experiment.scenarios import ExperimentConfig
+from rwalk_drake.experiment.evaluation import Evaluator, experiment_fingerprint
+from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.optimizer import surrogate_mean
 from rwalk_drake.tuning.robustness import VALIDATION_NAME, measure_robustness
@@ -44,7 +47,8 @@ CONFIRMATION_NAME = "confirmation.json"
 #: How ``confirmation.json`` names the rule.
 RULE = (
     "of the candidates (the walking calls of lowest surrogate mean, and the walking call of "
-    "lowest J), the one with the fewest falls on fresh disturbances, then the lowest mean J"
+    "lowest J; all calls if every one fell), the one with the fewest falls on fresh "
+    "disturbances, then the lowest mean J"
 )
 
 
@@ -59,11 +63,14 @@ class Confirmation:
             ``cost`` (the tuning's J), ``surrogate_cost``, ``falls``,
             ``trials``, ``cost_mean`` and ``cost_mean_ci95`` on the fresh
             disturbances.
+        evaluated: how many candidates this call simulated (the others were
+            read from an earlier run's files).
     """
 
     call: int
     weights: dict[str, float]
     candidates: list[dict]
+    evaluated: int = 0
 
 
 def confirmation_candidates(
@@ -116,14 +123,21 @@ def choose(scores: Sequence[dict]) -> int:
     )
 
 
-def _finished(folder: Path, weights: dict[str, float], seeds: list[int]) -> dict | None:
-    """The candidate's summary if ``folder`` holds its trials on exactly ``seeds``."""
+def _finished(folder: Path, expected: dict, seeds: list[int]) -> dict | None:
+    """The candidate's summary if ``folder`` holds its trials on exactly ``seeds``.
+
+    ``expected`` names the fields that must match too: ``weights``,
+    ``scenario``, ``duration``, ``seed`` and ``experiment_sha256``.
+    """
     path = folder / VALIDATION_NAME
     if not path.is_file():
         return None
-    summary = json.loads(path.read_text())
+    try:
+        summary = json.loads(path.read_text())
+    except ValueError:
+        return None  # a file cut short: the candidate is run again
     same = (
-        summary.get("weights") == weights
+        all(summary.get(k) == v for k, v in expected.items())
         and [int(r["seed"]) for r in summary.get("records", [])] == seeds
     )
     return summary if same else None
@@ -140,6 +154,7 @@ def confirm(
     experiment: ExperimentConfig | None = None,
     workers: int = 1,
     executor: str | cf.Executor = "local",
+    scheduler: str | None = None,
     progress: Callable[[str], None] | None = print,
 ) -> Confirmation:
     """Re-scores the run's best candidates on fresh disturbances and chooses one.
@@ -156,6 +171,7 @@ def confirm(
         experiment: the run's experiment configuration.
         workers: trials at once (local processes).
         executor: "local", "dask", or an Executor to use.
+        scheduler: the Dask scheduler's address (default: the run's).
         progress: receives one line per finished trial and per candidate.
 
     Raises:
@@ -167,12 +183,22 @@ def confirm(
     out = Path(out_dir)
     say = progress if progress is not None else (lambda line: None)
     seeds = confirmation_seeds(int(config.seed), trials)
+    experiment = load_experiment(None) if experiment is None else experiment
+    duration = None if config.duration is None else float(config.duration)
     scores = []
+    evaluated = 0
     for record, surrogate_cost in confirmation_candidates(config, records, candidates):
         call = int(record["call"])
         weights = {"alpha": float(config.alpha), **{n: float(record[n]) for n in config.names}}
         folder = out / "confirmation" / f"call-{call}"
-        summary = _finished(folder, weights, seeds)
+        expected = {
+            "weights": weights,
+            "scenario": config.scenario,
+            "duration": duration,
+            "seed": int(config.seed),
+            "experiment_sha256": experiment_fingerprint(experiment),
+        }
+        summary = _finished(folder, expected, seeds)
         if summary is None:
             say(f"confirming call {call} on {trials} fresh disturbances")
             summary = measure_robustness(
@@ -183,12 +209,15 @@ def confirm(
                 evaluator=evaluator,
                 workers=workers,
                 executor=executor,
-                duration=config.duration,
+                scheduler=config.scheduler if scheduler is None else scheduler,
+                scheduler_timeout=config.scheduler_timeout,
+                duration=duration,
                 experiment=experiment,
                 out_dir=folder,
                 progress=progress,
                 seeds=seeds,
             )
+            evaluated += 1
         scores.append(
             {
                 "call": call,
@@ -218,4 +247,6 @@ def confirm(
         },
     )
     say(f"confirmed: call {best['call']} ({RULE})")
-    return Confirmation(call=best["call"], weights=best["weights"], candidates=scores)
+    return Confirmation(
+        call=best["call"], weights=best["weights"], candidates=scores, evaluated=evaluated
+    )

@@ -191,9 +191,13 @@ def measure_robustness(
     if seeds is None:
         seeds = held_out_seeds(seed, trials)
     else:
-        seeds = [int(s) for s in seeds]
+        seeds = list(seeds)
         if len(seeds) != trials:
             raise ConfigError(f"seeds must hold one seed per trial ({trials}); got {len(seeds)}.")
+        for s in seeds:
+            if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
+                raise ConfigError(f"seeds must be integers >= 0; got {s!r}.")
+        seeds = [int(s) for s in seeds]
     own = not isinstance(executor, cf.Executor)
     pool = make_executor(executor, workers, scheduler, scheduler_timeout) if own else executor
     say = progress if progress is not None else (lambda line: None)
