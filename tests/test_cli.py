@@ -101,6 +101,8 @@ def test_walk_yaml_with_unknown_key_is_named(tmp_path):
     [
         (["tune", "--calls", "0"], "calls"),
         (["tune", "--workers", "0"], "workers"),
+        (["tune", "--confirm", "-1"], "confirm_candidates must be an integer >= 0"),
+        (["tune", "--confirm", "2", "--confirm-trials", "0"], "confirm_trials must be"),
         (["tune", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9",
           "--scheduler-timeout", "1"], "scheduler"),
         (["validate", "--beta", "2000", "--gamma", "1", "--scenario", "push"],
@@ -284,6 +286,19 @@ def test_tune_fixes_the_weights_it_does_not_search(tmp_path, monkeypatch, capsys
     capsys.readouterr()
     line = _main_fails_fast(["tune", "--beta", "3", "--out", str(out)], capsys)
     assert "weight beta is searched" in line
+
+
+def test_tune_passes_the_confirmation_options_on(tmp_path, monkeypatch):
+    from rwalk_drake.cli import tuning as cli_tuning
+
+    seen = _capture(monkeypatch, cli_tuning, "tune")
+    argv = ["tune", "--scenario", "push", "--confirm", "3", "--confirm-trials", "5"]
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    config = seen["args"][0]
+    assert (config.confirm_candidates, config.confirm_trials) == (3, 5)
+    assert main(["tune", "--out", str(tmp_path / "out")]) == 2
+    config = seen["args"][0]
+    assert (config.confirm_candidates, config.confirm_trials) == (0, 8)  # off by default
 
 
 def test_validate_takes_the_same_weight_options(tmp_path, monkeypatch):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import pytest
 
@@ -16,6 +17,7 @@ from rwalk_drake.tuning.confirmation import (
     confirmation_candidates,
 )
 from rwalk_drake.tuning.executors import InlineExecutor
+from rwalk_drake.tuning.recommendation import recommend
 from rwalk_drake.tuning.robustness import measure_robustness
 from rwalk_drake.tuning.seeds import (
     CONFIRMATION_STREAM,
@@ -27,6 +29,7 @@ from rwalk_drake.tuning.seeds import (
     stream_seed,
     tuning_seeds,
 )
+from rwalk_drake.tuning.tuner import tune
 
 CONFIG = TuningConfig(scenario="push_friction", seed=3, duration=1.0)
 
@@ -266,3 +269,123 @@ def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_dur
     other = argparse.Namespace(trials=20, duration=3.0, workers=1)
     with pytest.raises(_Simulated):  # another duration
         module._validate(weights, "push", other, tmp_path / "validation" / "push-short")
+
+
+# -- the confirmation inside ``tune``: ``TuningConfig.confirm_candidates``, ``rwalk tune --confirm``
+
+#: Rollouts simulated by :func:`lucky_on_the_tuning_draws` (in this process: InlineExecutor).
+ROLLOUTS: list[int] = []
+
+
+def lucky_on_the_tuning_draws(request):
+    """J grows with beta; below beta = 500 every draw but the tuning's own falls."""
+    ROLLOUTS.append(request.seed)
+    beta, gamma = request.weights["beta"], request.weights["gamma"]
+    fresh = request.seed not in tuning_seeds(TUNE_CONFIG.seed, TUNE_CONFIG.disturbances)
+    fell = beta < 500.0 and fresh
+    cost = 700.0 if fell else 30.0 + beta / 100.0 + gamma / 1000.0
+    return {"cost": cost, "fell": fell, "fall_reason": "pushed" if fell else ""}
+
+
+TUNE_CONFIG = TuningConfig(
+    scenario="push",
+    calls=6,
+    seed=3,
+    duration=1.0,
+    disturbances=2,
+    acq_func="EI",
+    acq_optimizer="sampling",
+    initial_points=4,
+)
+
+
+def _writing_replay(paths: list):
+    def replay(weights: dict[str, float], path) -> None:
+        paths.append((path.name, weights))
+        path.write_text(json.dumps(weights))
+
+    return replay
+
+
+def _tune(config: TuningConfig, folder, **kwargs):
+    """``tune`` on :func:`lucky_on_the_tuning_draws`, in this process, without figures."""
+    return tune(
+        config, folder, lucky_on_the_tuning_draws, executor=InlineExecutor(), plots=False, **kwargs
+    )
+
+
+def test_tune_recommends_the_confirmed_call_not_the_lucky_one(tmp_path):
+    config = replace(TUNE_CONFIG, confirm_candidates=TUNE_CONFIG.calls, confirm_trials=3)
+    lines: list[str] = []
+    replays: list = []
+    result = _tune(config, tmp_path, progress=lines.append, replay=_writing_replay(replays))
+    assert not any(r["fell"] for r in result.history)  # the tuning never saw a fall
+    by_surrogate = result.surrogate_recommended
+    assert by_surrogate == recommend(config, result.history)
+    assert by_surrogate.weights["beta"] < 500.0  # the lucky region: it falls on fresh draws
+    confirmation = result.confirmation
+    assert confirmation is not None and confirmation.evaluated == len(confirmation.candidates)
+    assert result.recommended.call == confirmation.call != by_surrogate.call
+    assert result.recommended.weights["beta"] >= 500.0
+    chosen = next(c for c in confirmation.candidates if c["call"] == confirmation.call)
+    assert chosen["falls"] == 0
+    assert all(c["falls"] == 3 for c in confirmation.candidates if c["weights"]["beta"] < 500.0)
+
+    summary = json.loads((tmp_path / "result.json").read_text())
+    assert summary["recommended_call"] == confirmation.call
+    assert summary["recommended_weights"] == {"alpha": 1.0, **result.recommended.weights}
+    assert summary["recommendation"] == RULE
+    assert summary["surrogate_recommended_call"] == by_surrogate.call
+    assert summary["confirmation"] == {
+        "candidates": [c["call"] for c in confirmation.candidates],
+        "trials": 3,
+        "chosen_call": confirmation.call,
+    }
+    assert json.loads((tmp_path / CONFIRMATION_NAME).read_text())["chosen_call"] == chosen["call"]
+    # The recommended replay follows the confirmed call.
+    recorded = dict(replays)
+    assert recorded["recommended_replay.html"] == {"alpha": 1.0, **result.recommended.weights}
+    assert any(line.startswith("recommended (confirmed on 3 fresh") for line in lines)
+
+
+def test_a_finished_run_is_confirmed_when_resumed_and_a_rerun_simulates_nothing(tmp_path):
+    plain = _tune(TUNE_CONFIG, tmp_path, progress=None)
+    assert plain.confirmation is None and plain.recommended == plain.surrogate_recommended
+    assert json.loads((tmp_path / "result.json").read_text())["confirmation"] is None
+
+    # The confirmation is not part of the run's fingerprint: resuming confirms it.
+    config = replace(TUNE_CONFIG, confirm_candidates=2, confirm_trials=2)
+    ROLLOUTS.clear()
+    confirmed = _tune(config, tmp_path, resume=True, progress=None)
+    assert confirmed.history == plain.history  # no call evaluated again
+    candidates = len(confirmed.confirmation.candidates)
+    assert ROLLOUTS == confirmation_seeds(config.seed, 2) * candidates
+    ROLLOUTS.clear()
+    again = _tune(config, tmp_path, resume=True, progress=None)
+    assert ROLLOUTS == [] and again.confirmation.evaluated == 0
+    assert again.recommended == confirmed.recommended
+
+
+def test_a_scenario_that_randomises_nothing_is_not_confirmed(tmp_path):
+    config = replace(TUNE_CONFIG, scenario="none", disturbances=1, confirm_candidates=3)
+    lines: list[str] = []
+    ROLLOUTS.clear()
+    result = _tune(config, tmp_path, progress=lines.append)
+    assert len(ROLLOUTS) == config.calls  # the tuning's rollouts only
+    assert result.confirmation is None and result.recommended == result.surrogate_recommended
+    assert not (tmp_path / CONFIRMATION_NAME).exists()
+    assert any(line.startswith("no confirmation: scenario 'none'") for line in lines)
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("confirm_candidates", -1, "confirm_candidates must be an integer >= 0"),
+        ("confirm_candidates", True, "confirm_candidates must be an integer"),
+        ("confirm_trials", 0, "confirm_trials must be an integer >= 1"),
+        ("confirm_trials", 2.5, "confirm_trials must be an integer"),
+    ],
+)
+def test_bad_confirmation_settings_are_named(field, value, match):
+    with pytest.raises(ConfigError, match=match):
+        replace(TUNE_CONFIG, **{field: value}).validate()

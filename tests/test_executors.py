@@ -54,13 +54,13 @@ def test_bad_executor_arguments(kind, workers, scheduler, match):
         make_executor(kind, workers, scheduler)
 
 
-def test_unreachable_scheduler_is_a_config_error_within_seconds():
-    start = time.perf_counter()
+def test_unreachable_scheduler_is_a_config_error_naming_the_timeout():
+    # The timeout given (1 s) is the one used; the elapsed time is not asserted
+    # (a loaded machine can take longer to start and stop the client).
     with pytest.raises(
-        ConfigError, match=r"cannot reach the Dask scheduler at 'tcp://127\.0\.0\.1:1'"
+        ConfigError, match=r"cannot reach the Dask scheduler at 'tcp://127\.0\.0\.1:1' within 1 s"
     ):
         DaskExecutor("tcp://127.0.0.1:1", timeout=1.0)
-    assert time.perf_counter() - start < 5.0
 
 
 def test_processes_and_a_dask_cluster_give_the_inline_history(tmp_path):

@@ -31,6 +31,11 @@ def test_the_four_cases():
     assert both.pattern_generator.beta == 400.0 and both.pattern_generator.gamma == 2.0
 
 
+def test_which_scenarios_disturb():
+    disturbs = {name: case.disturbs() for name, case in packaged_scenarios().items()}
+    assert disturbs == {"none": False, "push": True, "friction": True, "push_friction": True}
+
+
 def test_planner_and_controller_keep_assuming_the_nominal_friction():
     config = make_walk_config("friction", 1.0, 1.0, duration=0.5)
     walking = build_walking_diagram(config)

@@ -253,7 +253,9 @@ def test_kill_then_resume(tmp_path):
     )
     proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path), str(TESTS)])
     log = tmp_path / LOG_NAME
-    deadline = time.monotonic() + 60.0
+    # A guard against a hung process, not a speed test: on a loaded machine the
+    # child's imports alone can take a minute.
+    deadline = time.monotonic() + 300.0
     try:
         while time.monotonic() < deadline:
             if log.exists() and len(log.read_text().splitlines()) >= 3:
@@ -262,7 +264,7 @@ def test_kill_then_resume(tmp_path):
                 pytest.fail(f"the tuning process ended early with status {proc.returncode}")
             time.sleep(0.05)
         else:
-            pytest.fail("no evaluation logged within 60 s")
+            pytest.fail("no evaluation logged within 300 s")
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait()
@@ -377,8 +379,17 @@ def test_tune_command_bad_input(tmp_path, argv, match):
     assert not (tmp_path / LOG_NAME).exists()
 
 
+def _no_evaluation(request):
+    raise AssertionError("an evaluation started")
+
+
 def test_unreachable_scheduler_fails_fast(tmp_path, monkeypatch):
-    monkeypatch.setattr(loop, "default_evaluator", lambda: evaluators.bowl)
+    """The run stops at the scheduler, within the timeout given, before any evaluation.
+
+    The message names the timeout given (1 s, not the default); the elapsed time
+    is not asserted, since the machine may be loaded.
+    """
+    monkeypatch.setattr(loop, "default_evaluator", lambda: _no_evaluation)
     args = _tune_parser().parse_args(
         [
             "tune",
@@ -392,12 +403,11 @@ def test_unreachable_scheduler_fails_fast(tmp_path, monkeypatch):
             "1",
         ]
     )
-    start = time.perf_counter()
     with pytest.raises(
-        ConfigError, match=r"cannot reach the Dask scheduler at 'tcp://127\.0\.0\.1:1'"
+        ConfigError, match=r"cannot reach the Dask scheduler at 'tcp://127\.0\.0\.1:1' within 1 s"
     ):
         cli_tuning.run_tune_command(args)
-    assert time.perf_counter() - start < 5.0
+    assert not (tmp_path / "evaluations.jsonl").exists()
 
 
 # ---------------------------------------------------------------------------

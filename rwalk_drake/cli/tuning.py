@@ -163,6 +163,24 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         "(default: stratified)",
     )
     parser.add_argument(
+        "--confirm",
+        type=int,
+        default=None,
+        metavar="N",
+        help="after the last call, re-score the N walking calls of lowest surrogate mean "
+        "and the walking call of lowest J on fresh randomised disturbances, and recommend "
+        "the one with the fewest falls, then the lowest mean J (DIR/confirmation.json; "
+        "default: 0, the call of lowest surrogate mean; a scenario that randomises nothing "
+        "is not confirmed)",
+    )
+    parser.add_argument(
+        "--confirm-trials",
+        type=int,
+        default=None,
+        metavar="T",
+        help="fresh disturbances per confirmed candidate, one rollout each (default: 8)",
+    )
+    parser.add_argument(
         "--search-space",
         choices=SEARCH_SPACES,
         default=None,
@@ -199,6 +217,8 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
         "disturbance_draws": args.draws,
         "search_space": args.search_space,
         "cost_transform": args.cost_transform,
+        "confirm_candidates": args.confirm,
+        "confirm_trials": args.confirm_trials,
     }
     config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
     if args.dimensions is not None:
@@ -289,9 +309,10 @@ def run_tune_command(args: argparse.Namespace) -> int:
     chosen = result.recommended
     print(
         f"rwalk tune: best J={result.best_cost:.4g}; recommended weights (call "
-        f"{chosen.call}): "
+        f"{chosen.call}{', confirmed' if result.confirmation else ''}): "
         + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
         + f"; wrote {out / 'result.json'}, convergence.png, surrogate.png"
+        + (", confirmation.json" if result.confirmation else "")
         + ("" if args.no_replay else ", best_replay.html, recommended_replay.html")
     )
     return 0

@@ -183,6 +183,13 @@ class ScenarioConfig:
     low_friction: float = 0.1
     friction_range: list[float] = dataclasses.field(default_factory=lambda: [0.08, 0.15])
 
+    def disturbs(self) -> bool:
+        """Whether the scenario pushes or lowers the friction.
+
+        If not, every rollout of a weight setting is the same, randomised or not.
+        """
+        return bool(self.push or self.friction_drop)
+
     def has_periodic_draws(self) -> bool:
         """Whether a randomised disturbance draws a whole-turn angle (a push direction).
 

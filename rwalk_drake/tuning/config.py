@@ -115,6 +115,17 @@ class TuningConfig:
             with draw 0 at the joint worst corner: lowest friction and
             strongest pushes together) or "independent" (K independent
             uniform draws).
+        confirm_candidates: after the last call, re-score this many walking
+            calls of lowest surrogate mean, and the walking call of lowest J,
+            on ``confirm_trials`` fresh randomised disturbances and recommend
+            the one with the fewest falls, then the lowest mean J
+            (:mod:`~rwalk_drake.tuning.confirmation`), >= 0. 0 (the default):
+            no confirmation, the recommendation is the call of lowest
+            surrogate mean. A scenario that randomises nothing is never
+            confirmed (every trial would be the same rollout). Not part of
+            the run's fingerprint: a finished run can be confirmed by resuming it.
+        confirm_trials: fresh randomised disturbances per confirmed candidate,
+            >= 1 (each costs one rollout of ``duration``).
     """
 
     scenario: str = "none"
@@ -135,6 +146,8 @@ class TuningConfig:
     cost_cap: float = 100.0
     disturbances: int = 1
     disturbance_draws: str = "stratified"
+    confirm_candidates: int = 0
+    confirm_trials: int = 8
 
     def validate(self) -> None:
         """Raises ConfigError naming the first field out of range."""
@@ -145,6 +158,8 @@ class TuningConfig:
         _integer("workers", self.workers, 1)
         _integer("initial_points", self.initial_points, 1)
         _integer("disturbances", self.disturbances, 1)
+        _integer("confirm_candidates", self.confirm_candidates, 0)
+        _integer("confirm_trials", self.confirm_trials, 1)
         if self.executor not in EXECUTORS:
             raise ConfigError(
                 f"Executor '{self.executor}' not known. Valid names are: {list(EXECUTORS)}"

@@ -62,6 +62,7 @@ from rwalk_drake.experiment.evaluation import (
 from rwalk_drake.experiment.latin_hypercube import Stratum
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.confirmation import Confirmation, confirm
 from rwalk_drake.tuning.dispatch import (
     cost_and_fall,
     default_evaluator,
@@ -350,6 +351,8 @@ def tune(
             )
             call += size
             batch += 1
+        records = [history[n] for n in sorted(history)]
+        confirmation = _confirm(config, records, out, evaluator, experiment, executor, progress)
     except BaseException:
         if own_executor:
             stop_executor(executor)
@@ -357,17 +360,63 @@ def tune(
     if own_executor:
         executor.shutdown(wait=True)
 
-    records = [history[n] for n in sorted(history)]
-    result = finish(config, out, records, replay, plots)
+    result = finish(config, out, records, replay, plots, confirmation)
     say(
         f"best J={result.best_cost:.4g} at call {result.best_call}: "
         + ", ".join(f"{k}={v:.2f}" for k, v in result.best_weights.items())
         + f"; settled after {result.calls_to_settle} calls; wrote {out / RESULT_NAME}"
     )
     chosen = result.recommended
+    how = (
+        f"lowest surrogate mean J={chosen.surrogate_cost:.4g}"
+        if confirmation is None
+        else f"confirmed on {config.confirm_trials} fresh disturbances"
+    )
     say(
-        f"recommended (lowest surrogate mean J={chosen.surrogate_cost:.4g}, measured "
+        f"recommended ({how}, measured "
         f"J={chosen.cost:.4g}{', fell: every call fell' if chosen.fell else ''}) "
         f"at call {chosen.call}: " + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
     )
     return result
+
+
+def _confirm(
+    config: TuningConfig,
+    records: list[dict],
+    out: Path,
+    evaluator: Evaluator,
+    experiment: ExperimentConfig,
+    executor: cf.Executor,
+    progress: Callable[[str], None] | None,
+) -> Confirmation | None:
+    """The confirmation of ``config.confirm_candidates`` candidates, or None without one.
+
+    A scenario that randomises nothing is not confirmed: its trials would all
+    be the same rollout, which the tuning has already measured.
+    """
+    if not config.confirm_candidates:
+        return None
+    if not experiment.scenario(config.scenario).disturbs():
+        if progress is not None:
+            progress(
+                f"no confirmation: scenario '{config.scenario}' pushes nothing and keeps the "
+                "friction, so every trial would repeat the tuning's rollout"
+            )
+        return None
+    if progress is not None:
+        progress(
+            f"confirming {config.confirm_candidates} candidates (and the lowest J seen) on "
+            f"{config.confirm_trials} fresh disturbances"
+        )
+    return confirm(
+        config,
+        records,
+        out,
+        candidates=int(config.confirm_candidates),
+        trials=int(config.confirm_trials),
+        evaluator=evaluator,
+        experiment=experiment,
+        workers=int(config.workers),
+        executor=executor,
+        progress=progress,
+    )

@@ -5,7 +5,12 @@
 observed), ``recommended_weights``, ``recommended_call``,
 ``recommended_cost``, ``recommended_surrogate_cost``, ``recommended_fell`` and
 ``recommendation``
-(the weights to use: :mod:`~rwalk_drake.tuning.recommendation`), ``calls``,
+(the weights to use: :mod:`~rwalk_drake.tuning.recommendation`, or the
+confirmed choice of :mod:`~rwalk_drake.tuning.confirmation` when the run was
+confirmed), ``surrogate_recommended_call`` and
+``surrogate_recommended_weights`` (the surrogate rule's choice, confirmed or
+not), ``confirmation`` (None, or the candidates' calls, the trials and the
+chosen call; the scores are in ``confirmation.json``), ``calls``,
 ``calls_to_settle``, ``falls`` and the run's settings; ``convergence.png`` is
 the paper's Fig. 3 and ``surrogate.png`` the surrogate's mean over the weights.
 With a replay writer, ``best_replay.html`` records the rollout of the lowest J
@@ -22,6 +27,8 @@ import numpy as np
 
 from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.confirmation import RULE as CONFIRMATION_RULE
+from rwalk_drake.tuning.confirmation import Confirmation
 from rwalk_drake.tuning.journal import RESULT_NAME
 from rwalk_drake.tuning.optimizer import surrogate_mean
 from rwalk_drake.tuning.recommendation import RULE, Recommendation, recommend
@@ -50,8 +57,11 @@ class TuningResult:
             less than 1% to the end.
         history: the evaluation records in call order (as in evaluations.jsonl).
         out_dir: the output folder.
-        recommended: the weights to use, of lowest surrogate mean
+        recommended: the weights to use: the confirmed choice if the run was
+            confirmed, else the call of lowest surrogate mean
             (:func:`~rwalk_drake.tuning.recommendation.recommend`).
+        surrogate_recommended: the call of lowest surrogate mean, confirmed or not.
+        confirmation: the confirmation's candidates and choice (None: not confirmed).
     """
 
     best_weights: dict[str, float]
@@ -62,6 +72,23 @@ class TuningResult:
     history: list[dict]
     out_dir: Path
     recommended: Recommendation
+    surrogate_recommended: Recommendation | None = None
+    confirmation: Confirmation | None = None
+
+
+def _confirmed(
+    config: TuningConfig, records: Sequence[dict], confirmation: Confirmation
+) -> Recommendation:
+    """The confirmed call as a Recommendation (its tuning J, surrogate mean and fall)."""
+    record = next(r for r in records if int(r["call"]) == confirmation.call)
+    score = next(c for c in confirmation.candidates if c["call"] == confirmation.call)
+    return Recommendation(
+        call=confirmation.call,
+        weights={name: float(record[name]) for name in config.names},
+        cost=float(record["cost"]),
+        surrogate_cost=float(score["surrogate_cost"]),
+        fell=bool(record["fell"]),
+    )
 
 
 def calls_to_settle(costs: Sequence[float], tolerance: float = SETTLE_TOLERANCE) -> int:
@@ -86,6 +113,7 @@ def finish(
     records: list[dict],
     replay: Replay | None,
     plots: bool,
+    confirmation: Confirmation | None = None,
 ) -> TuningResult:
     """Writes ``result.json`` (and the figures and replays) of a finished run; returns it.
 
@@ -95,6 +123,8 @@ def finish(
         records: every evaluation record, in call order.
         replay: the replay writer, or None for no HTML.
         plots: write convergence.png and surrogate.png.
+        confirmation: the run's confirmation, whose choice becomes the
+            recommendation (None: the surrogate rule's).
     """
     costs = [float(r["cost"]) for r in records]
     best_index = int(np.argmin(costs))
@@ -104,7 +134,18 @@ def finish(
     # One GP fitted afresh on the whole journal: the recommendation and the
     # figure see the same surrogate, resumed run or not.
     mean = surrogate_mean(config, records) if plots or len(records) > 1 else None
-    recommended = recommend(config, records, mean)
+    by_surrogate = recommend(config, records, mean)
+    recommended = by_surrogate
+    rule = RULE
+    confirmed = None
+    if confirmation is not None:
+        recommended = _confirmed(config, records, confirmation)
+        rule = CONFIRMATION_RULE
+        confirmed = {
+            "candidates": [int(c["call"]) for c in confirmation.candidates],
+            "trials": int(confirmation.candidates[0]["trials"]),
+            "chosen_call": confirmation.call,
+        }
     summary: dict = {f"best_{name}": value for name, value in best_weights.items()}
     summary.update(
         {
@@ -117,7 +158,13 @@ def finish(
             "recommended_cost": recommended.cost,
             "recommended_surrogate_cost": recommended.surrogate_cost,
             "recommended_fell": recommended.fell,
-            "recommendation": RULE,
+            "recommendation": rule,
+            "surrogate_recommended_call": by_surrogate.call,
+            "surrogate_recommended_weights": {
+                "alpha": float(config.alpha),
+                **by_surrogate.weights,
+            },
+            "confirmation": confirmed,
             "calls": len(records),
             "calls_to_settle": settle,
             "falls": sum(1 for r in records if r["fell"]),
@@ -182,4 +229,6 @@ def finish(
         history=records,
         out_dir=out,
         recommended=recommended,
+        surrogate_recommended=by_surrogate,
+        confirmation=confirmation,
     )
