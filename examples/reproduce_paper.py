@@ -373,9 +373,15 @@ def main() -> None:
             folder = args.out / "validation" / f"{scenario}-{label}"
             summary = _validate(weights, scenario, args, folder)
             validation_rows.append((scenario, label, weights, summary))
-        timings[f"validate_{scenario}"] = sum(
-            _recorded_time(args.out / "validation" / f"{scenario}-{label}") for label, _ in settings
-        )
+        seconds = {
+            label: _recorded_time(args.out / "validation" / f"{scenario}-{label}")
+            for label, _ in settings
+        }
+        timings[f"validate_{scenario}"] = seconds["initial"] + seconds["tuned"]
+        if len(seconds) > 2:  # the recommendation's and the lowest J's, where other calls
+            timings[f"validate_{scenario}_others"] = (
+                sum(seconds.values()) - timings[f"validate_{scenario}"]
+            )
     split = _split_case(args, timings) if args.split_case else None
     total = time.perf_counter() - start
     _write_results(args, rows, validation_rows, timings, total, split)
@@ -674,12 +680,20 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
     ]
     lines += [f"| {name} | {seconds / 60:.1f} |" for name, seconds in timings.items()]
     four = sum(v for k, v in timings.items() if not k.endswith("-4d"))
+    others = sum(v for k, v in timings.items() if k.endswith("_others"))
+    confirmations = sum(
+        v for k, v in timings.items() if k.startswith("confirm_") and not k.endswith("-4d")
+    )
     split_time = sum(v for k, v in timings.items() if k.endswith("-4d"))
     lines += [
         "",
         f"The four cases' tunings and validations: {four / 60:.1f} min of wall time"
         + (f"; the four-weight tuning, validated: {split_time / 60:.1f} min" if split else "")
         + ".",
+        f"Of the four cases' time, the confirmations took {confirmations / 60:.1f} min and the "
+        f"validations of the recommendation and the lowest J seen (`_others`) "
+        f"{others / 60:.1f} min; the tunings with the validations of the initial and the "
+        f"tuned weights alone: {(four - confirmations - others) / 60:.1f} min.",
     ]
     discussion = args.out / "results_discussion.md"
     if discussion.is_file():  # The reading of these numbers, written by a person.
