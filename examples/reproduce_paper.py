@@ -18,8 +18,10 @@ of lowest surrogate mean and the walking call of lowest J are re-scored on
 their own (never a tuning draw; independent of the held-out stream of the
 validation's seed), and the one with the fewest
 falls, then the lowest mean J, is validated as ``<scenario>-tuned``
-(``rwalk_drake.tuning.confirmation``; OUT/tuning/<scenario>/confirmation.json).
-The tuner's recommendation (the walking call of lowest surrogate mean) and the
+(``rwalk_drake.tuning.confirmation``, run as ``rwalk tune --resume --confirm``
+does: OUT/tuning/<scenario>/confirmation.json, and the tuning's result.json then
+recommends the confirmed call). The surrogate rule's choice (the walking call of
+lowest surrogate mean) and the
 lowest J seen are validated beside it where they are other calls
 (``<scenario>-recommended``, ``<scenario>-best-observed``). ``--confirm 0``
 validates the recommendation as the tuned weights. A validation already done for
@@ -47,6 +49,7 @@ and validates them on the same held-out disturbances as its 2-D tuning
 """
 
 import argparse
+import dataclasses
 import json
 import os
 import pathlib
@@ -54,7 +57,6 @@ import shutil
 import time
 
 from rwalk_drake.experiment.scenarios import SCENARIOS, packaged_scenarios
-from rwalk_drake.tuning.confirmation import confirm
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import (
     DISTURBANCE_DRAWS,
@@ -84,8 +86,8 @@ CONVERGENCE_CAPTION = [
 SURROGATE_CAPTION = [
     "The surrogate's mean J over (beta, gamma) at the end of the run, log colour",
     "scale; white dots walked, red crosses fell, the star is the lowest J seen and",
-    "the diamond the tuner's recommendation (the tuned weights are the confirmed",
-    "call, which may be either or another).",
+    "the diamond the recommended weights: the confirmed call, validated as the tuned",
+    "weights, where the case was confirmed (else the call of lowest surrogate mean).",
 ]
 
 
@@ -159,7 +161,7 @@ def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) 
     ``cost``, ``call``), the list of (label, weights) to validate after the
     initial ones, and the confirmation's candidates.
     """
-    recommended = result.recommended
+    recommended = result.surrogate_recommended
     tuned = {"weights": recommended.weights, "cost": recommended.cost, "call": recommended.call}
     scores = None
     if args.confirm and _has_disturbance(scenario):
@@ -169,14 +171,12 @@ def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) 
             flush=True,
         )
         t0 = time.perf_counter()
-        confirmation = confirm(
-            config,
-            result.history,
-            folder,
-            candidates=args.confirm,
-            trials=args.confirm_trials,
-            workers=args.workers,
+        # The finished run resumed with the confirmation: no call is simulated
+        # again, and its result.json then recommends the confirmed call.
+        confirming = dataclasses.replace(
+            config, confirm_candidates=args.confirm, confirm_trials=args.confirm_trials
         )
+        confirmation = tune(confirming, folder, resume=True).confirmation
         _record_time(folder / "confirmation", t0, did_work=confirmation.evaluated > 0)
         scores = confirmation.candidates
         chosen = next(c for c in scores if c["call"] == confirmation.call)
@@ -341,12 +341,13 @@ def main() -> None:
         folder = args.out / "tuning" / scenario
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
         config, result = _tune(args, scenario, folder)
-        shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}.png")
-        if (folder / "surrogate.png").is_file():
-            shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
         first = result.history[0]
         best = result.best_weights
         tuned, extra, scores = _settings(args, scenario, folder, config, result, ("beta", "gamma"))
+        # After the confirmation: its surrogate.png marks the confirmed call.
+        shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}.png")
+        if (folder / "surrogate.png").is_file():
+            shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
         rows.append(
             {
                 "scenario": scenario,
@@ -356,7 +357,7 @@ def main() -> None:
                 "tuned": tuned["weights"],
                 "tuned_cost": tuned["cost"],
                 "tuned_call": tuned["call"],
-                "recommended_call": result.recommended.call,
+                "recommended_call": result.surrogate_recommended.call,
                 "confirmation": scores,
                 "settle": result.calls_to_settle,
                 "initial_cost": first["cost"],
@@ -417,7 +418,7 @@ def _split_case(args, timings: dict) -> dict:
         }
         for (label, weights), call in zip(
             settings[1:],
-            [result.recommended.call if label == "recommended" else result.best_call
+            [result.surrogate_recommended.call if label == "recommended" else result.best_call
              for label, _ in settings[1:]],
             strict=True,
         )

@@ -404,9 +404,10 @@ def _confirm(
             )
         return None
     if progress is not None:
+        count = int(config.confirm_candidates)
         progress(
-            f"confirming {config.confirm_candidates} candidates (and the lowest J seen) on "
-            f"{config.confirm_trials} fresh disturbances"
+            f"confirming the {count} walking call{'s' if count > 1 else ''} of lowest surrogate "
+            f"mean and the lowest J seen on {config.confirm_trials} fresh disturbances"
         )
     return confirm(
         config,
