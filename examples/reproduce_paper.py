@@ -177,6 +177,8 @@ def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) 
             config, confirm_candidates=args.confirm, confirm_trials=args.confirm_trials
         )
         confirmation = tune(confirming, folder, resume=True).confirmation
+        if confirmation is None:  # _has_disturbance and tune disagree on the scenario
+            raise RuntimeError(f"scenario '{scenario}' was not confirmed")
         _record_time(folder / "confirmation", t0, did_work=confirmation.evaluated > 0)
         scores = confirmation.candidates
         chosen = next(c for c in scores if c["call"] == confirmation.call)

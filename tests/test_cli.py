@@ -301,6 +301,23 @@ def test_tune_passes_the_confirmation_options_on(tmp_path, monkeypatch):
     assert (config.confirm_candidates, config.confirm_trials) == (0, 8)  # off by default
 
 
+def test_a_resumed_tune_keeps_its_confirmation_unless_told(tmp_path, monkeypatch):
+    from rwalk_drake.cli import tuning as cli_tuning
+
+    seen = _capture(monkeypatch, cli_tuning, "tune")
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "run.json").write_text(
+        json.dumps({"config": {"confirm_candidates": 2, "confirm_trials": 5}})
+    )
+    assert main(["tune", "--resume", "--out", str(out)]) == 2
+    assert (seen["args"][0].confirm_candidates, seen["args"][0].confirm_trials) == (2, 5)
+    assert main(["tune", "--resume", "--confirm", "0", "--out", str(out)]) == 2
+    assert (seen["args"][0].confirm_candidates, seen["args"][0].confirm_trials) == (0, 5)
+    assert main(["tune", "--out", str(out)]) == 2  # not resumed: the defaults
+    assert (seen["args"][0].confirm_candidates, seen["args"][0].confirm_trials) == (0, 8)
+
+
 def test_validate_takes_the_same_weight_options(tmp_path, monkeypatch):
     from rwalk_drake.tuning import robustness
 

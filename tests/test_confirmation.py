@@ -341,6 +341,10 @@ def test_tune_recommends_the_confirmed_call_not_the_lucky_one(tmp_path):
         "trials": 3,
         "chosen_call": confirmation.call,
     }
+    assert summary["recommended_cost"] == chosen["cost"]
+    assert summary["recommended_surrogate_cost"] == chosen["surrogate_cost"]
+    assert summary["recommended_fell"] is False
+    assert summary["surrogate_recommended_weights"] == {"alpha": 1.0, **by_surrogate.weights}
     assert json.loads((tmp_path / CONFIRMATION_NAME).read_text())["chosen_call"] == chosen["call"]
     # The recommended replay follows the confirmed call.
     recorded = dict(replays)
@@ -364,6 +368,44 @@ def test_a_finished_run_is_confirmed_when_resumed_and_a_rerun_simulates_nothing(
     again = _tune(config, tmp_path, resume=True, progress=None)
     assert ROLLOUTS == [] and again.confirmation.evaluated == 0
     assert again.recommended == confirmed.recommended
+
+    # Finished again without the confirmation: its confirmation.json is not left behind.
+    unconfirmed = _tune(TUNE_CONFIG, tmp_path, resume=True, progress=None)
+    assert unconfirmed.recommended == plain.recommended
+    assert json.loads((tmp_path / "result.json").read_text())["confirmation"] is None
+    assert not (tmp_path / CONFIRMATION_NAME).exists()
+
+
+#: Whether :func:`failing_on_fresh_draws` fails (one function, so one run's fingerprint).
+FAIL = [True]
+
+
+def failing_on_fresh_draws(request):
+    """:func:`lucky_on_the_tuning_draws`, except that it raises on a fresh draw while FAIL."""
+    if FAIL[0] and request.seed in confirmation_seeds(TUNE_CONFIG.seed, 64):
+        raise ValueError("the simulator broke")
+    return lucky_on_the_tuning_draws(request)
+
+
+def test_a_failed_confirmation_names_the_call_and_keeps_the_tuning(tmp_path):
+    from rwalk_drake.tuning.robustness import RobustnessError
+
+    config = replace(TUNE_CONFIG, confirm_candidates=2, confirm_trials=2)
+    run = dict(executor=InlineExecutor(), plots=False, progress=None)
+    FAIL[0] = True
+    try:
+        with pytest.raises(RobustnessError, match=r"^confirming call \d+: trial 0 .*the simulator"):
+            tune(config, tmp_path, failing_on_fresh_draws, **run)
+        # The tuning's result is written without the confirmation.
+        summary = json.loads((tmp_path / "result.json").read_text())
+        assert summary["calls"] == config.calls and summary["confirmation"] is None
+        FAIL[0] = False
+        ROLLOUTS.clear()
+        resumed = tune(config, tmp_path, failing_on_fresh_draws, resume=True, **run)
+    finally:
+        FAIL[0] = True
+    assert len(ROLLOUTS) == 2 * len(resumed.confirmation.candidates)  # trials only, no call
+    assert json.loads((tmp_path / "result.json").read_text())["confirmation"] is not None
 
 
 def test_a_scenario_that_randomises_nothing_is_not_confirmed(tmp_path):

@@ -383,7 +383,7 @@ def _no_evaluation(request):
     raise AssertionError("an evaluation started")
 
 
-def test_unreachable_scheduler_fails_fast(tmp_path, monkeypatch):
+def test_unreachable_scheduler_fails_before_any_evaluation(tmp_path, monkeypatch):
     """The run stops at the scheduler, within the timeout given, before any evaluation.
 
     The message names the timeout given (1 s, not the default); the elapsed time

@@ -195,7 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
         "surrogate against full-body rollouts of a scenario, starting at (1000, 1000). "
         "Writes DIR/evaluations.jsonl as it goes (--resume continues it), then "
         "DIR/result.json, DIR/convergence.png, DIR/surrogate.png, DIR/best_replay.html "
-        "and DIR/recommended_replay.html.",
+        "and DIR/recommended_replay.html (and, with --confirm, DIR/confirmation.json).",
     )
     cli_tuning.add_tune_arguments(tune)
     tune.set_defaults(run=cli_tuning.run_tune_command)

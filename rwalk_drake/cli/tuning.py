@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import dataclasses
+import json
 import math
 import sys
 import warnings
@@ -29,6 +30,7 @@ from rwalk_drake.tuning.robustness import DEFAULT_TRIALS
 from rwalk_drake.tuning.tuner import (
     COST_TRANSFORMS,
     DISTURBANCE_DRAWS,
+    RUN_NAME,
     SEARCH_SPACES,
     WEIGHT_NAMES,
     TuningConfig,
@@ -171,7 +173,7 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         "and the walking call of lowest J on fresh randomised disturbances, and recommend "
         "the one with the fewest falls, then the lowest mean J (DIR/confirmation.json; "
         "default: 0, the call of lowest surrogate mean; a scenario that randomises nothing "
-        "is not confirmed)",
+        "is not confirmed; --resume keeps the run's own)",
     )
     parser.add_argument(
         "--confirm-trials",
@@ -220,11 +222,28 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
         "confirm_candidates": args.confirm,
         "confirm_trials": args.confirm_trials,
     }
+    if args.resume and not args.tuning_config:
+        # A resumed run keeps its confirmation unless the command line changes it.
+        for name, value in _earlier_confirmation(Path(args.out)).items():
+            if overrides[name] is None:
+                overrides[name] = value
     config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
     if args.dimensions is not None:
         config.dimensions = dimensions_for(args.dimensions)
     config.validate()
     return config
+
+
+def _earlier_confirmation(out: Path) -> dict:
+    """``confirm_candidates`` and ``confirm_trials`` of the run in ``out``'s run.json (or none)."""
+    try:
+        earlier = json.loads((out / RUN_NAME).read_text())["config"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}  # no earlier run, or one that tune itself will judge
+    if not isinstance(earlier, dict):
+        return {}
+    names = ("confirm_candidates", "confirm_trials")
+    return {name: earlier[name] for name in names if name in earlier}
 
 
 def _replay_writer(config: TuningConfig, experiment: ExperimentConfig, args: argparse.Namespace):

@@ -258,7 +258,8 @@ def plot_surrogate(
         log_axes: draw each weight on the tuner's log search space, u = log10(1 + w)
             (ticks still in w), so that the basin at small weights is visible.
         recommended: the tuner's recommendation (d,), the weights to use
-            (:mod:`~rwalk_drake.tuning.recommendation`), a cyan diamond (with
+            (:mod:`~rwalk_drake.tuning.recommendation`, or the confirmed call of
+            :mod:`~rwalk_drake.tuning.confirmation`), a cyan diamond (with
             d > 2 drawn on the slices through ``best``); None draws none.
     """
     fig = surrogate_figure(

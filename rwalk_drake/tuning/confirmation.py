@@ -39,7 +39,11 @@ from rwalk_drake.experiment.evaluation import Evaluator, experiment_fingerprint
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.optimizer import surrogate_mean
-from rwalk_drake.tuning.robustness import VALIDATION_NAME, measure_robustness
+from rwalk_drake.tuning.robustness import (
+    VALIDATION_NAME,
+    RobustnessError,
+    measure_robustness,
+)
 from rwalk_drake.tuning.seeds import confirmation_seeds
 
 CONFIRMATION_NAME = "confirmation.json"
@@ -176,7 +180,8 @@ def confirm(
 
     Raises:
         ConfigError: bad arguments.
-        RobustnessError: a trial failed (the candidates finished before are kept).
+        RobustnessError: a trial failed; the message names the candidate's call
+            (the candidates finished before it are kept).
     """
     if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
         raise ConfigError(f"confirmation trials must be an integer >= 1; got {trials!r}.")
@@ -201,22 +206,28 @@ def confirm(
         summary = _finished(folder, expected, seeds)
         if summary is None:
             say(f"confirming call {call} on {trials} fresh disturbances")
-            summary = measure_robustness(
-                weights,
-                config.scenario,
-                trials,
-                seed=int(config.seed),
-                evaluator=evaluator,
-                workers=workers,
-                executor=executor,
-                scheduler=config.scheduler if scheduler is None else scheduler,
-                scheduler_timeout=config.scheduler_timeout,
-                duration=duration,
-                experiment=experiment,
-                out_dir=folder,
-                progress=progress,
-                seeds=seeds,
-            )
+            try:
+                summary = measure_robustness(
+                    weights,
+                    config.scenario,
+                    trials,
+                    seed=int(config.seed),
+                    evaluator=evaluator,
+                    workers=workers,
+                    executor=executor,
+                    scheduler=config.scheduler if scheduler is None else scheduler,
+                    scheduler_timeout=config.scheduler_timeout,
+                    duration=duration,
+                    experiment=experiment,
+                    out_dir=folder,
+                    progress=progress,
+                    seeds=seeds,
+                )
+            except RobustnessError as err:
+                raise RobustnessError(
+                    f"confirming call {call}: {err} (the candidates confirmed before it are "
+                    f"kept in {out / 'confirmation'}; rerun to retry)"
+                ) from None
             evaluated += 1
         scores.append(
             {

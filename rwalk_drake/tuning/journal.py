@@ -45,7 +45,8 @@ def run_fingerprint(
             lattice's version, which becomes part of the fingerprint.
 
     ``calls`` (a resumed run may go further), ``workers`` (the batch sizes are
-    in the log) and the executor are not part of it.
+    in the log), the executor and the confirmation (``confirm_candidates``,
+    ``confirm_trials``: it comes after the calls) are not part of it.
     """
     fingerprint = {
         "evaluator": evaluator,

@@ -32,6 +32,13 @@ disturbance (``seed``, ``cost``, ``fell``, ``fall_reason``, ``wall_time_s``
 and the evaluator's other keys). A call is written once all its K rollouts
 have finished.
 
+With ``TuningConfig.confirm_candidates`` N >= 1, the last call is followed by
+:func:`~rwalk_drake.tuning.confirmation.confirm`: the N walking calls of
+lowest surrogate mean and the walking call of lowest J are re-scored on
+``confirm_trials`` fresh randomised disturbances in the same executor, and
+the one with the fewest falls, then the lowest mean J, becomes the
+recommendation of ``result.json`` (DIR/confirmation.json holds the scores).
+
 Resuming (``resume=True``) replays the optimiser: for every logged batch it
 asks for the same number of points again (the random state advances exactly
 as in the first run) and tells it the logged results, evaluating only the
@@ -197,12 +204,14 @@ def tune(
             (default: the defaults of :class:`ExperimentConfig`); its
             fingerprint is part of the run's.
         resume: continue the run logged in DIR/evaluations.jsonl.
-        executor: where to evaluate (not shut down here); default: built from
-            ``config.executor``, ``config.workers``, ``config.scheduler``.
+        executor: where to evaluate the calls and the confirmation's trials
+            (not shut down here); default: built from ``config.executor``,
+            ``config.workers``, ``config.scheduler``.
         replay: ``replay(weights, path)`` called at the end for the lowest J seen
             (DIR/best_replay.html) and, when it is another call, the
             recommendation (DIR/recommended_replay.html; else a copy).
-        progress: receives one line per finished call (None: silent).
+        progress: receives one line per finished call, and per trial of the
+            confirmation (None: silent).
         plots: write convergence.png and surrogate.png.
 
     Returns:
@@ -212,6 +221,9 @@ def tune(
         ConfigError: bad settings, or DIR holds another run (or this one without resume).
         TuningError: an unreadable log, or an evaluator that raised or returned
             a bad result (the calls finished before it are in the log).
+        RobustnessError: a confirmation trial failed; result.json is then
+            written without the confirmation, and a rerun with ``resume``
+            confirms again, reusing the candidates that had finished.
     """
     config.validate()
     if evaluator is None:
@@ -351,11 +363,19 @@ def tune(
             )
             call += size
             batch += 1
-        records = [history[n] for n in sorted(history)]
-        confirmation = _confirm(config, records, out, evaluator, experiment, executor, progress)
     except BaseException:
         if own_executor:
             stop_executor(executor)
+        raise
+    records = [history[n] for n in sorted(history)]
+    try:
+        confirmation = _confirm(config, records, out, evaluator, experiment, executor, progress)
+    except BaseException as err:
+        if own_executor:
+            stop_executor(executor)
+        if isinstance(err, Exception):  # not on Ctrl-C: the calls are logged either way
+            say("the confirmation failed; writing the tuning's result without it")
+            finish(config, out, records, None, plots)
         raise
     if own_executor:
         executor.shutdown(wait=True)

@@ -27,8 +27,8 @@ import numpy as np
 
 from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.confirmation import CONFIRMATION_NAME, Confirmation
 from rwalk_drake.tuning.confirmation import RULE as CONFIRMATION_RULE
-from rwalk_drake.tuning.confirmation import Confirmation
 from rwalk_drake.tuning.journal import RESULT_NAME
 from rwalk_drake.tuning.optimizer import surrogate_mean
 from rwalk_drake.tuning.recommendation import RULE, Recommendation, recommend
@@ -181,6 +181,9 @@ def finish(
         }
     )
     write_json(out / RESULT_NAME, summary)
+    if confirmation is None:
+        # A confirmation of an earlier finish of this folder is not this result's.
+        (out / CONFIRMATION_NAME).unlink(missing_ok=True)
     if plots:
         from rwalk_drake.plotting import tuning as plots_tuning
 

@@ -204,6 +204,7 @@ def measure_robustness(
     results: list[list[dict | None]] = [[None] * trials for _ in settings]
     start = time.perf_counter()
     total = trials * len(settings)
+    futures: dict = {}
     try:
         futures = {
             pool.submit(
@@ -242,6 +243,9 @@ def measure_robustness(
     except BaseException:
         if own:
             stop_executor(pool)
+        else:  # the caller's pool: free it of this call's trials that have not started
+            for future in futures:
+                future.cancel()
         raise
     if own:
         pool.shutdown(wait=True)
