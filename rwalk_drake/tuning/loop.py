@@ -426,8 +426,9 @@ def _confirm(
     if progress is not None:
         count = int(config.confirm_candidates)
         progress(
-            f"confirming the {count} walking call{'s' if count > 1 else ''} of lowest surrogate "
-            f"mean and the lowest J seen on {config.confirm_trials} fresh disturbances"
+            f"confirmation: up to {count} walking call{'s' if count > 1 else ''} of lowest "
+            f"surrogate mean and the lowest J seen, on {config.confirm_trials} fresh "
+            "disturbances (candidates already confirmed in this folder are reused)"
         )
     return confirm(
         config,
