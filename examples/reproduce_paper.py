@@ -176,17 +176,13 @@ def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) 
         confirming = dataclasses.replace(
             config, confirm_candidates=args.confirm, confirm_trials=args.confirm_trials
         )
-        confirmation = tune(confirming, folder, resume=True).confirmation
-        if confirmation is None:  # _has_disturbance and tune disagree on the scenario
+        confirmed = tune(confirming, folder, resume=True)
+        if confirmed.confirmation is None:  # _has_disturbance and tune disagree
             raise RuntimeError(f"scenario '{scenario}' was not confirmed")
-        _record_time(folder / "confirmation", t0, did_work=confirmation.evaluated > 0)
-        scores = confirmation.candidates
-        chosen = next(c for c in scores if c["call"] == confirmation.call)
-        tuned = {
-            "weights": {k: chosen["weights"][k] for k in names},
-            "cost": chosen["cost"],
-            "call": chosen["call"],
-        }
+        _record_time(folder / "confirmation", t0, did_work=confirmed.confirmation.evaluated > 0)
+        scores = confirmed.confirmation.candidates
+        chosen = confirmed.recommended  # the confirmed call
+        tuned = {"weights": chosen.weights, "cost": chosen.cost, "call": chosen.call}
     settings = [("tuned", {k: tuned["weights"][k] for k in names})]
     if recommended.call != tuned["call"]:
         settings.append(("recommended", {k: recommended.weights[k] for k in names}))
@@ -197,8 +193,7 @@ def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) 
 
 def _has_disturbance(scenario: str) -> bool:
     """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
-    case = packaged_scenarios()[scenario]
-    return bool(case.push or case.friction_drop)
+    return packaged_scenarios()[scenario].disturbs()
 
 
 #: Every validation in OUT/validation when the run started, by scenario, seed,

@@ -137,16 +137,20 @@ def test_bad_arguments_are_named(tmp_path, candidates, trials, match):
 def test_confirm_prefers_the_candidate_that_walks_the_fresh_disturbances(tmp_path):
     """The lucky low J at beta = 100 falls on fresh draws; a steady call is chosen."""
     records = _records()
-    confirmation = confirm(
-        CONFIG,
-        records,
-        tmp_path,
-        candidates=2,
-        trials=6,
-        evaluator=fragile_at_low_beta,
-        executor=InlineExecutor(),
-        progress=None,
-    )
+
+    def confirm_records(evaluator):
+        return confirm(
+            CONFIG,
+            records,
+            tmp_path,
+            candidates=2,
+            trials=6,
+            evaluator=evaluator,
+            executor=InlineExecutor(),
+            progress=None,
+        )
+
+    confirmation = confirm_records(fragile_at_low_beta)
     calls = [c["call"] for c in confirmation.candidates]
     assert 5 in calls  # the lowest J seen is always a candidate
     fragile = next(c for c in confirmation.candidates if c["call"] == 5)
@@ -169,16 +173,7 @@ def test_confirm_prefers_the_candidate_that_walks_the_fresh_disturbances(tmp_pat
     assert confirmation.evaluated == len(confirmation.candidates)
 
     # A rerun reuses every finished candidate: nothing is evaluated again.
-    again = confirm(
-        CONFIG,
-        records,
-        tmp_path,
-        candidates=2,
-        trials=6,
-        evaluator=never_called,
-        executor=InlineExecutor(),
-        progress=None,
-    )
+    again = confirm_records(never_called)
     assert again.evaluated == 0
     assert (again.call, again.weights, again.candidates) == (
         confirmation.call, confirmation.weights, confirmation.candidates

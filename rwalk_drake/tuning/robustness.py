@@ -180,7 +180,7 @@ def measure_robustness(
     if experiment is None:
         experiment = load_experiment(None)
     case = experiment.scenario(scenario)
-    if not (case.push or case.friction_drop):
+    if not case.disturbs():
         warnings.warn(
             f"scenario '{scenario}' has no disturbance to randomise: every trial is the "
             "same rollout",
