@@ -3,15 +3,13 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
 from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
 from rwalk_drake.sim.rollout import METRICS_KEYS
 from rwalk_drake.tuning.tuner import TuningConfig, tune
-
-ROOT = Path(__file__).resolve().parents[1]
+from tests.support.paths import ROOT
 
 
 @pytest.mark.slow

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ilqg_arm import HANGING, arm_problem
 
 from rwalk_drake.ilqg import IlqgResult, IlqgSettings, IlqgStatus, solve
+from tests.support.ilqg_arm import HANGING, arm_problem
 
 TIGHT = IlqgSettings(max_iterations=600, cost_tolerance=0.0, gradient_tolerance=0.0)
 

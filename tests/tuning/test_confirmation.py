@@ -30,6 +30,7 @@ from rwalk_drake.tuning.seeds import (
     tuning_seeds,
 )
 from rwalk_drake.tuning.tuner import tune
+from tests.support.paths import ROOT
 
 CONFIG = TuningConfig(scenario="push_friction", seed=3, duration=1.0)
 
@@ -217,9 +218,8 @@ def test_measure_robustness_checks_its_seeds(seeds, match):
 
 def _reproduce_paper_module():
     import importlib.util
-    from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "reproduce_paper.py"
+    path = ROOT / "examples" / "reproduce_paper.py"
     spec = importlib.util.spec_from_file_location("reproduce_paper_under_test", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

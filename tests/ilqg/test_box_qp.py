@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ilqg_reference import brute_force_box_qp
 
 from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg import BoxQpSettings, BoxQpStatus, solve_box_qp
+from tests.support.ilqg_reference import brute_force_box_qp
 
 
 def random_problem(

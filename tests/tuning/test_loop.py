@@ -7,7 +7,6 @@ import dataclasses
 import json
 import os
 import re
-import signal
 import subprocess
 import sys
 import time
@@ -15,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import tuning_evaluators as evaluators
 from pydrake.common.yaml import yaml_load_typed
 
+import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.evaluation import EvaluationRequest
@@ -39,8 +38,8 @@ from rwalk_drake.tuning.tuner import (
     disturbance_plan,
     tune,
 )
-
-TESTS = Path(__file__).parent
+from tests.support.killed_tuning import kill_when, start_tuning
+from tests.support.paths import ROOT
 
 
 def fast_config(**changes) -> TuningConfig:
@@ -245,29 +244,24 @@ def test_resume_extends_a_finished_run(tmp_path):
 
 def test_kill_then_resume(tmp_path):
     """SIGKILL a real tuning process mid-run; the resumed log has N distinct calls."""
-    script = (
-        "import sys, dataclasses; sys.path.insert(0, sys.argv[2]);"
-        "import tuning_evaluators as o; from rwalk_drake.tuning.tuner import TuningConfig, tune;"
-        "tune(TuningConfig(calls=12, duration=0.25, acq_func='EI', acq_optimizer='sampling',"
-        " initial_points=4), sys.argv[1], o.slow_bowl, progress=None, plots=False)"
+    proc = start_tuning(
+        tmp_path,
+        "slow_bowl",
+        {
+            "calls": 12,
+            "duration": 0.25,
+            "acq_func": "EI",
+            "acq_optimizer": "sampling",
+            "initial_points": 4,
+        },
     )
-    proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path), str(TESTS)])
     log = tmp_path / LOG_NAME
-    # A guard against a hung process, not a speed test: on a loaded machine the
-    # child's imports alone can take a minute.
-    deadline = time.monotonic() + 300.0
-    try:
-        while time.monotonic() < deadline:
-            if log.exists() and len(log.read_text().splitlines()) >= 3:
-                break
-            if proc.poll() is not None:
-                pytest.fail(f"the tuning process ended early with status {proc.returncode}")
-            time.sleep(0.05)
-        else:
-            pytest.fail("no evaluation logged within 300 s")
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+    kill_when(
+        proc,
+        lambda: log.exists() and len(log.read_text().splitlines()) >= 3,
+        300.0,
+        "three logged evaluations",
+    )
     before = read_lines(log)
     k = len(before)
     assert 3 <= k < 12
@@ -623,34 +617,33 @@ def test_kill_in_the_middle_of_a_call_then_resume(tmp_path):
     run = tmp_path / "run"
     rollouts = tmp_path / "rollouts"
     rollouts.mkdir()
-    script = (
-        "import sys; sys.path.insert(0, sys.argv[2]);"
-        "import tuning_evaluators as e; from rwalk_drake.tuning.tuner import TuningConfig, tune;"
-        "tune(TuningConfig(calls=6, workers=2, seed=2, duration=0.3, disturbances=3,"
-        " acq_func='EI', acq_optimizer='sampling', initial_points=4), sys.argv[1],"
-        " e.slow_disturbed_bowl, progress=None, plots=False)"
-    )
-    proc = subprocess.Popen(
-        [sys.executable, "-c", script, str(run), str(TESTS)],
-        env={**os.environ, evaluators.ROLLOUT_FOLDER_VARIABLE: str(rollouts)},
+    proc = start_tuning(
+        run,
+        "slow_disturbed_bowl",
+        {
+            "calls": 6,
+            "workers": 2,
+            "seed": 2,
+            "duration": 0.3,
+            "disturbances": 3,
+            "acq_func": "EI",
+            "acq_optimizer": "sampling",
+            "initial_points": 4,
+        },
+        env={evaluators.ROLLOUT_FOLDER_VARIABLE: str(rollouts)},
     )
     log = run / LOG_NAME
 
     def logged() -> int:
         return len(log.read_text().splitlines()) if log.exists() else 0
 
-    deadline = time.monotonic() + 90.0
-    try:
-        # Wait for a finished call and a rollout of a call that is not finished.
-        while not (logged() >= 1 and len(list(rollouts.iterdir())) > 3 * logged()):
-            if proc.poll() is not None:
-                pytest.fail(f"the tuning process ended early with status {proc.returncode}")
-            if time.monotonic() > deadline:
-                pytest.fail("no call logged within 90 s")
-            time.sleep(0.01)
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+    # Wait for a finished call and a rollout of a call that is not finished.
+    kill_when(
+        proc,
+        lambda: logged() >= 1 and len(list(rollouts.iterdir())) > 3 * logged(),
+        90.0,
+        "a logged call with a rollout of the next",
+    )
     before = read_lines(log)
     k = len(before)
     assert 1 <= k < 6
@@ -713,11 +706,11 @@ def test_tune_command_on_the_real_objective_with_two_disturbances(tmp_path):
 
 
 def test_tuner_benchmark_example_runs_small_and_resumes(tmp_path):
-    script = TESTS.parent / "examples" / "tuner_benchmark.py"
+    script = ROOT / "examples" / "tuner_benchmark.py"
     argv = [sys.executable, str(script), "--calls", "3", "--seeds", "1", "--cases", "push"]
     argv += ["--evaluator", "valley", "--out", str(tmp_path), "--methods", "tuner,random"]
     argv += ["--work", str(tmp_path / "tuner_benchmark_valley")]
-    path = os.pathsep.join(filter(None, [str(TESTS.parent), os.environ.get("PYTHONPATH")]))
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
     for _ in range(2):  # the second run finds everything in the journals
         proc = subprocess.run(
             argv,

@@ -1,6 +1,6 @@
 """The vectorised tracking cost equals the per-term reference on random states.
 
-:class:`ReferenceWholeBodyCost` (tests/reference_tracking_cost.py) is the cost
+:class:`ReferenceWholeBodyCost` (tests/support/reference_tracking_cost.py) is the cost
 as first written, one term and one knot at a time with Drake's angle-axis
 logarithm; the vectorised :class:`WholeBodyCost` and the problem's batch
 ``quadratize`` must give the same values, gradients and Gauss-Newton Hessians.
@@ -14,8 +14,6 @@ import math
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
-from reference_tracking_cost import ReferenceWholeBodyCost
-from reference_tracking_cost import rotation_log as drake_rotation_log
 
 from rwalk_drake.control.internal_model import WholeBodyModel, rotation_exp, rotation_log
 from rwalk_drake.control.tracking_cost import WholeBodyCost, WholeBodyCostConfig
@@ -25,6 +23,8 @@ from rwalk_drake.control.whole_body_problem import (
     RelinearizationConfig,
     WholeBodyProblem,
 )
+from tests.support.reference_tracking_cost import ReferenceWholeBodyCost
+from tests.support.reference_tracking_cost import rotation_log as drake_rotation_log
 
 HORIZON = 6
 DT = 0.01

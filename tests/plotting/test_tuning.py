@@ -12,6 +12,7 @@ from rwalk_drake.plotting.tuning import (
     surrogate_figure,
     tuning_title,
 )
+from tests.support.paths import ROOT
 
 COSTS = [790.0, 45.0, 810.0, 12.0, 30.0, 5.1, 700.0, 8.0]
 FELL = [True, False, True, False, False, False, True, False]
@@ -137,9 +138,8 @@ def test_tuning_figures_example_redraws_a_logged_run(tmp_path):
     import shutil
     import subprocess
     import sys
-    from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
+    root = ROOT
     run = tmp_path / "push"
     shutil.copytree(root / "docs" / "tuning" / "push", run)
     for name in ("convergence.png", "surrogate.png"):

@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 import pytest
-import tuning_evaluators as evaluators
 
+import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.evaluation import EvaluationRequest

@@ -14,14 +14,16 @@ import time
 from pathlib import Path
 
 import pytest
-import tuning_evaluators as evaluators
 from distributed import Client, LocalCluster
 
+import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.evaluation import EvaluationRequest, experiment_fingerprint
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.executors import DaskExecutor, InlineExecutor, make_executor
 from rwalk_drake.tuning.tuner import TuningConfig, tune
+from tests.support.killed_tuning import kill_when, start_tuning
+from tests.support.paths import ROOT
 
 CONFIG = TuningConfig(calls=6, workers=2, seed=5, acq_func="EI", acq_optimizer="sampling")
 
@@ -100,9 +102,6 @@ def test_processes_and_a_dask_cluster_give_the_inline_history(tmp_path):
     assert history_of(on_dask) == history_of(inline)
 
 
-ROOT = Path(__file__).resolve().parents[1]
-TESTS = Path(__file__).resolve().parent
-
 CLUSTER = """
 import sys
 from distributed import LocalCluster
@@ -126,7 +125,7 @@ def test_dask_workers_in_another_folder_get_the_loaded_configuration(tmp_path, m
     submit_dir = tmp_path / "submit"
     cluster_dir.mkdir()
     submit_dir.mkdir()
-    path = os.pathsep.join(filter(None, [str(ROOT), str(TESTS), os.environ.get("PYTHONPATH")]))
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
     proc = subprocess.Popen(
         [sys.executable, "-c", CLUSTER],
         cwd=cluster_dir,
@@ -175,18 +174,6 @@ def test_dask_workers_in_another_folder_get_the_loaded_configuration(tmp_path, m
     assert run["fingerprint"]["experiment_sha256"] == fingerprint
 
 
-KILLED_TUNING = """
-import sys
-sys.path[:0] = [sys.argv[2]]
-import tuning_evaluators as e
-from rwalk_drake.tuning.tuner import TuningConfig, tune
-tune(
-    TuningConfig(calls=40, workers=2, duration=0.5, acq_func="EI", acq_optimizer="sampling"),
-    sys.argv[1], e.pid_slow_bowl, progress=None, plots=False,
-)
-"""
-
-
 def _alive(pid: int) -> bool:
     """Whether process ``pid`` runs (a zombie waiting for its reaper counts as dead)."""
     stat = Path(f"/proc/{pid}/stat")
@@ -208,21 +195,13 @@ def _alive(pid: int) -> bool:
 def test_workers_exit_when_the_tuning_is_killed(tmp_path):
     pids = tmp_path / "pids"
     pids.mkdir()
-    proc = subprocess.Popen(
-        [sys.executable, "-c", KILLED_TUNING, str(tmp_path / "out"), str(TESTS)],
-        env={**os.environ, evaluators.PID_FOLDER_VARIABLE: str(pids)},
+    proc = start_tuning(
+        tmp_path / "out",
+        "pid_slow_bowl",
+        {"calls": 40, "workers": 2, "duration": 0.5, "acq_func": "EI", "acq_optimizer": "sampling"},
+        env={evaluators.PID_FOLDER_VARIABLE: str(pids)},
     )
-    deadline = time.monotonic() + 90.0
-    try:
-        while len(list(pids.iterdir())) < 2:
-            if proc.poll() is not None:
-                pytest.fail(f"the tuning process ended early with status {proc.returncode}")
-            if time.monotonic() > deadline:
-                pytest.fail("the two workers did not start within 90 s")
-            time.sleep(0.05)
-    finally:
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
+    kill_when(proc, lambda: len(list(pids.iterdir())) >= 2, 90.0, "the start of two workers")
     workers = [int(p.name) for p in pids.iterdir()]
     assert proc.pid not in workers
     deadline = time.monotonic() + 10.0

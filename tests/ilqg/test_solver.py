@@ -7,7 +7,6 @@ import pickle
 
 import numpy as np
 import pytest
-from ilqg_reference import condensed_lqr, reference_backward_pass, reference_ilqr, riccati_lqr
 
 from rwalk_drake.common.errors import ConfigError, SolverError
 from rwalk_drake.ilqg import (
@@ -24,6 +23,12 @@ from rwalk_drake.ilqg import (
     VectorSpace,
     backward_pass,
     solve,
+)
+from tests.support.ilqg_reference import (
+    condensed_lqr,
+    reference_backward_pass,
+    reference_ilqr,
+    riccati_lqr,
 )
 
 # -- problems -----------------------------------------------------------------

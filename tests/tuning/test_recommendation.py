@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 import pytest
-import tuning_evaluators as evaluators
 
+import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.optimizer import surrogate_mean

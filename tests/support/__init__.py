@@ -1,0 +1,1 @@
+"""Helpers shared by the tests: reference solvers, small problems, fake evaluators."""
