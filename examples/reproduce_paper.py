@@ -1,4 +1,4 @@
-"""Reproduces the paper's four cases: tune (beta, gamma) per scenario, then validate.
+"""Reproduces the paper's four cases: tune (beta, gamma) per scenario, confirm, validate.
 
 For each scenario (none, push, friction, push_friction) this runs the Bayesian
 optimisation (``rwalk_drake.tuning.tuner.tune``: 30 calls from (1000, 1000), 5 s
@@ -7,43 +7,53 @@ the scenario's ranges; K = 1 is the paper's nominal disturbance), then measures
 the initial weights (1000, 1000) and the tuned ones on the same held-out
 randomised disturbances of the scenario
 (``rwalk_drake.tuning.robustness.measure_robustness``: seeds of the held-out
-stream of 1000, disjoint from the tuning's). Every evaluation is logged as it
-finishes under OUT/tuning/<scenario>/ and OUT/validation/<scenario>-<initial|tuned>/
-(and <scenario>-best-observed/ when the lowest J seen came from another call),
-and a rerun resumes what is there.
+stream of 1000, disjoint from the tuning's).
 
 The tuned weights are confirmed (``--confirm``, default 3): the 3 walking calls
 of lowest surrogate mean and the walking call of lowest J are re-scored on
 ``--confirm-trials`` (8) fresh randomised disturbances, from a seed stream of
 their own (never a tuning draw; independent of the held-out stream of the
-validation's seed), and the one with the fewest
-falls, then the lowest mean J, is validated as ``<scenario>-tuned``
-(``rwalk_drake.tuning.confirmation``, run as ``rwalk tune --resume --confirm``
-does: OUT/tuning/<scenario>/confirmation.json, and the tuning's result.json then
-recommends the confirmed call). The surrogate rule's choice (the walking call of
-lowest surrogate mean) and the
-lowest J seen are validated beside it where they are other calls
-(``<scenario>-recommended``, ``<scenario>-best-observed``). ``--confirm 0``
-validates the recommendation as the tuned weights. A validation already done for
-the same weights, scenario, seed, duration and trials in another folder of
-OUT/validation is reused.
-
-At the end it writes OUT/results.md (tables beside the paper's numbers) and the
-convergence figures OUT/convergence_<scenario>.png; the text of
-OUT/results_discussion.md, if present, is appended to results.md.
+validation's seed), and the one with the fewest falls, then the lowest mean J,
+is validated as ``<scenario>-tuned`` (``rwalk_drake.tuning.confirmation``, run
+as ``rwalk tune --resume --confirm`` does; the tuning's result.json then
+recommends the confirmed call). The surrogate rule's choice (the walking call
+of lowest surrogate mean) and the lowest J seen are validated beside it where
+they are other calls (``<scenario>-recommended``, ``<scenario>-best-observed``).
+``--confirm 0`` validates the recommendation as the tuned weights. A validation
+already done for the same weights, scenario, seed, duration and trials in
+another folder of OUT/validation is reused.
 
 With K >= 2 the K disturbances are by default a Latin hypercube over the
 scenario's ranges whose K values of each quantity are evenly spaced from one
 end of its range to the other, with draw 0 at the joint worst corner (lowest
 friction, strongest pushes: ``--draws corner``; docs/tuning.md; the tuner's
-own default, ``stratified``, stops up to one band short of the ends). ``--split-case``
-(default push_friction) also tunes that case's four split weights (beta_x,
-beta_y, gamma_x, gamma_y: the paper's future work) under OUT/tuning/<case>-4d/
-and validates them on the same held-out disturbances as its 2-D tuning
-(OUT/validation/<case>-tuned4d/, and <case>-recommended4d/ and
-<case>-best-observed4d/ where they are other calls), side by side in results.md.
+own default, ``stratified``, stops up to one band short of the ends).
+``--split-case`` (default push_friction) also tunes that case's four split
+weights (beta_x, beta_y, gamma_x, gamma_y: the paper's future work) and
+validates them on the same held-out disturbances as its 2-D tuning.
 
-    python examples/reproduce_paper.py --out docs             # the full run
+What it writes, in OUT (``--out``, default docs/reproduction: the repository's
+run, behind docs/results.md):
+
+    OUT/tuning/<scenario>/        one tuning: evaluations.jsonl (the journal), run.json,
+                                  result.json, convergence.png, surrogate.png; where
+                                  confirmed, confirmation.json and confirmation/call-N/
+    OUT/tuning/<case>-4d/         the four-weight tuning of --split-case
+    OUT/validation/<scenario>-<label>/   validation.json of each setting validated
+                                  (label: initial, tuned, recommended, best-observed;
+                                  <case>-tuned4d, ... for the four weights)
+
+and beside each step a wall_time.json, the wall time of the run that did its
+evaluations. Every step resumes what is there: a rerun on a finished folder
+simulates nothing. At the end it writes the page (``--page``; default
+docs/results.md for OUT = docs/reproduction, else OUT/results.md): the tables
+beside the paper's numbers, links to the figures in OUT, and the wall times.
+The page's text from the line ``HAND_WRITTEN`` on is written by hand and kept.
+``--report-only`` writes the page alone, from the data in OUT, and fails
+naming the first step that is missing or ran with other settings.
+
+    python examples/reproduce_paper.py                  # the repository's run, resumed
+    python examples/reproduce_paper.py --report-only    # docs/results.md from docs/reproduction
     python examples/reproduce_paper.py --calls 3 --trials 1 --disturbances 1 --duration 1 \
         --out /tmp/r  # tiny
 """
@@ -53,14 +63,18 @@ import dataclasses
 import json
 import os
 import pathlib
-import shutil
 import time
 
 from rwalk_drake.experiment.scenarios import SCENARIOS, packaged_scenarios
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import (
+    CONFIRMATION_NAME,
+    CONVERGENCE_NAME,
     DISTURBANCE_DRAWS,
+    LOG_NAME,
+    RESULT_NAME,
     SPLIT_DIMENSIONS,
+    SURROGATE_NAME,
     TuningConfig,
     dimensions_for,
     tune,
@@ -75,6 +89,22 @@ PAPER = {
 }
 CASE = {"none": "(a)", "push": "(b)", "friction": "(c)", "push_friction": "(d)"}
 VALIDATION_SEED = 1000
+PAIR = ("beta", "gamma")
+
+#: The repository, and its reproduction and page.
+REPOSITORY = pathlib.Path(__file__).resolve().parents[1]
+REPOSITORY_OUT = REPOSITORY / "docs" / "reproduction"
+REPOSITORY_PAGE = REPOSITORY / "docs" / "results.md"
+
+#: The line from which the page is written by hand (kept when the page is rewritten).
+HAND_WRITTEN = (
+    "<!-- Written by hand from here on: examples/reproduce_paper.py keeps this part "
+    "when it rewrites the tables above. -->"
+)
+
+
+class Unfinished(Exception):
+    """A step of the reproduction has not run in OUT, or ran with other settings."""
 
 
 CONVERGENCE_CAPTION = [
@@ -132,9 +162,30 @@ def _describe(scenario: str) -> str:
     return "; ".join(parts) or "nothing to randomise"
 
 
-def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None):
-    """Tunes ``scenario`` into ``folder`` (resuming what is there); keeps the wall time."""
-    t0 = time.perf_counter()
+def _has_disturbance(scenario: str) -> bool:
+    """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
+    return packaged_scenarios()[scenario].disturbs()
+
+
+def _confirmed(args, scenario: str) -> bool:
+    """Whether the scenario's tunings are confirmed (nothing to confirm without a disturbance)."""
+    return bool(args.confirm) and _has_disturbance(scenario)
+
+
+def _trials(args, scenario: str) -> int:
+    """Validation trials: a scenario with nothing to randomise gives one rollout in every trial."""
+    return args.trials if _has_disturbance(scenario) else 1
+
+
+# -- the run: tunings, confirmations and validations, each resuming what is in OUT
+
+
+def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None) -> None:
+    """Tunes ``scenario`` into ``folder``, and confirms it (resuming what is there).
+
+    Keeps the wall time of the run that did the evaluations, of the tuning and
+    of the confirmation apart.
+    """
     config = TuningConfig(
         scenario=scenario,
         calls=args.calls,
@@ -147,53 +198,28 @@ def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None):
     )
     if dimensions is not None:
         config.dimensions = dimensions
-    log = folder / "evaluations.jsonl"
+    log = folder / LOG_NAME
     before = len(log.read_text().splitlines()) if log.is_file() else 0
-    result = tune(config, folder, resume=log.is_file())
+    t0 = time.perf_counter()
+    tune(config, folder, resume=log.is_file())
     _record_time(folder, t0, did_work=len(log.read_text().splitlines()) > before)
-    return config, result
-
-
-def _settings(args, scenario: str, folder: pathlib.Path, config, result, names) -> tuple:
-    """The weights to validate, by label, and the confirmation's scores (None without one).
-
-    Returns ``(tuned, settings, scores)``: the tuned call (``weights``,
-    ``cost``, ``call``), the list of (label, weights) to validate after the
-    initial ones, and the confirmation's candidates.
-    """
-    recommended = result.surrogate_recommended
-    tuned = {"weights": recommended.weights, "cost": recommended.cost, "call": recommended.call}
-    scores = None
-    if args.confirm and _has_disturbance(scenario):
-        print(
-            f"== {CASE[scenario]} {scenario}: confirming {args.confirm} candidates on "
-            f"{args.confirm_trials} fresh disturbances",
-            flush=True,
-        )
-        t0 = time.perf_counter()
-        # The finished run resumed with the confirmation: no call is simulated
-        # again, and its result.json then recommends the confirmed call.
-        confirming = dataclasses.replace(
-            config, confirm_candidates=args.confirm, confirm_trials=args.confirm_trials
-        )
-        confirmed = tune(confirming, folder, resume=True)
-        if confirmed.confirmation is None:  # _has_disturbance and tune disagree
-            raise RuntimeError(f"scenario '{scenario}' was not confirmed")
-        _record_time(folder / "confirmation", t0, did_work=confirmed.confirmation.evaluated > 0)
-        scores = confirmed.confirmation.candidates
-        chosen = confirmed.recommended  # the confirmed call
-        tuned = {"weights": chosen.weights, "cost": chosen.cost, "call": chosen.call}
-    settings = [("tuned", {k: tuned["weights"][k] for k in names})]
-    if recommended.call != tuned["call"]:
-        settings.append(("recommended", {k: recommended.weights[k] for k in names}))
-    if result.best_call not in (tuned["call"], recommended.call):
-        settings.append(("best-observed", {k: result.best_weights[k] for k in names}))
-    return tuned, settings, scores
-
-
-def _has_disturbance(scenario: str) -> bool:
-    """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
-    return packaged_scenarios()[scenario].disturbs()
+    if not _confirmed(args, scenario):
+        return
+    print(
+        f"== {CASE[scenario]} {scenario}: confirming {args.confirm} candidates on "
+        f"{args.confirm_trials} fresh disturbances",
+        flush=True,
+    )
+    t0 = time.perf_counter()
+    # The finished run resumed with the confirmation: no call is simulated
+    # again, and its result.json then recommends the confirmed call.
+    confirming = dataclasses.replace(
+        config, confirm_candidates=args.confirm, confirm_trials=args.confirm_trials
+    )
+    confirmed = tune(confirming, folder, resume=True)
+    if confirmed.confirmation is None:  # _has_disturbance and tune disagree
+        raise RuntimeError(f"scenario '{scenario}' was not confirmed")
+    _record_time(folder / "confirmation", t0, did_work=confirmed.confirmation.evaluated > 0)
 
 
 #: Every validation in OUT/validation when the run started, by scenario, seed,
@@ -233,25 +259,34 @@ def _remember_validations(folder: pathlib.Path) -> None:
         _KNOWN_VALIDATIONS.setdefault(key, (summary, files))
 
 
+def _validated(weights, scenario, args, out: pathlib.Path) -> dict | None:
+    """The finished validation in ``out`` if it is of these weights, trials and duration."""
+    path = out / "validation.json"
+    if not path.is_file():
+        return None
+    try:
+        summary = json.loads(path.read_text())
+    except ValueError:
+        return None  # cut short by a kill
+    same = (
+        "fall_rate_ci95" in summary
+        and summary.get("trials") == _trials(args, scenario)
+        and summary.get("duration") == args.duration
+        and all(summary.get("weights", {}).get(k) == v for k, v in weights.items())
+    )
+    return summary if same else None
+
+
 def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     """Validates ``weights`` into ``out``, or reads the validation already there.
 
     The wall time is recorded only by a run that did trials, so a resumed run
     keeps the figure of the one that did them.
     """
-    # A scenario with nothing to randomise gives the same rollout in every trial.
-    trials = args.trials if _has_disturbance(scenario) else 1
-    summary_path = out / "validation.json"
-    if summary_path.is_file():
-        summary = json.loads(summary_path.read_text())
-        same = (
-            "fall_rate_ci95" in summary
-            and summary.get("trials") == trials
-            and summary.get("duration") == args.duration
-            and all(summary.get("weights", {}).get(k) == v for k, v in weights.items())
-        )
-        if same:
-            return summary
+    summary = _validated(weights, scenario, args, out)
+    if summary is not None:
+        return summary
+    trials = _trials(args, scenario)
     key = _validation_key(
         scenario, VALIDATION_SEED, args.duration, trials, {"alpha": 1.0, **weights}
     )
@@ -279,165 +314,222 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     return summary
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
-    )
-    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
-    parser.add_argument("--calls", type=int, default=30, help="tuning calls per scenario")
-    parser.add_argument(
-        "--trials", type=int, default=DEFAULT_TRIALS, help="validation trials per setting"
-    )
-    parser.add_argument(
-        "--disturbances", type=int, default=4, help="disturbances per tuning call (K)"
-    )
-    parser.add_argument(
-        "--draws",
-        choices=DISTURBANCE_DRAWS,
-        default="corner",
-        help="how the K disturbances are drawn (default: corner, a Latin hypercube over the "
-        "ranges with each quantity's K values evenly spaced from one end to the other, push "
-        "directions evenly around the circle, and draw 0 at the lowest friction with the "
-        "strongest pushes)",
-    )
-    parser.add_argument(
-        "--split-case",
-        default="push_friction",
-        help="also tune this case's four split weights and validate them ('' skips)",
-    )
-    parser.add_argument(
-        "--confirm",
-        type=int,
-        default=3,
-        help="walking calls of lowest surrogate mean to confirm on fresh disturbances, with "
-        "the lowest J seen (0: validate the tuner's recommendation as the tuned weights)",
-    )
-    parser.add_argument(
-        "--confirm-trials", type=int, default=8, help="fresh disturbances per candidate"
-    )
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs"))
-    args = parser.parse_args()
-    scenarios = args.scenarios.split(",")
-    for s in scenarios:
-        if s not in SCENARIOS:
-            parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
-    if min(args.calls, args.trials, args.workers, args.disturbances) < 1 or args.duration <= 0:
-        parser.error("--calls, --trials, --workers, --disturbances must be >= 1 and --duration > 0")
-    if args.confirm < 0 or args.confirm_trials < 1:
-        parser.error("--confirm must be >= 0 and --confirm-trials >= 1")
-    if args.split_case and args.split_case not in scenarios:
-        parser.error(f"--split-case '{args.split_case}' must be one of --scenarios {scenarios}")
-
-    start = time.perf_counter()
+def _run(args, scenarios: list[str]) -> None:
+    """Every step of the reproduction into ``args.out``, resuming what is there."""
     _remember_validations(args.out / "validation")
-    rows, validation_rows, timings = [], [], {}
     for scenario in scenarios:
         folder = args.out / "tuning" / scenario
         print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
-        config, result = _tune(args, scenario, folder)
-        first = result.history[0]
-        best = result.best_weights
-        tuned, extra, scores = _settings(args, scenario, folder, config, result, ("beta", "gamma"))
-        # After the confirmation: its surrogate.png marks the confirmed call.
-        shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}.png")
-        if (folder / "surrogate.png").is_file():
-            shutil.copy(folder / "surrogate.png", args.out / f"surrogate_{scenario}.png")
-        rows.append(
-            {
-                "scenario": scenario,
-                "best": best,
-                "best_cost": result.best_cost,
-                "best_call": result.best_call,
-                "tuned": tuned["weights"],
-                "tuned_cost": tuned["cost"],
-                "tuned_call": tuned["call"],
-                "recommended_call": result.surrogate_recommended.call,
-                "confirmation": scores,
-                "settle": result.calls_to_settle,
-                "initial_cost": first["cost"],
-                "initial_fell": first["fell"],
-                "falls": sum(1 for r in result.history if r["fell"]),
-            }
-        )
-        timings[f"tune_{scenario}"] = _recorded_time(folder)
-        if scores is not None:
-            timings[f"confirm_{scenario}"] = _recorded_time(folder / "confirmation")
-        settings = [("initial", {"beta": 1000.0, "gamma": 1000.0}), *extra]
-        for label, weights in settings:
+        _tune(args, scenario, folder)
+        for label, weights in _settings(args, scenario, _tuning(args, scenario, folder, PAIR)):
             print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
-            folder = args.out / "validation" / f"{scenario}-{label}"
-            summary = _validate(weights, scenario, args, folder)
-            validation_rows.append((scenario, label, weights, summary))
-        seconds = {
-            label: _recorded_time(args.out / "validation" / f"{scenario}-{label}")
-            for label, _ in settings
-        }
-        timings[f"validate_{scenario}"] = seconds["initial"] + seconds["tuned"]
-        if len(seconds) > 2:  # the recommendation's and the lowest J's, where other calls
-            timings[f"validate_{scenario}_others"] = (
-                sum(seconds.values()) - timings[f"validate_{scenario}"]
-            )
-    split = _split_case(args, timings) if args.split_case else None
-    total = time.perf_counter() - start
-    _write_results(args, rows, validation_rows, timings, total, split)
-    print(f"wrote {args.out / 'results.md'} after {total / 60:.1f} min")
+            _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}")
+    if args.split_case:
+        scenario = args.split_case
+        folder = args.out / "tuning" / f"{scenario}-4d"
+        print(f"== {CASE[scenario]} {scenario}: tuning the four split weights", flush=True)
+        _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
+        tuning = _tuning(args, scenario, folder, SPLIT_DIMENSIONS)
+        for label, weights in _settings(args, scenario, tuning)[1:]:
+            print(f"== {CASE[scenario]} {scenario}: validating the four {label} weights")
+            _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}4d")
+
+
+# -- the report: what the files in OUT hold
+
+
+def _read_json(path: pathlib.Path, what: str):
+    try:
+        return json.loads(path.read_text())
+    except FileNotFoundError:
+        raise Unfinished(f"{path} is missing: {what} has not run") from None
+    except ValueError as error:
+        raise Unfinished(f"{path} is not JSON ({error}): {what} was cut short") from None
+
+
+def _tuning(args, scenario: str, folder: pathlib.Path, names) -> dict:
+    """What the finished tuning in ``folder`` found, read from its files.
+
+    Returns the history (the journal's records), ``result`` (result.json), the
+    tuned call (the confirmed one, or without a confirmation the surrogate
+    rule's), the weights of a call (``weights(call)``) and the confirmation's
+    candidates (None without one). Raises :class:`Unfinished` if the tuning has
+    not run to its last call, was not confirmed as ``args`` asks, or ran with
+    other settings.
+    """
+    what = f"the tuning of {scenario} in {folder}"
+    result = _read_json(folder / RESULT_NAME, what)
+    disturbances = args.disturbances if _has_disturbance(scenario) else 1
+    expected = {
+        "calls": args.calls,
+        "seed": args.seed,
+        "duration": args.duration,
+        "disturbances": disturbances,
+        # One disturbance is the nominal one: there is nothing to draw.
+        "disturbance_draws": args.draws if disturbances > 1 else None,
+    }
+    for key, value in expected.items():
+        if result.get(key) != value:
+            raise Unfinished(f"{what} has {key} = {result.get(key)!r}, not {value!r}")
+    lines = (folder / LOG_NAME).read_text().splitlines() if (folder / LOG_NAME).is_file() else []
+    # In call order (the journal is in the order the calls finished).
+    history = sorted((json.loads(line) for line in lines if line.strip()), key=lambda r: r["call"])
+    if len(history) != args.calls:
+        raise Unfinished(f"{what} has {len(history)} of its {args.calls} calls")
+    scores = None
+    if _confirmed(args, scenario):
+        confirmation = result.get("confirmation") or {}
+        if confirmation.get("trials") != args.confirm_trials:
+            raise Unfinished(f"{what} is not confirmed on {args.confirm_trials} trials")
+        scores = _read_json(folder / CONFIRMATION_NAME, f"the confirmation of {what}")
+        scores = scores["candidates"]
+        tuned = result["recommended_call"]
+    else:
+        tuned = result["surrogate_recommended_call"]
+    calls = {r["call"]: r for r in history}
+    return {
+        "history": history,
+        "result": result,
+        "tuned": tuned,
+        "weights": lambda call: {k: calls[call][k] for k in names},
+        "cost": lambda call: float(calls[call]["cost"]),
+        "confirmation": scores,
+    }
+
+
+def _settings(args, scenario: str, tuning: dict) -> list[tuple[str, dict]]:
+    """The settings to validate, by label: the initial, tuned, recommended and best-observed.
+
+    The recommendation (the surrogate rule's call) and the lowest J seen are
+    validated where they are other calls than the tuned one.
+    """
+    recommended = tuning["result"]["surrogate_recommended_call"]
+    best = tuning["result"]["best_call"]
+    names = list(tuning["weights"](tuning["tuned"]))
+    settings = [
+        ("initial", dict.fromkeys(names, 1000.0)),
+        ("tuned", tuning["weights"](tuning["tuned"])),
+    ]
+    if recommended != tuning["tuned"]:
+        settings.append(("recommended", tuning["weights"](recommended)))
+    if best not in (tuning["tuned"], recommended):
+        settings.append(("best-observed", tuning["weights"](best)))
+    return settings
+
+
+def _call_of(tuning: dict, label: str) -> int:
+    result = tuning["result"]
+    return {
+        "tuned": tuning["tuned"],
+        "recommended": result["surrogate_recommended_call"],
+        "best-observed": result["best_call"],
+    }[label]
+
+
+def _validation(args, scenario: str, weights: dict, out: pathlib.Path) -> dict:
+    summary = _validated(weights, scenario, args, out)
+    if summary is None:
+        raise Unfinished(
+            f"{out / 'validation.json'} is missing or not of the weights {weights}: "
+            "the validation has not run"
+        )
+    return summary
+
+
+def _case(args, scenario: str, timings: dict) -> tuple[dict, list]:
+    """One case's row of the tables, its validations, and its steps' wall times."""
+    folder = args.out / "tuning" / scenario
+    tuning = _tuning(args, scenario, folder, PAIR)
+    result, first = tuning["result"], tuning["history"][0]
+    tuned = tuning["tuned"]
+    row = {
+        "scenario": scenario,
+        "best_cost": result["best_cost"],
+        "best_call": result["best_call"],
+        "tuned": tuning["weights"](tuned),
+        "tuned_cost": tuning["cost"](tuned),
+        "tuned_call": tuned,
+        "confirmation": tuning["confirmation"],
+        "settle": result["calls_to_settle"],
+        "initial_cost": first["cost"],
+        "initial_fell": first["fell"],
+        "falls": sum(1 for r in tuning["history"] if r["fell"]),
+    }
+    timings[f"tune_{scenario}"] = _recorded_time(folder)
+    if tuning["confirmation"] is not None:
+        timings[f"confirm_{scenario}"] = _recorded_time(folder / "confirmation")
+    validation_rows, seconds = [], {}
+    for label, weights in _settings(args, scenario, tuning):
+        out = args.out / "validation" / f"{scenario}-{label}"
+        validation_rows.append(
+            (scenario, label, weights, _validation(args, scenario, weights, out))
+        )
+        seconds[label] = _recorded_time(out)
+    timings[f"validate_{scenario}"] = seconds["initial"] + seconds["tuned"]
+    if len(seconds) > 2:  # the recommendation's and the lowest J's, where other calls
+        timings[f"validate_{scenario}_others"] = (
+            sum(seconds.values()) - timings[f"validate_{scenario}"]
+        )
+    return row, validation_rows
 
 
 def _split_case(args, timings: dict) -> dict:
-    """Tunes the split case's four weights and validates them; returns what results.md shows."""
+    """The split case's four-weight tuning and validations, as results.md shows them."""
     scenario = args.split_case
     folder = args.out / "tuning" / f"{scenario}-4d"
-    print(f"== {CASE[scenario]} {scenario}: tuning the four split weights", flush=True)
-    config, result = _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
-    shutil.copy(folder / "convergence.png", args.out / f"convergence_{scenario}-4d.png")
+    tuning = _tuning(args, scenario, folder, SPLIT_DIMENSIONS)
     timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
-    tuned, settings, scores = _settings(args, scenario, folder, config, result, SPLIT_DIMENSIONS)
-    if scores is not None:
+    if tuning["confirmation"] is not None:
         timings[f"confirm_{scenario}-4d"] = _recorded_time(folder / "confirmation")
     timings[f"validate_{scenario}-4d"] = 0.0
     validated = {}
-    for label, weights in settings:
-        print(f"== {CASE[scenario]} {scenario}: validating the four {label} weights", flush=True)
+    for label, weights in _settings(args, scenario, tuning)[1:]:
         out = args.out / "validation" / f"{scenario}-{label}4d"
-        validated[label] = _validate(weights, scenario, args, out)
+        validated[label] = (weights, _validation(args, scenario, weights, out))
         timings[f"validate_{scenario}-4d"] += _recorded_time(out)
-    calls = {r["call"]: r for r in result.history}
+    validation = args.out / "validation"
+    two_d = _read_json(validation / f"{scenario}-tuned" / "validation.json", "a validation")
+    initial = _read_json(validation / f"{scenario}-initial" / "validation.json", "a validation")
+    weights, summary = validated["tuned"]
     others = [
         {
             "label": label,
-            "weights": weights,
-            "cost": float(calls[call]["cost"]),
-            "call": call,
-            "summary": validated[label],
+            "weights": w,
+            "cost": tuning["cost"](_call_of(tuning, label)),
+            "call": _call_of(tuning, label),
+            "summary": s,
         }
-        for (label, weights), call in zip(
-            settings[1:],
-            [result.surrogate_recommended.call if label == "recommended" else result.best_call
-             for label, _ in settings[1:]],
-            strict=True,
-        )
-    ]  # fmt: skip
-    validation = args.out / "validation"
-    two_d = json.loads((validation / f"{scenario}-tuned" / "validation.json").read_text())
-    initial = json.loads((validation / f"{scenario}-initial" / "validation.json").read_text())
-    summary = validated["tuned"]
+        for label, (w, s) in validated.items()
+        if label != "tuned"
+    ]
     return {
         "scenario": scenario,
-        "weights": tuned["weights"],
-        "tuned_cost": tuned["cost"],
-        "tuned_call": tuned["call"],
-        "settle": result.calls_to_settle,
-        "falls": sum(1 for r in result.history if r["fell"]),
+        "weights": weights,
+        "tuned_cost": tuning["cost"](tuning["tuned"]),
+        "tuned_call": tuning["tuned"],
+        "settle": tuning["result"]["calls_to_settle"],
+        "falls": sum(1 for r in tuning["history"] if r["fell"]),
         "summary": summary,
         "two_d": two_d,
         "initial": initial,
         "paired": paired_difference(summary["records"], two_d["records"], VALIDATION_SEED),
         "others": others,
-        "confirmation": scores,
+        "confirmation": tuning["confirmation"],
     }
+
+
+def _report(args, scenarios: list[str]) -> None:
+    """Writes the page from the data in ``args.out``; raises :class:`Unfinished`."""
+    rows, validation_rows, timings = [], [], {}
+    for scenario in scenarios:
+        row, validations = _case(args, scenario, timings)
+        rows.append(row)
+        validation_rows += validations
+    split = _split_case(args, timings) if args.split_case else None
+    _write_results(args, rows, validation_rows, timings, split)
+
+
+# -- the page
 
 
 def _split_lines(args, rows, split: dict) -> list[str]:
@@ -508,7 +600,7 @@ def _split_lines(args, rows, split: dict) -> list[str]:
         f"trials where only the 4-D weights fell: {paired['falls_only_these']}, only the 2-D "
         f"ones: {paired['falls_only_other']}, both: {paired['falls_both']}.",
         "",
-        f"![{scenario} 4-D](convergence_{scenario}-4d.png)",
+        f"![{scenario} 4-D]({_figure(args, f'{scenario}-4d', CONVERGENCE_NAME)})",
     ]
     return lines
 
@@ -575,17 +667,52 @@ def _confirmation_lines(args, rows, split) -> list[str]:
     return lines
 
 
-def _write_results(args, rows, validation_rows, timings, total, split=None) -> None:
-    lines = [
-        "# The paper's four cases, reproduced",
-        "",
-        "Written by `examples/reproduce_paper.py "
+def _shown(path: pathlib.Path) -> str:
+    """``path`` as the page names it: from the repository's root where it is inside."""
+    resolved = path.resolve()
+    return (
+        str(resolved.relative_to(REPOSITORY)) if resolved.is_relative_to(REPOSITORY) else str(path)
+    )
+
+
+def _page(args) -> pathlib.Path:
+    """The page: ``--page``, else docs/results.md for the repository's run, else OUT/results.md."""
+    if args.page is not None:
+        return args.page
+    return REPOSITORY_PAGE if args.out.resolve() == REPOSITORY_OUT else args.out / "results.md"
+
+
+def _figure(args, folder: str, name: str) -> str:
+    """The link from the page to a tuning's figure in OUT."""
+    return os.path.relpath(args.out / "tuning" / folder / name, _page(args).resolve().parent)
+
+
+def _hand_written(page: pathlib.Path) -> list[str]:
+    """The page's part written by hand: from the line :data:`HAND_WRITTEN` on (or none)."""
+    if not page.is_file():
+        return []
+    text = page.read_text()
+    start = text.find(HAND_WRITTEN)
+    return [] if start < 0 else ["", text[start:].rstrip()]
+
+
+def _write_results(args, rows, validation_rows, timings, split=None) -> None:
+    out = _shown(args.out)
+    command = (
+        "python examples/reproduce_paper.py "
         f"--calls {args.calls} --trials {args.trials} --disturbances {args.disturbances} "
         f"--draws {args.draws} --confirm {args.confirm} --confirm-trials {args.confirm_trials} "
         f"--split-case '{args.split_case}' --duration {args.duration:g} "
-        f"--workers {args.workers} --seed {args.seed}` on this project's 2-core "
-        f"machine; the steps' wall times are at the end (this invocation took "
-        f"{total / 60:.1f} min, resuming what was there).",
+        f"--workers {args.workers} --seed {args.seed} --out {out}"
+    )
+    lines = [
+        "# The paper's four cases, reproduced",
+        "",
+        f"The run behind this page: `{command}` on this project's 2-core machine. Its "
+        f"journals, confirmations, validations and figures are in `{out}/`; the same "
+        "command with `--report-only` writes this page again from them without a "
+        "simulation (without it, the command resumes them and finds every step "
+        "finished). The steps' wall times are at the end.",
         "",
         f"Each tuning call is the mean over {args.disturbances} full-body rollout(s) of a "
         f"{args.duration:g} s walk at 0.3 m/s under "
@@ -663,10 +790,10 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
         lines += _split_lines(args, rows, split)
     lines += ["", "## Convergence", "", *CONVERGENCE_CAPTION, ""]
     for r in rows:
-        lines.append(f"![{r['scenario']}](convergence_{r['scenario']}.png)")
+        lines.append(f"![{r['scenario']}]({_figure(args, r['scenario'], CONVERGENCE_NAME)})")
     lines += ["", "## Surrogates", "", *SURROGATE_CAPTION, ""]
     for r in rows:
-        lines.append(f"![{r['scenario']}](surrogate_{r['scenario']}.png)")
+        lines.append(f"![{r['scenario']}]({_figure(args, r['scenario'], SURROGATE_NAME)})")
     lines += [
         "",
         "## Wall time",
@@ -693,10 +820,89 @@ def _write_results(args, rows, validation_rows, timings, total, split=None) -> N
         f"{others / 60:.1f} min; the tunings with the validations of the initial and the "
         f"tuned weights alone: {(four - confirmations - others) / 60:.1f} min.",
     ]
-    discussion = args.out / "results_discussion.md"
-    if discussion.is_file():  # The reading of these numbers, written by a person.
-        lines += ["", discussion.read_text().rstrip()]
-    (args.out / "results.md").write_text("\n".join(lines) + "\n")
+    page = _page(args)
+    lines += _hand_written(page)
+    page.write_text("\n".join(lines) + "\n")
+    print(f"wrote {page}", flush=True)
+
+
+def main() -> None:
+    """Parses the options, runs what is not finished in OUT, and writes the page."""
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
+    parser.add_argument("--calls", type=int, default=30, help="tuning calls per scenario")
+    parser.add_argument(
+        "--trials", type=int, default=DEFAULT_TRIALS, help="validation trials per setting"
+    )
+    parser.add_argument(
+        "--disturbances", type=int, default=4, help="disturbances per tuning call (K)"
+    )
+    parser.add_argument(
+        "--draws",
+        choices=DISTURBANCE_DRAWS,
+        default="corner",
+        help="how the K disturbances are drawn (default: corner, a Latin hypercube over the "
+        "ranges with each quantity's K values evenly spaced from one end to the other, push "
+        "directions evenly around the circle, and draw 0 at the lowest friction with the "
+        "strongest pushes)",
+    )
+    parser.add_argument(
+        "--split-case",
+        default="push_friction",
+        help="also tune this case's four split weights and validate them ('' skips)",
+    )
+    parser.add_argument(
+        "--confirm",
+        type=int,
+        default=3,
+        help="walking calls of lowest surrogate mean to confirm on fresh disturbances, with "
+        "the lowest J seen (0: validate the tuner's recommendation as the tuned weights)",
+    )
+    parser.add_argument(
+        "--confirm-trials", type=int, default=8, help="fresh disturbances per candidate"
+    )
+    parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--out",
+        type=pathlib.Path,
+        default=REPOSITORY_OUT,
+        help="the reproduction's folder (default: docs/reproduction, the repository's run)",
+    )
+    parser.add_argument(
+        "--page",
+        type=pathlib.Path,
+        default=None,
+        help="the page to write (default: docs/results.md for docs/reproduction, else "
+        "OUT/results.md)",
+    )
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="write the page from the data in OUT, simulating nothing; fails naming the first "
+        "step that has not run",
+    )
+    args = parser.parse_args()
+    scenarios = args.scenarios.split(",")
+    for s in scenarios:
+        if s not in SCENARIOS:
+            parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
+    if min(args.calls, args.trials, args.workers, args.disturbances) < 1 or args.duration <= 0:
+        parser.error("--calls, --trials, --workers, --disturbances must be >= 1 and --duration > 0")
+    if args.confirm < 0 or args.confirm_trials < 1:
+        parser.error("--confirm must be >= 0 and --confirm-trials >= 1")
+    if args.split_case and args.split_case not in scenarios:
+        parser.error(f"--split-case '{args.split_case}' must be one of --scenarios {scenarios}")
+
+    try:
+        if not args.report_only:
+            _run(args, scenarios)
+        _report(args, scenarios)
+    except Unfinished as error:
+        parser.exit(2, f"error: {error} (run without --report-only to do it)\n")
 
 
 if __name__ == "__main__":
