@@ -3,7 +3,9 @@
 Two figures: a torque-limited pendulum swing-up solved from rest (wall time,
 iterations, seconds per stage), and the backward pass alone at the size of
 the humanoid whole-body controller (tangent state 54, 21 torques, 20 knots),
-with and without active torque bounds (median over repeats, ms).
+with and without active torque bounds (median over repeats, ms), and
+``plant_step_ms``, one 0.002 s SAP step of the simulated plant measured in the
+same run (``benchmarks/plant_step.py``).
 """
 
 import argparse
@@ -14,6 +16,7 @@ import statistics
 import time
 
 import numpy as np
+from plant_step import plant_step_seconds
 
 from rwalk_drake.ilqg import (
     CostTerms,
@@ -86,11 +89,16 @@ def main() -> None:
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core
 
+    plant_step_before = plant_step_seconds()
     problem = pendulum(args.horizon, 0.05, args.u_max)
     result = solve(
         problem, np.zeros(2), np.zeros((args.horizon, 1)), IlqgSettings(max_iterations=200)
     )
     d = result.diagnostics
+    backward_pass_ms = {
+        "unbounded": humanoid_sized_backward_pass_ms(args.repeats, np.inf),
+        "bounds_active": humanoid_sized_backward_pass_ms(args.repeats, 5.0),
+    }
     print(
         json.dumps(
             {
@@ -108,10 +116,8 @@ def main() -> None:
                     "backward_pass_s": sum(x.seconds_backward_pass for x in d),
                     "forward_pass_s": sum(x.seconds_forward_pass for x in d),
                 },
-                "backward_pass_nx54_nu21_n20_ms": {
-                    "unbounded": humanoid_sized_backward_pass_ms(args.repeats, np.inf),
-                    "bounds_active": humanoid_sized_backward_pass_ms(args.repeats, 5.0),
-                },
+                "backward_pass_nx54_nu21_n20_ms": backward_pass_ms,
+                "plant_step_ms": 500.0 * (plant_step_before + plant_step_seconds()),
             },
             indent=2,
         )

@@ -2,7 +2,9 @@
 
 Walks open loop (each replanning starts from the previous plan's prediction)
 at the configured desired velocity and prints one JSON object with the median
-and 95th percentile over the replannings, in ms.
+and 95th percentile over the replannings, in ms, and ``plant_step_ms``, one
+0.002 s SAP step of the simulated plant measured in the same run
+(``benchmarks/plant_step.py``).
 """
 
 import argparse
@@ -11,6 +13,7 @@ import os
 import platform
 
 import numpy as np
+from plant_step import plant_step_seconds
 
 from rwalk_drake.planning.config import PatternGeneratorConfig
 from rwalk_drake.planning.pattern_generator import PatternGenerator
@@ -33,6 +36,7 @@ def main() -> None:
     pg = PatternGenerator(c, open_loop=True)
     plan = pg.plan(pg.CreateDefaultContext())
     times, failures = [], 0
+    plant_step_before = plant_step_seconds()
     for i in range(args.replannings):
         t = c.start_time + i * c.sampling_period
         state = np.array(
@@ -43,6 +47,7 @@ def main() -> None:
         if ok:
             times.append(plan.solve_ms)
     times = np.array(times)
+    plant_step_s = 0.5 * (plant_step_before + plant_step_seconds())
     print(
         json.dumps(
             {
@@ -56,6 +61,7 @@ def main() -> None:
                 "beta": args.beta,
                 "gamma": args.gamma,
                 "desired_velocity_mps": args.vx,
+                "plant_step_ms": 1e3 * plant_step_s,
                 "machine": platform.machine(),
             }
         )

@@ -3,17 +3,16 @@
 For each run folder (written by ``rwalk tune --out DIR``), reads DIR/run.json and
 DIR/evaluations.jsonl and writes DIR/convergence.png and DIR/surrogate.png; the
 surrogate is a Gaussian process fitted afresh to the logged evaluations with the
-run's settings, with the lowest J seen (star) and the recommendation (diamond).
-With ``--copy-to DOCS`` the figures are also written as
-DOCS/convergence_<scenario>.png and DOCS/surrogate_<scenario>.png.
+run's settings, with the lowest J seen (star) and the surrogate rule's
+recommendation (diamond; a confirmed run's own surrogate.png marks the
+confirmed call instead).
 
-    python examples/tuning_figures.py docs/tuning/* --copy-to docs
+    python examples/tuning_figures.py out/tune
 """
 
 import argparse
 import json
 import pathlib
-import shutil
 
 import numpy as np
 
@@ -66,20 +65,15 @@ def main() -> None:
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("folders", nargs="+", type=pathlib.Path, help="tuning run folders")
-    parser.add_argument("--copy-to", type=pathlib.Path, help="also write the figures here")
     args = parser.parse_args()
     for folder in args.folders:
         for name in ("run.json", "evaluations.jsonl"):
             if not (folder / name).is_file():
                 parser.error(f"{folder} has no {name}: not a tuning run folder")
     for folder in args.folders:
-        scenario, paths = redraw(folder)
+        _, paths = redraw(folder)
         for path in paths:
             print(f"wrote {path}")
-            if args.copy_to is not None:
-                target = args.copy_to / f"{path.stem}_{scenario}.png"
-                shutil.copy(path, target)
-                print(f"wrote {target}")
 
 
 if __name__ == "__main__":

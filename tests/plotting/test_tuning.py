@@ -141,7 +141,7 @@ def test_tuning_figures_example_redraws_a_logged_run(tmp_path):
 
     root = ROOT
     run = tmp_path / "push"
-    shutil.copytree(root / "docs" / "tuning" / "push", run)
+    shutil.copytree(root / "docs" / "reproduction" / "tuning" / "push", run)
     for name in ("convergence.png", "surrogate.png"):
         (run / name).unlink(missing_ok=True)
     done = subprocess.run(
