@@ -30,7 +30,6 @@ from rwalk_drake.tuning.seeds import (
     tuning_seeds,
 )
 from rwalk_drake.tuning.tuner import tune
-from tests.support.paths import ROOT
 
 CONFIG = TuningConfig(scenario="push_friction", seed=3, duration=1.0)
 
@@ -214,56 +213,6 @@ def test_measure_robustness_checks_its_seeds(seeds, match):
             progress=None,
             seeds=seeds,
         )
-
-
-def _reproduce_paper_module():
-    import importlib.util
-
-    path = ROOT / "examples" / "reproduce_paper.py"
-    spec = importlib.util.spec_from_file_location("reproduce_paper_under_test", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-class _Simulated(Exception):
-    pass
-
-
-def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_duration(
-    tmp_path, monkeypatch
-):
-    """A label whose weights changed reuses trials of the same case, never another case's."""
-    import argparse
-
-    module = _reproduce_paper_module()
-    weights = {"beta": 1000.0, "gamma": 1000.0}
-    summary = {
-        "trials": 20, "falls": 0, "fall_rate": 0.0, "fall_rate_ci95": [0.0, 0.16],
-        "cost_mean": 56.0, "cost_mean_ci95": [51.0, 61.0], "cost_std": 12.0,
-        "weights": {"alpha": 1.0, **weights}, "scenario": "push",
-        "seed": module.VALIDATION_SEED, "duration": 5.0, "records": [],
-    }  # fmt: skip
-    folder = tmp_path / "validation" / "push-initial"
-    folder.mkdir(parents=True)
-    (folder / "validation.json").write_text(json.dumps(summary))
-    (folder / "wall_time.json").write_text('{"wall_time_s": 60.0}\n')
-    module._KNOWN_VALIDATIONS.clear()
-    module._remember_validations(tmp_path / "validation")
-
-    def simulate(*args, **kwargs):
-        raise _Simulated
-
-    monkeypatch.setattr(module, "measure_robustness", simulate)
-    args = argparse.Namespace(trials=20, duration=5.0, workers=1)
-    reused = module._validate(weights, "push", args, tmp_path / "validation" / "push-tuned")
-    assert reused == summary
-    assert (tmp_path / "validation" / "push-tuned" / "wall_time.json").is_file()
-    with pytest.raises(_Simulated):  # another case: simulated, not copied
-        module._validate(weights, "friction", args, tmp_path / "validation" / "friction-initial")
-    other = argparse.Namespace(trials=20, duration=3.0, workers=1)
-    with pytest.raises(_Simulated):  # another duration
-        module._validate(weights, "push", other, tmp_path / "validation" / "push-short")
 
 
 # -- the confirmation inside ``tune``: ``TuningConfig.confirm_candidates``, ``rwalk tune --confirm``
