@@ -318,9 +318,10 @@ def timings(rows: list[dict]) -> str:
         f"On this project's 2-core machine (docs/performance.md, {tune['measured']}) the "
         f"main command took {tune['figure'].split(' (')[0]} after the install and the test "
         f"command {tests['figure'].split(' (')[0]}, with a plant step of "
-        f"{tune['plant_step_ms']:.3f} ms in the same run. On another machine, multiply by "
-        "its plant step (`python benchmarks/plant_step.py`) over this one: "
-        f"{_steps(tune['plant_steps'])} and {_steps(tests['plant_steps'])} plant steps."
+        f"{tune['plant_step_ms']:.3f} ms in the same run. To scale them to another machine, "
+        "time its plant step (`python benchmarks/plant_step.py`) and multiply: the main "
+        f"command is {_steps(tune['plant_steps'])} plant steps, the test command "
+        f"{_steps(tests['plant_steps'])}."
     )
 
 

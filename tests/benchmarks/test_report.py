@@ -94,7 +94,7 @@ def test_the_readme_times_come_from_the_commands_row(tmp_path):
     assert lines[0] == "intro" and lines[-1] == "end" and "old" not in lines
     text = lines[2]
     assert "3.5 min" in text and "10.0 min" in text and "0.300 ms" in text
-    assert "700,000 and 2,000,000 plant steps" in text
+    assert "is 700,000 plant steps, the test command 2,000,000." in text
 
 
 @pytest.mark.parametrize(
