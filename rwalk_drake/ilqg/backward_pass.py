@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from rwalk_drake.common.errors import SolverError
-from rwalk_drake.ilqg.box_qp import _initial_point, _solve_checked
+from rwalk_drake.ilqg.box_qp import BoxQpResult, _initial_point, _solve_checked
 from rwalk_drake.ilqg.problem import CostTerms, Linearization
 from rwalk_drake.ilqg.settings import BoxQpSettings, RegularisationType
 
@@ -164,6 +164,11 @@ def backward_pass(
 ) -> BackwardPassResult:
     """Run the backward pass described in the module docstring.
 
+    ``box_qp_settings.kernels`` chooses the implementation: ``"numba"`` (the
+    compiled kernel of :mod:`rwalk_drake.ilqg.compiled_kernels`, compiled on
+    first use) or ``"numpy"`` (the reference in this module). Both compute the
+    same operations in the same order with the same BLAS and LAPACK routines.
+
     Args:
         derivatives: Dynamics and cost derivatives along the nominal.
         us: Nominal controls, shape (N, nu).
@@ -171,28 +176,66 @@ def backward_pass(
         u_max: Upper control bounds, shape (nu,).
         regularisation: ``lambda`` >= 0.
         regularisation_type: ``"control"`` or ``"state"``.
-        box_qp_settings: Settings of the per-knot box QP.
+        box_qp_settings: Settings of the per-knot box QP and the kernels'
+            implementation.
         feedforward_warm_start: Previous ``k`` (N, nu); its last row warm
             starts the QP at knot N-1. Default zeros.
 
     Returns:
         A :class:`BackwardPassResult`; on failure the arrays are partial.
+
+    Raises:
+        SolverError: The bounds have the wrong shape, contain NaN or cross.
     """
     reg_type = RegularisationType(regularisation_type)
     box_qp_settings = box_qp_settings if box_qp_settings is not None else BoxQpSettings()
-    d = derivatives
-    n = d.horizon
-    nx = d.lx.shape[1]
-    nu = d.lu.shape[1]
+    nu = derivatives.lu.shape[1]
+    u_min, u_max = _checked_bounds(u_min, u_max, nu)
+    warm = (
+        np.zeros(nu)
+        if feedforward_warm_start is None
+        else np.asarray(feedforward_warm_start, dtype=float)[derivatives.horizon - 1]
+    )
+    if box_qp_settings.kernels == "numba":
+        from rwalk_drake.ilqg.compiled_kernels import compiled_backward_pass
+
+        return BackwardPassResult(
+            *compiled_backward_pass(
+                derivatives, us, u_min, u_max, regularisation, reg_type, box_qp_settings, warm
+            )
+        )
+    return _reference_backward_pass(
+        derivatives, us, u_min, u_max, regularisation, reg_type, box_qp_settings, warm
+    )
+
+
+def _checked_bounds(u_min: FloatArray, u_max: FloatArray, nu: int) -> tuple[FloatArray, FloatArray]:
+    """The bounds as flat float arrays; the box QPs' data are checked once here."""
     u_min = np.asarray(u_min, dtype=float).reshape(-1)
     u_max = np.asarray(u_max, dtype=float).reshape(-1)
-    # The box QPs' data are checked once here, not at every knot.
     if u_min.shape != (nu,) or u_max.shape != (nu,):
         raise SolverError(
             f"control bounds have shapes {u_min.shape}, {u_max.shape}, expected ({nu},)"
         )
     if np.isnan(u_min).any() or np.isnan(u_max).any() or np.any(u_min > u_max):
         raise SolverError(f"control bounds are NaN or cross: u_min={u_min}, u_max={u_max}")
+    return u_min, u_max
+
+
+def _reference_backward_pass(
+    d: TrajectoryDerivatives,
+    us: FloatArray,
+    u_min: FloatArray,
+    u_max: FloatArray,
+    regularisation: float,
+    reg_type: RegularisationType,
+    box_qp_settings: BoxQpSettings,
+    warm: FloatArray,
+) -> BackwardPassResult:
+    """The numpy backward pass on checked bounds, warm-started at knot N-1 by ``warm``."""
+    n = d.horizon
+    nx = d.lx.shape[1]
+    nu = d.lu.shape[1]
     gains = np.zeros((n, nu, nx))
     feedforward = np.zeros((n, nu))
     free_mask = np.zeros((n, nu), dtype=bool)
@@ -205,31 +248,11 @@ def backward_pass(
     qp_iterations = 0
     eye_u = regularisation * np.eye(nu)
     eye_x = regularisation * np.eye(nx)
-    warm = (
-        np.zeros(nu)
-        if feedforward_warm_start is None
-        else np.asarray(feedforward_warm_start, dtype=float)[n - 1]
-    )
 
     for k in range(n - 1, -1, -1):
-        fx, fu = d.fx[k], d.fu[k]
-        vx_next, vxx_next = vx[k + 1], vxx[k + 1]
-        qx = d.lx[k] + fx.T @ vx_next
-        qu = d.lu[k] + fu.T @ vx_next
-        vxx_fx = vxx_next @ fx
-        vxx_fu = vxx_next @ fu
-        qxx = d.lxx[k] + fx.T @ vxx_fx
-        quu = d.luu[k] + fu.T @ vxx_fu
-        qux = d.lux[k] + fu.T @ vxx_fx
-        if reg_type is RegularisationType.CONTROL:
-            quu_reg = quu + eye_u
-            qux_reg = qux
-        else:
-            vxx_reg = vxx_next + eye_x
-            quu_reg = d.luu[k] + fu.T @ vxx_reg @ fu
-            qux_reg = d.lux[k] + fu.T @ vxx_reg @ fx
-        quu_reg = 0.5 * (quu_reg + quu_reg.T)
-
+        qx, qu, qxx, quu, qux, quu_reg, qux_reg = _q_terms(
+            d, k, vx[k + 1], vxx[k + 1], reg_type, eye_u, eye_x
+        )
         lower, upper = u_min - us[k], u_max - us[k]
         qp = _solve_checked(
             quu_reg, qu, lower, upper, _initial_point(lower, upper, warm), box_qp_settings
@@ -240,32 +263,77 @@ def backward_pass(
                 False, k, gains, feedforward, free_mask, vx, vxx, (dv0, dv1), qp_iterations
             )
         k_k = qp.x
-        free = qp.free
         quu_k = quu @ k_k
         dv0 += float(k_k @ qu)
         dv1 += 0.5 * float(k_k @ quu_k)
-        # The gains are zero in the clamped rows: the value update needs only
-        # the free ones.
-        vx_k = qx + qux.T @ k_k
-        v = qxx
-        if free.all():
-            gain = -qp.solve_free(qux_reg)
-            gains[k] = gain
-            gain_t_qux = gain.T @ qux
-            vx_k = vx_k + gain.T @ (quu_k + qu)
-            v = qxx + gain.T @ quu @ gain + gain_t_qux + gain_t_qux.T
-        elif free.any():
-            gain_free = -qp.solve_free(qux_reg[free])
-            gains[k][free] = gain_free
-            gain_t_qux = gain_free.T @ qux[free]
-            vx_k = vx_k + gain_free.T @ (quu_k[free] + qu[free])
-            v = qxx + gain_free.T @ quu[free][:, free] @ gain_free + gain_t_qux + gain_t_qux.T
-        vx[k] = vx_k
-        vxx[k] = 0.5 * (v + v.T)
+        vx[k], vxx[k] = _value_update(qp, gains[k], qx, qu, qxx, quu, qux, qux_reg, quu_k)
         feedforward[k] = k_k
-        free_mask[k] = free
+        free_mask[k] = qp.free
         warm = k_k
 
     return BackwardPassResult(
         True, None, gains, feedforward, free_mask, vx, vxx, (dv0, dv1), qp_iterations
     )
+
+
+def _q_terms(
+    d: TrajectoryDerivatives,
+    k: int,
+    vx_next: FloatArray,
+    vxx_next: FloatArray,
+    reg_type: RegularisationType,
+    eye_u: FloatArray,
+    eye_x: FloatArray,
+) -> tuple[FloatArray, ...]:
+    """``Qx, Qu, Qxx, Quu, Qux`` at knot ``k`` and the regularised ``Quu`` (symmetric), ``Qux``."""
+    fx, fu = d.fx[k], d.fu[k]
+    qx = d.lx[k] + fx.T @ vx_next
+    qu = d.lu[k] + fu.T @ vx_next
+    vxx_fx = vxx_next @ fx
+    vxx_fu = vxx_next @ fu
+    qxx = d.lxx[k] + fx.T @ vxx_fx
+    quu = d.luu[k] + fu.T @ vxx_fu
+    qux = d.lux[k] + fu.T @ vxx_fx
+    if reg_type is RegularisationType.CONTROL:
+        quu_reg = quu + eye_u
+        qux_reg = qux
+    else:
+        vxx_reg = vxx_next + eye_x
+        quu_reg = d.luu[k] + fu.T @ vxx_reg @ fu
+        qux_reg = d.lux[k] + fu.T @ vxx_reg @ fx
+    quu_reg = 0.5 * (quu_reg + quu_reg.T)
+    return qx, qu, qxx, quu, qux, quu_reg, qux_reg
+
+
+def _value_update(
+    qp: BoxQpResult,
+    gain_out: FloatArray,
+    qx: FloatArray,
+    qu: FloatArray,
+    qxx: FloatArray,
+    quu: FloatArray,
+    qux: FloatArray,
+    qux_reg: FloatArray,
+    quu_k: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Write the gains into ``gain_out`` (nu, nx); return the value's ``Vx``, ``Vxx`` at the knot.
+
+    The gains are zero in the clamped rows: the value update needs only the
+    free ones. ``quu_k`` is ``Quu k``.
+    """
+    free = qp.free
+    vx_k = qx + qux.T @ qp.x
+    v = qxx
+    if free.all():
+        gain = -qp.solve_free(qux_reg)
+        gain_out[:] = gain
+        gain_t_qux = gain.T @ qux
+        vx_k = vx_k + gain.T @ (quu_k + qu)
+        v = qxx + gain.T @ quu @ gain + gain_t_qux + gain_t_qux.T
+    elif free.any():
+        gain_free = -qp.solve_free(qux_reg[free])
+        gain_out[free] = gain_free
+        gain_t_qux = gain_free.T @ qux[free]
+        vx_k = vx_k + gain_free.T @ (quu_k[free] + qu[free])
+        v = qxx + gain_free.T @ quu[free][:, free] @ gain_free + gain_t_qux + gain_t_qux.T
+    return vx_k, 0.5 * (v + v.T)

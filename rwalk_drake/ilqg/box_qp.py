@@ -176,7 +176,9 @@ def solve_box_qp(
         upper: Upper bounds, shape (n,); ``+inf`` for none.
         x0: Warm start, shape (n,); clipped into the box (non-finite entries
             are replaced by 0). Default: Tassa's midpoint rule.
-        settings: Solver settings; defaults to ``BoxQpSettings()``.
+        settings: Solver settings; defaults to ``BoxQpSettings()``. Its
+            ``kernels`` chooses the compiled solver (``"numba"``, compiled on
+            first use) or this module's numpy reference (``"numpy"``).
 
     Returns:
         A :class:`BoxQpResult`. Failure (non-positive-definite free block,
@@ -202,6 +204,10 @@ def solve_box_qp(
             f"lower={lo[bad]}, upper={up[bad]}"
         )
 
+    if settings.kernels == "numba":
+        from rwalk_drake.ilqg.compiled_kernels import compiled_box_qp
+
+        return compiled_box_qp(h, g, lo, up, _initial_point(lo, up, x0), settings)
     return _solve_checked(h, g, lo, up, _initial_point(lo, up, x0), settings)
 
 
@@ -221,15 +227,29 @@ def _solve_checked(
     """:func:`solve_box_qp` on checked data from the start point ``x`` (in the box).
 
     The iLQG backward pass calls this directly: it checks its bounds once per
-    pass, not once per knot.
+    pass, not once per knot. This is the numpy reference; ``settings.kernels``
+    is not looked at here.
     """
+    trivial = _trivial_result(h, g, lo, up, x)
+    if trivial is not None:
+        return trivial
+    return _projected_newton(h, g, lo, up, x, settings)
+
+
+def _trivial_result(
+    h: NDArray[np.float64],
+    g: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    up: NDArray[np.float64],
+    x: NDArray[np.float64],
+) -> BoxQpResult | None:
+    """The result without iterating (non-finite data, no variable, no bound), else None."""
     n = g.shape[0]
     empty = np.zeros((0, 0))
     if not (np.isfinite(h).all() and np.isfinite(g).all()):
         return BoxQpResult(x, np.ones(n, bool), empty, BoxQpStatus.NON_FINITE_DATA, 0, 0)
     if n == 0:
         return BoxQpResult(x, np.ones(0, bool), empty, BoxQpStatus.SMALL_GRADIENT, 0, 0)
-
     if not (np.isfinite(lo).any() or np.isfinite(up).any()):
         factor = _cholesky(h)
         if factor is None:
@@ -238,7 +258,76 @@ def _solve_checked(
             )
         x = -_cho_solve(factor, g)
         return BoxQpResult(x, np.ones(n, bool), factor, BoxQpStatus.NO_BOUNDS, 0, 1)
+    return None
 
+
+def _free_set(
+    h: NDArray[np.float64],
+    g: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    up: NDArray[np.float64],
+    x: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """Gradient at ``x`` and the mask of the variables that are not clamped there."""
+    grad = g + h @ x
+    clamped = ((x == lo) & (grad > 0.0)) | ((x == up) & (grad < 0.0))
+    return grad, ~clamped
+
+
+def _newton_direction(
+    h: NDArray[np.float64],
+    g: NDArray[np.float64],
+    x: NDArray[np.float64],
+    factor: NDArray[np.float64],
+    free: NDArray[np.bool_],
+    all_free: bool,
+) -> NDArray[np.float64]:
+    """Newton step on the free variables with the clamped ones held (zero there)."""
+    if all_free:
+        return -_cho_solve(factor, g) - x
+    clamped = ~free
+    grad_clamped = g[free] + h[free][:, clamped] @ x[clamped]
+    search = np.zeros(g.shape[0])
+    search[free] = -_cho_solve(factor, grad_clamped) - x[free]
+    return search
+
+
+def _armijo_search(
+    h: NDArray[np.float64],
+    g: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    up: NDArray[np.float64],
+    x: NDArray[np.float64],
+    search: NDArray[np.float64],
+    value: float,
+    slope: float,
+    settings: BoxQpSettings,
+) -> tuple[NDArray[np.float64], float] | None:
+    """Armijo line search on the projected step: the accepted point and its value, or None."""
+    armijo, step_decrease, min_step = settings.armijo, settings.step_decrease, settings.min_step
+    step = 1.0
+    candidate = _clip(x + step * search, lo, up)
+    candidate_value = _objective(h, g, candidate)
+    while (candidate_value - value) / (step * slope) < armijo:
+        step *= step_decrease
+        if step < min_step:
+            return None
+        candidate = _clip(x + step * search, lo, up)
+        candidate_value = _objective(h, g, candidate)
+    return candidate, candidate_value
+
+
+def _projected_newton(
+    h: NDArray[np.float64],
+    g: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    up: NDArray[np.float64],
+    x: NDArray[np.float64],
+    settings: BoxQpSettings,
+) -> BoxQpResult:
+    """The projected-Newton iterations of the module docstring from ``x``."""
+    n = g.shape[0]
+    empty = np.zeros((0, 0))
     value = _objective(h, g, x)
     old_value: float | None = None
     factor: NDArray[np.float64] = empty
@@ -249,16 +338,10 @@ def _solve_checked(
     iterations = 0
     min_gradient_squared = settings.min_gradient**2
     min_relative_improvement = settings.min_relative_improvement
-    armijo, step_decrease, min_step = settings.armijo, settings.step_decrease, settings.min_step
-
-    def refresh(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
-        grad = g + h @ x
-        clamped = ((x == lo) & (grad > 0.0)) | ((x == up) & (grad < 0.0))
-        return grad, ~clamped
 
     for iteration in range(1, settings.max_iterations + 1):
         iterations = iteration
-        grad, free = refresh(x)
+        grad, free = _free_set(h, g, lo, up, x)
         all_free = free.all()
         if not all_free and not free.any():
             status, factor = BoxQpStatus.ALL_CLAMPED, empty
@@ -279,39 +362,19 @@ def _solve_checked(
         if grad_free @ grad_free < min_gradient_squared:
             status = BoxQpStatus.SMALL_GRADIENT
             break
-
-        # Newton step on the free variables with the clamped ones held.
-        if all_free:
-            search = -_cho_solve(factor, g) - x
-        else:
-            clamped = ~free
-            grad_clamped = g[free] + h[free][:, clamped] @ x[clamped]
-            search = np.zeros(n)
-            search[free] = -_cho_solve(factor, grad_clamped) - x[free]
+        search = _newton_direction(h, g, x, factor, free, all_free)
         slope = float(search @ grad)
         if slope >= 0.0:
             status = BoxQpStatus.NO_DESCENT
             break
-
-        # Armijo line search on the projected step.
-        step = 1.0
-        candidate = _clip(x + step * search, lo, up)
-        candidate_value = _objective(h, g, candidate)
-        line_search_failed = False
-        while (candidate_value - value) / (step * slope) < armijo:
-            step *= step_decrease
-            if step < min_step:
-                line_search_failed = True
-                break
-            candidate = _clip(x + step * search, lo, up)
-            candidate_value = _objective(h, g, candidate)
-        if line_search_failed:
+        accepted = _armijo_search(h, g, lo, up, x, search, value, slope, settings)
+        if accepted is None:
             status = BoxQpStatus.MAX_LINE_SEARCH
             break
-        old_value, value, x = value, candidate_value, candidate
+        old_value, (x, value) = value, accepted
     else:
         # Out of iterations after a step: make the free set and factor describe x.
-        _, free = refresh(x)
+        _, free = _free_set(h, g, lo, up, x)
         if not free.any():
             factor = empty
         elif factored_free is None or not np.array_equal(free, factored_free):

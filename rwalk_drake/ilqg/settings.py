@@ -63,6 +63,10 @@ class BoxQpSettings:
             the step.
         min_step: The Armijo line search gives up below this step size.
         armijo: Armijo sufficient-decrease fraction in (0, 1).
+        kernels: Implementation of the box QP and of the backward pass that
+            calls it: ``"numba"`` (compiled on first use, cached on disk) or
+            ``"numpy"`` (the reference). Both run the same operations in the
+            same order with the same BLAS and LAPACK routines.
     """
 
     max_iterations: int = 100
@@ -71,6 +75,7 @@ class BoxQpSettings:
     step_decrease: float = 0.6
     min_step: float = 1e-22
     armijo: float = 0.1
+    kernels: str = "numba"
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` naming the first field out of range."""
@@ -88,6 +93,7 @@ class BoxQpSettings:
         )
         in_range(f"{owner}.min_step", self.min_step, low=0.0, high=1.0, low_open=True)
         in_range(f"{owner}.armijo", self.armijo, low=0.0, high=1.0, low_open=True, high_open=True)
+        one_of(f"{owner}.kernels", self.kernels, ["numba", "numpy"])
 
 
 @dataclasses.dataclass
