@@ -16,8 +16,10 @@ would leave a stale backward pass in the cache.
 Compilation is lazy: nothing here is imported by ``import rwalk_drake``; the
 backward pass and :func:`~rwalk_drake.ilqg.box_qp.solve_box_qp` import this
 module on their first call with ``kernels="numba"``, and numba compiles each
-kernel on its first call (tens of seconds of CPU with an empty cache, a
-fraction of a second to load from a filled one).
+kernel on its first call. Measured (CPU time, user + sys, of a script that
+runs one backward pass, loaded machine): about 25 s with an empty cache,
+0.8 s with a filled one against 0.4 s for the numpy kernels; so a process
+pays about 0.4 s for numba's import and the cache's load.
 
 The compile cache: numba's ``cache=True`` writes the compiled code to
 ``__pycache__`` beside this file when that folder is writable (an editable

@@ -261,6 +261,8 @@ def test_recorded_standing_passes_equal_the_reference(standing_passes) -> None:
     assert len(standing_passes) >= 4
     d = standing_passes[0].derivatives
     assert (d.horizon, d.lx.shape[1], d.lu.shape[1]) == (20, 54, 21)
+    # The controller runs the compiled kernels by default.
+    assert {p.box_qp_settings.kernels for p in standing_passes} == {"numba"}
     assert_recorded_passes_equal(standing_passes)
 
 
