@@ -35,6 +35,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from rwalk_drake.common.checks import one_of
 from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg.box_qp import BoxQpResult, _initial_point, _solve_checked
 from rwalk_drake.ilqg.problem import CostTerms, Linearization
@@ -186,6 +187,7 @@ def backward_pass(
 
     Raises:
         SolverError: The bounds have the wrong shape, contain NaN or cross.
+        ConfigError: ``box_qp_settings.kernels`` is neither of the two.
     """
     reg_type = RegularisationType(regularisation_type)
     box_qp_settings = box_qp_settings if box_qp_settings is not None else BoxQpSettings()
@@ -196,17 +198,13 @@ def backward_pass(
         if feedforward_warm_start is None
         else np.asarray(feedforward_warm_start, dtype=float)[derivatives.horizon - 1]
     )
+    arguments = (derivatives, us, u_min, u_max, regularisation, reg_type, box_qp_settings, warm)
     if box_qp_settings.kernels == "numba":
         from rwalk_drake.ilqg.compiled_kernels import compiled_backward_pass
 
-        return BackwardPassResult(
-            *compiled_backward_pass(
-                derivatives, us, u_min, u_max, regularisation, reg_type, box_qp_settings, warm
-            )
-        )
-    return _reference_backward_pass(
-        derivatives, us, u_min, u_max, regularisation, reg_type, box_qp_settings, warm
-    )
+        return compiled_backward_pass(*arguments)
+    one_of("BoxQpSettings.kernels", box_qp_settings.kernels, ["numba", "numpy"])
+    return _reference_backward_pass(*arguments)
 
 
 def _checked_bounds(u_min: FloatArray, u_max: FloatArray, nu: int) -> tuple[FloatArray, FloatArray]:

@@ -34,6 +34,7 @@ import numpy as np
 import scipy.linalg.lapack
 from numpy.typing import ArrayLike, NDArray
 
+from rwalk_drake.common.checks import one_of
 from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg.settings import BoxQpSettings
 
@@ -186,6 +187,7 @@ def solve_box_qp(
 
     Raises:
         SolverError: Inconsistent shapes, NaN bounds or ``lower > upper``.
+        ConfigError: ``settings.kernels`` is neither ``"numba"`` nor ``"numpy"``.
     """
     settings = settings if settings is not None else BoxQpSettings()
     h = np.asarray(hessian, dtype=float)
@@ -208,6 +210,7 @@ def solve_box_qp(
         from rwalk_drake.ilqg.compiled_kernels import compiled_box_qp
 
         return compiled_box_qp(h, g, lo, up, _initial_point(lo, up, x0), settings)
+    one_of("BoxQpSettings.kernels", settings.kernels, ["numba", "numpy"])
     return _solve_checked(h, g, lo, up, _initial_point(lo, up, x0), settings)
 
 

@@ -26,7 +26,8 @@ The compile cache: numba's ``cache=True`` writes the compiled code to
 install, a virtual environment owned by the user), so every process of one
 install (tuning workers, a test run's processes) shares one cache; for a
 read-only ``site-packages`` numba itself falls back to a per-user folder
-(``~/.cache/numba``, keyed by the path of this file), shared by that user's
+(``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``, keyed by the path of
+this file), shared by that user's
 processes. A ``NUMBA_CACHE_DIR`` set in the environment overrides both (for a
 CI cache, point it at a folder the CI keeps). Nothing here sets it. The cache
 entries are keyed by the source file's time stamp and by the CPU, so a
@@ -41,6 +42,7 @@ from numba import njit, types
 from numba.extending import get_cython_function_address
 from numpy.typing import NDArray
 
+from rwalk_drake.ilqg.backward_pass import BackwardPassResult, TrajectoryDerivatives
 from rwalk_drake.ilqg.box_qp import BoxQpResult, BoxQpStatus
 from rwalk_drake.ilqg.settings import BoxQpSettings, RegularisationType
 
@@ -505,7 +507,7 @@ def _backward_pass(
 
 
 def compiled_backward_pass(
-    derivatives: object,
+    derivatives: TrajectoryDerivatives,
     us: FloatArray,
     u_min: FloatArray,
     u_max: FloatArray,
@@ -513,11 +515,11 @@ def compiled_backward_pass(
     regularisation_type: RegularisationType,
     box_qp_settings: BoxQpSettings,
     warm: FloatArray,
-) -> tuple[object, ...]:
-    """The fields of a ``BackwardPassResult``, in order, from the compiled kernel.
+) -> BackwardPassResult:
+    """``backward_pass._reference_backward_pass`` compiled.
 
     Args:
-        derivatives: A ``TrajectoryDerivatives``.
+        derivatives: Dynamics and cost derivatives along the nominal.
         us: Nominal controls, shape (N, nu).
         u_min: Checked lower control bounds, shape (nu,).
         u_max: Checked upper control bounds, shape (nu,).
@@ -527,7 +529,7 @@ def compiled_backward_pass(
         warm: Warm start of the box QP at knot N-1, shape (nu,).
     """
     d = derivatives
-    arrays = tuple(_c(a) for a in (d.fx, d.fu, d.lx, d.lxx, d.lu, d.luu, d.lux))  # type: ignore[attr-defined]
+    arrays = tuple(_c(a) for a in (d.fx, d.fu, d.lx, d.lxx, d.lu, d.luu, d.lux))
     success, knot, gains, feedforward, free, vx, vxx, dv0, dv1, iterations = _backward_pass(
         arrays,
         _c(us),
@@ -538,10 +540,9 @@ def compiled_backward_pass(
         _c(warm),
         _qp_tuple(box_qp_settings),
     )
-    failed_knot = None if success else int(knot)
-    return (
+    return BackwardPassResult(
         bool(success),
-        failed_knot,
+        None if success else int(knot),
         gains,
         feedforward,
         free,

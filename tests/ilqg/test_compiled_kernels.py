@@ -280,6 +280,12 @@ def test_unknown_kernels_are_rejected_with_the_valid_choices() -> None:
     with pytest.raises(ConfigError, match=r"kernels 'cuda' is not valid.*\['numba', 'numpy'\]"):
         BoxQpSettings(kernels="cuda").validate()
     assert BoxQpSettings().kernels == "numba"
+    unknown = BoxQpSettings(kernels="cuda")  # not validated: the entry points check it
+    with pytest.raises(ConfigError, match="kernels 'cuda' is not valid"):
+        solve_box_qp(np.eye(2), np.zeros(2), -np.ones(2), np.ones(2), settings=unknown)
+    d = random_derivatives(np.random.default_rng(0), 2, 3, 2)
+    with pytest.raises(ConfigError, match="kernels 'cuda' is not valid"):
+        backward_pass(d, np.zeros((2, 2)), -np.ones(2), np.ones(2), 0.0, "control", unknown)
 
 
 def test_importing_the_package_does_not_import_numba() -> None:
