@@ -2,11 +2,13 @@
 
 These are the algorithms of :mod:`rwalk_drake.ilqg.backward_pass` and
 :mod:`rwalk_drake.ilqg.box_qp`, which stay the reference: the same operations
-in the same order, the matrix products through the same BLAS (numba calls
-scipy's, whose results equal numpy's here) and the Cholesky factorisation and
-solves through the same LAPACK routines (``dpotrf``, ``dpotrs`` of
-``scipy.linalg.cython_lapack``, the ones ``scipy.linalg.lapack`` wraps). The
-tests compare both on random and on recorded walking problems.
+in the same order. The Cholesky factorisations and solves call the LAPACK
+routines that ``scipy.linalg.lapack`` wraps (``dpotrf``, ``dpotrs`` of
+``scipy.linalg.cython_lapack``); the matrix products go through scipy's BLAS
+(numpy's are its own OpenBLAS), and the sub-blocks are laid out as numpy's
+fancy indexing lays them out (column-major), so that both call the same BLAS
+routine on the same memory. Measured here, the results are equal bit for bit;
+the tests assert 1e-9 on random and on recorded walking problems.
 
 Both kernels are in this one module on purpose: numba's cache of a function
 is invalidated when *its own* source file changes, not when a function it
@@ -24,14 +26,14 @@ pays about 0.4 s for numba's import and the cache's load.
 The compile cache: numba's ``cache=True`` writes the compiled code to
 ``__pycache__`` beside this file when that folder is writable (an editable
 install, a virtual environment owned by the user), so every process of one
-install (tuning workers, a test run's processes) shares one cache; for a
+install (tuning workers, a test run's processes) shares one cache. For a
 read-only ``site-packages`` numba itself falls back to a per-user folder
-(``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``, keyed by the path of
-this file), shared by that user's
-processes. A ``NUMBA_CACHE_DIR`` set in the environment overrides both (for a
-CI cache, point it at a folder the CI keeps). Nothing here sets it. The cache
-entries are keyed by the source file's time stamp and by the CPU, so a
-changed file or another machine recompiles instead of loading stale code.
+(``$XDG_CACHE_HOME/numba`` or ``~/.cache/numba``, keyed by the path of this
+file), shared by that user's processes. A ``NUMBA_CACHE_DIR`` set in the
+environment overrides both (for CI, point it at a folder the CI keeps between
+runs). Nothing here sets it. The entries are keyed by the source file's time
+stamp and by the CPU, so a changed file or another machine recompiles instead
+of loading stale code.
 """
 
 from __future__ import annotations
@@ -62,16 +64,16 @@ _dpotrf = types.ExternalFunction("rwalk_drake_dpotrf", types.void(*([_PTR] * 5))
 _dpotrs = types.ExternalFunction("rwalk_drake_dpotrs", types.void(*([_PTR] * 8)))
 _LOWER = ord("L")
 
-# BoxQpStatus codes.
-_NON_FINITE_DATA = -2
-_NOT_POSITIVE_DEFINITE = -1
-_NO_DESCENT = 0
-_MAX_ITERATIONS = 1
-_MAX_LINE_SEARCH = 2
-_NO_BOUNDS = 3
-_SMALL_IMPROVEMENT = 4
-_SMALL_GRADIENT = 5
-_ALL_CLAMPED = 6
+# BoxQpStatus codes (numba freezes these globals into the compiled code).
+_NON_FINITE_DATA = BoxQpStatus.NON_FINITE_DATA.value
+_NOT_POSITIVE_DEFINITE = BoxQpStatus.HESSIAN_NOT_POSITIVE_DEFINITE.value
+_NO_DESCENT = BoxQpStatus.NO_DESCENT.value
+_MAX_ITERATIONS = BoxQpStatus.MAX_ITERATIONS.value
+_MAX_LINE_SEARCH = BoxQpStatus.MAX_LINE_SEARCH.value
+_NO_BOUNDS = BoxQpStatus.NO_BOUNDS.value
+_SMALL_IMPROVEMENT = BoxQpStatus.SMALL_IMPROVEMENT.value
+_SMALL_GRADIENT = BoxQpStatus.SMALL_GRADIENT.value
+_ALL_CLAMPED = BoxQpStatus.ALL_CLAMPED.value
 
 
 # ---------------------------------------------------------------- linear algebra
