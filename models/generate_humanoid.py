@@ -1,4 +1,5 @@
-"""Generate ``humanoid.sdf``: the project's 27-DoF humanoid, written as SDFormat.
+"""Generate ``humanoid.sdf`` and ``humanoid.xml``: the project's 27-DoF humanoid,
+written as SDFormat (for Drake) and as MJCF (for MuJoCo) from the same parameters.
 
 The kinematic structure follows the classic MuJoCo humanoid (abdomen z, y, x;
 per leg hip x, z, y, knee, ankle y, x; per arm two shoulder joints and an
@@ -53,6 +54,20 @@ WAIST_YAW_MASS = 0.5
 # Reflected rotor inertia (kg m^2, gear ratio 1) and viscous damping (N m s/rad).
 ROTOR_INERTIA = {"abdomen": 0.05, "leg": 0.05, "arm": 0.02}
 DAMPING = {"abdomen": 0.5, "leg": 0.5, "arm": 0.2}
+
+# MJCF simulation options (models/README.md, "The MJCF and its contact parameters").
+MJCF_TIMESTEP = 0.01  # The controller's internal-model step, s.
+MJCF_INTEGRATOR = "implicitfast"  # Joint damping implicit, as in Drake's discrete step.
+#: Chosen to make MuJoCo's predictions closest to Drake's SAP internal model
+#: (measured alternatives in models/README.md).
+MJCF_CONTACT = {
+    "solref": (0.02, 1.5),  # Time constant (s, MuJoCo's minimum 2 dt) and damping ratio.
+    "solimp": (0.9, 0.95, 0.001, 0.5, 2.0),  # MuJoCo's default impedance.
+    "cone": "elliptic",  # Drake SAP's friction cone is elliptic (Lorentz) too.
+    "impratio": 10.0,
+    "friction": (1.0, 0.005, 0.0001),  # Sliding as the ground's; torsion, rolling unused.
+    "noslip_iterations": 0,
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -128,41 +143,232 @@ def capsule_length(total: float, radius: float) -> float:
     return total - 2.0 * radius
 
 
-class SdfWriter:
-    """Accumulates links and joints and writes one SDFormat model."""
+@dataclasses.dataclass(frozen=True)
+class Shape:
+    """A primitive shape: ``kind`` "box" (full sizes, m), "sphere" (radius, m) or
+    "capsule" (radius and cylinder length, m; axis z of its frame)."""
+
+    kind: str
+    params: tuple[float, ...]
+
+    def sdf(self) -> str:
+        """The SDFormat ``<geometry>`` content."""
+        if self.kind == "box":
+            return f"<box><size>{fmt(self.params)}</size></box>"
+        if self.kind == "sphere":
+            return f"<sphere><radius>{self.params[0]:.6g}</radius></sphere>"
+        radius, length = self.params
+        return f"<capsule><radius>{radius:.6g}</radius><length>{length:.6g}</length></capsule>"
+
+    def mjcf(self) -> str:
+        """The MJCF ``type`` and ``size`` attributes (half sizes, half length)."""
+        if self.kind == "box":
+            return f'type="box" size="{fmt(0.5 * np.asarray(self.params))}"'
+        if self.kind == "sphere":
+            return f'type="sphere" size="{self.params[0]:.6g}"'
+        radius, length = self.params
+        return f'type="capsule" size="{radius:.6g} {0.5 * length:.6g}"'
+
+
+@dataclasses.dataclass(frozen=True)
+class Geom:
+    """A visual (``rgba`` set) or collision (``rgba`` None) geometry of a link.
+
+    ``pose`` is (x, y, z, roll, pitch, yaw) in the link frame (m, rad).
+    """
+
+    name: str
+    pose: tuple[float, ...]
+    shape: Shape
+    rgba: str | None = None
+
+    def sdf(self) -> str:
+        """The SDFormat ``<visual>`` or ``<collision>`` element."""
+        if self.rgba is not None:
+            return (
+                f'      <visual name="{self.name}">\n        <pose>{fmt(self.pose)}</pose>\n'
+                f"        <geometry>{self.shape.sdf()}</geometry>\n"
+                f"        <material><diffuse>{self.rgba}</diffuse></material>\n      </visual>\n"
+            )
+        return (
+            f'      <collision name="{self.name}">\n        <pose>{fmt(self.pose)}</pose>\n'
+            f"        <geometry>{self.shape.sdf()}</geometry>\n      </collision>\n"
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Link:
+    """One rigid body: its frame's origin in the model frame (axis-aligned), its
+    inertial, its visual and collision geometries."""
+
+    name: str
+    origin: tuple[float, float, float]
+    inertial: Inertial
+    visuals: tuple[Geom, ...]
+    collisions: tuple[Geom, ...]
+
+
+class ModelBuilder:
+    """Accumulates links, joints and frames; writes them as SDFormat or MJCF."""
 
     def __init__(self) -> None:
-        self.links: list[str] = []
-        self.joints: list[str] = []
-        self.extra: list[str] = []
+        self.links: list[Link] = []
+        self.joints: list[JointSpec] = []
+        #: Frames (name, link, position in the link frame), axis-aligned with the link.
+        self.frames: list[tuple[str, str, np.ndarray]] = []
 
     def link(
         self,
         name: str,
         origin: tuple[float, float, float],
         inertial: Inertial,
-        visuals: list[str],
-        collisions: list[str] = (),
+        visuals: list[Geom],
+        collisions: list[Geom] = (),
     ) -> None:
-        i = inertial.inertia
-        self.links.append(
-            f"""    <link name="{name}">
-      <pose>{fmt(origin)} 0 0 0</pose>
+        self.links.append(Link(name, tuple(origin), inertial, tuple(visuals), tuple(collisions)))
+
+    def joint(self, spec: JointSpec) -> None:
+        self.joints.append(spec)
+
+    def frame(self, name: str, link: str, position: np.ndarray) -> None:
+        self.frames.append((name, link, np.asarray(position, dtype=float)))
+
+    # -- SDFormat -------------------------------------------------------------
+    def sdf(self) -> str:
+        """The model as SDFormat (Drake's extensions for the rotor inertia)."""
+        links = "".join(_sdf_link(link) for link in self.links)
+        joints = "".join(_sdf_joint(spec) for spec in self.joints)
+        frames = "".join(
+            f'    <frame name="{name}" attached_to="{link}">\n'
+            f'      <pose relative_to="{link}">{fmt(p)} 0 0 0</pose>\n    </frame>\n'
+            for name, link, p in self.frames
+        )
+        return (
+            '<?xml version="1.0"?>\n'
+            "<!-- Generated by models/generate_humanoid.py; edit that script, not this file. -->\n"
+            '<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
+            '  <model name="humanoid">\n'
+            f"{links}{joints}{frames}"
+            "  </model>\n"
+            "</sdf>\n"
+        )
+
+    # -- MJCF -----------------------------------------------------------------
+    def mjcf(self) -> str:
+        """The same model as MJCF: nested bodies, a free pelvis, a ground plane.
+
+        Only the sole spheres collide (with the ground, not with each other);
+        every other geometry is for show. Motors of gear 1 whose control range
+        is the effort limit; rotor inertia as ``armature``.
+        """
+        by_name = {link.name: link for link in self.links}
+        parent_joint = {spec.child: spec for spec in self.joints}
+        children: dict[str, list[str]] = {link.name: [] for link in self.links}
+        for spec in self.joints:
+            children[spec.parent].append(spec.child)
+        frames: dict[str, list[tuple[str, np.ndarray]]] = {}
+        for name, link, p in self.frames:
+            frames.setdefault(link, []).append((name, p))
+        sole_geoms = {geom.name for link in self.links for geom in link.collisions}
+        sole_geoms = {name for name in sole_geoms if "_sole_" in name}
+
+        def body(name: str, parent_origin: np.ndarray, depth: int) -> str:
+            link = by_name[name]
+            pad = "  " * depth
+            origin = np.asarray(link.origin, dtype=float)
+            out = [f'{pad}<body name="{name}" pos="{fmt(origin - parent_origin)}">\n']
+            if name in parent_joint:
+                spec = parent_joint[name]
+                out.append(
+                    f'{pad}  <joint name="{spec.name}" type="hinge" axis="{fmt(spec.axis)}" '
+                    f'range="{spec.lower:.6g} {spec.upper:.6g}" '
+                    f'damping="{DAMPING[spec.group]:.6g}" '
+                    f'armature="{ROTOR_INERTIA[spec.group]:.6g}"/>\n'
+                )
+            else:
+                out.append(f'{pad}  <freejoint name="{name}_free"/>\n')
+            i = link.inertial.inertia
+            out.append(
+                f'{pad}  <inertial pos="{fmt(link.inertial.com)}" '
+                f'mass="{link.inertial.mass:.6g}" fullinertia="'
+                f"{i[0, 0]:.6g} {i[1, 1]:.6g} {i[2, 2]:.6g} "
+                f'{i[0, 1]:.6g} {i[0, 2]:.6g} {i[1, 2]:.6g}"/>\n'
+            )
+            for geom in link.visuals:
+                out.append(
+                    f'{pad}  <geom name="{geom.name}" class="visual" {geom.shape.mjcf()} '
+                    f'pos="{fmt(geom.pose[:3])}" euler="{fmt(geom.pose[3:])}" '
+                    f'rgba="{geom.rgba}"/>\n'
+                )
+            for geom in link.collisions:
+                kind = "sole" if geom.name in sole_geoms else "bumper"
+                out.append(
+                    f'{pad}  <geom name="{geom.name}" class="{kind}" {geom.shape.mjcf()} '
+                    f'pos="{fmt(geom.pose[:3])}"/>\n'
+                )
+            for frame, p in frames.get(name, []):
+                out.append(f'{pad}  <site name="{frame}" pos="{fmt(p)}"/>\n')
+            for child in children[name]:
+                out.append(body(child, origin, depth + 1))
+            out.append(f"{pad}</body>\n")
+            return "".join(out)
+
+        roots = [link.name for link in self.links if link.name not in parent_joint]
+        bodies = "".join(body(root, np.zeros(3), 2) for root in roots)
+        motors = "".join(
+            f'    <motor name="{spec.name}" joint="{spec.name}" gear="1" '
+            f'ctrlrange="{-spec.effort:.6g} {spec.effort:.6g}"/>\n'
+            for spec in self.joints
+        )
+        c = MJCF_CONTACT
+        return (
+            '<?xml version="1.0"?>\n'
+            "<!-- Generated by models/generate_humanoid.py; edit that script, not this file.\n"
+            "     The same robot as humanoid.sdf, for MuJoCo (models/README.md). -->\n"
+            '<mujoco model="humanoid">\n'
+            '  <compiler angle="radian" autolimits="true"/>\n'
+            f'  <option timestep="{MJCF_TIMESTEP:.6g}" gravity="0 0 -9.81" '
+            f'integrator="{MJCF_INTEGRATOR}" cone="{c["cone"]}" '
+            f'impratio="{c["impratio"]:.6g}" noslip_iterations="{c["noslip_iterations"]}"/>\n'
+            "  <default>\n"
+            f'    <geom contype="0" conaffinity="0" condim="3" friction="{fmt(c["friction"])}" '
+            f'solref="{fmt(c["solref"])}" solimp="{fmt(c["solimp"])}"/>\n'
+            '    <default class="visual"><geom group="1"/></default>\n'
+            '    <default class="bumper"><geom group="3"/></default>\n'
+            '    <default class="sole"><geom group="3" contype="1"/></default>\n'
+            "  </default>\n"
+            "  <worldbody>\n"
+            '    <geom name="ground" type="plane" size="0 0 1" conaffinity="1" '
+            'rgba="0.8 0.8 0.8 1"/>\n'
+            f"{bodies}"
+            "  </worldbody>\n"
+            "  <actuator>\n"
+            f"{motors}"
+            "  </actuator>\n"
+            "</mujoco>\n"
+        )
+
+
+def _sdf_link(link: Link) -> str:
+    i = link.inertial.inertia
+    visuals = "".join(g.sdf() for g in link.visuals)
+    collisions = "".join(g.sdf() for g in link.collisions)
+    return f"""    <link name="{link.name}">
+      <pose>{fmt(link.origin)} 0 0 0</pose>
       <inertial>
-        <pose>{fmt(inertial.com)} 0 0 0</pose>
-        <mass>{inertial.mass:.6g}</mass>
+        <pose>{fmt(link.inertial.com)} 0 0 0</pose>
+        <mass>{link.inertial.mass:.6g}</mass>
         <inertia>
           <ixx>{i[0, 0]:.6g}</ixx><ixy>{i[0, 1]:.6g}</ixy><ixz>{i[0, 2]:.6g}</ixz>
           <iyy>{i[1, 1]:.6g}</iyy><iyz>{i[1, 2]:.6g}</iyz><izz>{i[2, 2]:.6g}</izz>
         </inertia>
       </inertial>
-{"".join(visuals)}{"".join(collisions)}    </link>
+{visuals}{collisions}    </link>
 """
-        )
 
-    def joint(self, spec: JointSpec) -> None:
-        self.joints.append(
-            f"""    <joint name="{spec.name}" type="revolute">
+
+def _sdf_joint(spec: JointSpec) -> str:
+    return f"""    <joint name="{spec.name}" type="revolute">
       <parent>{spec.parent}</parent>
       <child>{spec.child}</child>
       <axis>
@@ -178,46 +384,26 @@ class SdfWriter:
       <drake:gear_ratio>1.0</drake:gear_ratio>
     </joint>
 """
-        )
-
-    def write(self, path: pathlib.Path) -> None:
-        body = "".join(self.links) + "".join(self.joints) + "".join(self.extra)
-        path.write_text(
-            '<?xml version="1.0"?>\n'
-            "<!-- Generated by models/generate_humanoid.py; edit that script, not this file. -->\n"
-            '<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
-            '  <model name="humanoid">\n'
-            f"{body}"
-            "  </model>\n"
-            "</sdf>\n"
-        )
 
 
-def visual(name: str, pose, geometry: str, rgba: str) -> str:
-    return (
-        f'      <visual name="{name}">\n        <pose>{fmt(pose)}</pose>\n'
-        f"        <geometry>{geometry}</geometry>\n"
-        f"        <material><diffuse>{rgba}</diffuse></material>\n      </visual>\n"
-    )
+def visual(name: str, pose, shape: Shape, rgba: str) -> Geom:
+    return Geom(name, tuple(float(v) for v in pose), shape, rgba)
 
 
-def collision(name: str, pose, geometry: str) -> str:
-    return (
-        f'      <collision name="{name}">\n        <pose>{fmt(pose)}</pose>\n'
-        f"        <geometry>{geometry}</geometry>\n      </collision>\n"
-    )
+def collision(name: str, pose, shape: Shape) -> Geom:
+    return Geom(name, tuple(float(v) for v in pose), shape)
 
 
-def box(size) -> str:
-    return f"<box><size>{fmt(size)}</size></box>"
+def box(size) -> Shape:
+    return Shape("box", tuple(float(v) for v in size))
 
 
-def sphere(radius: float) -> str:
-    return f"<sphere><radius>{radius:.6g}</radius></sphere>"
+def sphere(radius: float) -> Shape:
+    return Shape("sphere", (float(radius),))
 
 
-def capsule(radius: float, length: float) -> str:
-    return f"<capsule><radius>{radius:.6g}</radius><length>{length:.6g}</length></capsule>"
+def capsule(radius: float, length: float) -> Shape:
+    return Shape("capsule", (float(radius), float(length)))
 
 
 BODY = "0.75 0.75 0.8 1"
@@ -227,8 +413,8 @@ JOINT = "0.35 0.35 0.4 1"
 ROT_X = (np.pi / 2, 0.0, 0.0)  # Capsule axis z -> y.
 
 
-def build() -> SdfWriter:
-    w = SdfWriter()
+def build() -> ModelBuilder:
+    w = ModelBuilder()
     zero3 = np.zeros(3)
 
     # Pelvis: the floating base.
@@ -366,10 +552,7 @@ def build() -> SdfWriter:
             [visual(f"{side}_foot_visual", (*foot_com, 0, 0, 0), box(FOOT_BOX), FOOT)],
             corners,
         )
-        w.extra.append(
-            f'    <frame name="{side}_sole" attached_to="{side}_foot">\n'
-            f'      <pose relative_to="{side}_foot">{fmt(sole)} 0 0 0</pose>\n    </frame>\n'
-        )
+        w.frame(f"{side}_sole", f"{side}_foot", sole)
         roll_lo, roll_hi = (-0.4, 0.8) if sign > 0 else (-0.8, 0.4)
         w.joint(
             JointSpec(
@@ -543,9 +726,17 @@ def main() -> None:
         default=pathlib.Path(__file__).with_name("humanoid.sdf"),
         help="output SDFormat file (default: humanoid.sdf beside this script)",
     )
+    parser.add_argument(
+        "--mjcf",
+        type=pathlib.Path,
+        default=pathlib.Path(__file__).with_name("humanoid.xml"),
+        help="output MJCF file (default: humanoid.xml beside this script)",
+    )
     args = parser.parse_args()
-    build().write(args.out)
-    print(f"wrote {args.out}")
+    model = build()
+    args.out.write_text(model.sdf())
+    args.mjcf.write_text(model.mjcf())
+    print(f"wrote {args.out} and {args.mjcf}")
 
 
 if __name__ == "__main__":
