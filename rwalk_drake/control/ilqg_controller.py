@@ -37,6 +37,7 @@ from rwalk_drake.common.checks import integer_at_least
 from rwalk_drake.common.runtime import one_blas_thread
 from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
 from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
+from rwalk_drake.control.model_backends import make_whole_body_model
 from rwalk_drake.control.standing_reference import StandingReference
 from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost, WholeBodyCostConfig
 from rwalk_drake.control.whole_body_problem import (
@@ -184,7 +185,7 @@ class IlqgController(LeafSystem):
         super().__init__()
         self._config = config or IlqgControllerConfig()
         self._config.validate()
-        self._model = model or WholeBodyModel(self._config.model)
+        self._model = model or make_whole_body_model(self._config.model)
         humanoid = self._model.humanoid
         self._cost = WholeBodyCost(
             self._model,

@@ -31,10 +31,14 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
+from rwalk_drake.common.checks import one_of
 from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
 from rwalk_drake.robot.humanoid import SIDES, Humanoid, PlantConfig, Side, add_humanoid_plant
 
 FloatArray = NDArray[np.float64]
+
+#: The internal model's backends (:attr:`WholeBodyModelConfig.backend`).
+MODEL_BACKENDS = ("drake", "mujoco")
 
 
 @dataclasses.dataclass
@@ -46,12 +50,15 @@ class WholeBodyModelConfig:
         friction: Friction coefficient the controller assumes, dimensionless.
         discrete_contact_approximation: SAP variant, as in :class:`PlantConfig`.
         penetration_allowance: Point-contact penetration allowance, m.
+        backend: What computes the model: "drake" (this module's SAP plant) or
+            "mujoco" (:mod:`rwalk_drake.control.mujoco_model`, the MJCF twin).
     """
 
     time_step: float = 0.01
     friction: float = 1.0
     discrete_contact_approximation: str = "sap"
     penetration_allowance: float = 0.001
+    backend: str = "drake"
 
     def plant_config(self) -> PlantConfig:
         """The equivalent :class:`PlantConfig`."""
@@ -65,6 +72,7 @@ class WholeBodyModelConfig:
     def validate(self) -> None:
         """Raise :class:`ConfigError` if a field is out of range."""
         self.plant_config().validate()
+        one_of("controller.model.backend", self.backend, MODEL_BACKENDS)
 
 
 def rotation_log(R: FloatArray) -> FloatArray:
@@ -422,6 +430,7 @@ class WholeBodyModel:
 
 __all__ = [
     "KINEMATIC_FRAMES",
+    "MODEL_BACKENDS",
     "SIDES",
     "Kinematics",
     "WholeBodyModel",

@@ -15,7 +15,14 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from rwalk_drake.control.internal_model import WholeBodyModel, rotation_exp, rotation_log
+from rwalk_drake.control.internal_model import (
+    MODEL_BACKENDS,
+    WholeBodyModel,
+    WholeBodyModelConfig,
+    rotation_exp,
+    rotation_log,
+)
+from rwalk_drake.control.model_backends import make_whole_body_model
 from rwalk_drake.control.tracking_cost import WholeBodyCost, WholeBodyCostConfig
 from rwalk_drake.control.whole_body_problem import (
     KnotValueMemo,
@@ -50,9 +57,10 @@ class SwingingReference:
         return side == "left" or not (0.02 < t < 0.05)
 
 
-@pytest.fixture(scope="module")
-def model() -> WholeBodyModel:
-    return WholeBodyModel()
+@pytest.fixture(scope="module", params=MODEL_BACKENDS)
+def model(request) -> WholeBodyModel:
+    """The internal model of each backend: the cost and the problem see one interface."""
+    return make_whole_body_model(WholeBodyModelConfig(backend=request.param))
 
 
 @pytest.fixture(scope="module")
