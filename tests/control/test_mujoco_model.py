@@ -12,10 +12,13 @@ points, the world-frame rotation tangent) on MuJoCo's model. Checked here:
   differences of its own step in the controller's tangent coordinates;
 * its kinematics (CoM, soles, torso, pelvis, their Jacobians) are the Drake
   model's, and its Jacobians the finite differences of its poses;
-* the contact mode switches a foot's ground contact off, as in the Drake model.
+* the contact mode switches a foot's ground contact off, as in the Drake model;
+* the closed loop walks with it (slow).
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import mujoco
 import numpy as np
@@ -25,6 +28,8 @@ from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
 from rwalk_drake.control.model_backends import make_whole_body_model
 from rwalk_drake.control.mujoco_model import MujocoWholeBodyModel
+from rwalk_drake.sim.diagram import WalkConfig
+from rwalk_drake.sim.rollout import run_rollout
 from tests.robot.test_mjcf_model import ONE_STEP_TOLERANCE, errors
 from tests.support.mjcf_twin import WALKING_TIMES, mujoco_rollout, record_walking
 
@@ -266,3 +271,24 @@ def test_step_agrees_with_drakes_from_walking_states(mj, drake):
         e = errors(drake, drake.step(states[k], torques[k]), mj.step(states[k], torques[k]))
         for name, value in e.items():
             assert value < ONE_STEP_TOLERANCE[name], f"t = {k * 0.01:.2f} s: {name} {value:.3g}"
+
+
+@pytest.mark.slow
+def test_the_controller_walks_3_s_on_the_mujoco_backend():
+    """The closed loop (Drake plant, pattern generator) with the MuJoCo internal model.
+
+    Measured: no fall, 4 steps, 0.78 m, velocity RMSE 0.096 m/s, J 4.29 (the
+    Drake backend: 4 steps, 0.78 m, 0.095 m/s, J 4.23).
+    """
+    config = WalkConfig(duration=3.0)
+    config.controller = dataclasses.replace(
+        config.controller,
+        model=dataclasses.replace(config.controller.model, backend="mujoco"),
+    )
+    rollout = run_rollout(config)
+    assert not rollout.fell, rollout.fall_reason
+    metrics = rollout.metrics
+    assert metrics["steps"] >= 4
+    assert metrics["distance_m"] >= 0.7
+    assert metrics["velocity_rmse_mps"] <= 0.11
+    assert metrics["controller_failures"] == 0
