@@ -308,7 +308,7 @@ class MujocoWholeBodyModel:
             is_site, i = self._frames[name]
         else:
             is_site, i = False, self._id(mujoco.mjtObj.mjOBJ_BODY, frame.body().name())
-            if not frame.body().body_frame().index() == frame.index():
+            if frame.body().body_frame().index() != frame.index():
                 raise ModelError(f"frame '{name}' is neither a body frame nor a sole frame")
         p, R = self._pose(is_site, i)
         X = RigidTransform(RotationMatrix(R), p)
