@@ -56,6 +56,7 @@ import functools
 import logging
 import math
 import time
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -324,6 +325,7 @@ def solve(
     linearization: Linearization | tuple[ArrayLike, ArrayLike] | None = None,
     *,
     t0: float = 0.0,
+    _checked: bool = False,
 ) -> IlqgResult:
     """Minimise the problem's cost from ``x0`` with box-constrained iLQG.
 
@@ -342,6 +344,9 @@ def solve(
             previous solve's, shifted. They need not be exact (the line search
             guards the step); later iterations call ``problem.linearize``.
         t0: Time of knot 0, s (for the returned policy).
+        _checked: Internal: the caller has validated ``settings`` already (a
+            controller that solves at every control step with the settings of
+            its validated configuration).
 
     Returns:
         An :class:`IlqgResult`. Non-convergence, NaN dynamics and the
@@ -354,17 +359,9 @@ def solve(
     """
     start = time.perf_counter()
     settings = settings if settings is not None else IlqgSettings()
-    settings.validate()
-    n, nx, nu = problem.horizon, problem.nx, problem.nu
-    x0 = np.array(x0, dtype=float).reshape(-1)
-    if not np.isfinite(x0).all():
-        raise SolverError(f"x0 contains NaN or inf: {x0}")
-    dx0 = np.asarray(problem.difference(x0, x0))
-    if dx0.shape != (nx,):
-        raise SolverError(
-            f"problem.difference returns shape {dx0.shape}, expected the tangent "
-            f"dimension ({nx},); override difference() for non-vector states"
-        )
+    if not _checked:
+        settings.validate()
+    x0 = _initial_state(problem, x0)
     us_nominal, init_policy = _initial_controls(problem, us_init)
     # A nominal that does not start at x0 (warm start taken as it is).
     gap = init_policy is not None and not settings.warm_start_rollout
@@ -380,21 +377,96 @@ def solve(
         rollout = _rollout(problem, x0, us_nominal)
         feedforward_warm = None
 
-    gains = np.zeros((n, nu, nx))
-    feedforward = np.zeros((n, nu)) if feedforward_warm is None else feedforward_warm.copy()
-    regulariser = _Regulariser(settings)
-    diagnostics: list[IterationDiagnostics] = []
-    linearize_calls = 0
-    seconds_linearize = 0.0
-    last_linearization: Linearization | None = None
+    run = _Solve(problem, settings, x0, rollout, feedforward_warm, gap)
+    if rollout.failure is not None:
+        where = f" at knot {rollout.failed_knot}" if rollout.failed_knot is not None else ""
+        return run.result(rollout.failure, f"initial rollout is not finite{where}", t0, start)
+    status, message = IlqgStatus.MAX_ITERATIONS, f"{settings.max_iterations} iterations reached"
+    for iteration in range(1, settings.max_iterations + 1):
+        stop = run.iterate(iteration, linearization if iteration == 1 else None)
+        if stop is not None:
+            status, message = stop
+            break
+    return run.result(status, message, t0, start)
 
-    def result(status: IlqgStatus, message: str, iterations: int) -> IlqgResult:
+
+def _initial_state(problem: IlqgProblem, x0: ArrayLike) -> FloatArray:
+    """``x0`` as a finite float vector whose difference has the tangent dimension."""
+    x0 = np.array(x0, dtype=float).reshape(-1)
+    if not np.isfinite(x0).all():
+        raise SolverError(f"x0 contains NaN or inf: {x0}")
+    dx0 = np.asarray(problem.difference(x0, x0))
+    if dx0.shape != (problem.nx,):
+        raise SolverError(
+            f"problem.difference returns shape {dx0.shape}, expected the tangent "
+            f"dimension ({problem.nx},); override difference() for non-vector states"
+        )
+    return x0
+
+
+@dataclasses.dataclass
+class _LineSearch:
+    """What the forward passes of one iteration found."""
+
+    accepted: _Rollout | None
+    alpha: float
+    expected: float
+    actual: float
+    trials: int
+    nan_trials: int
+    seconds: float
+
+
+class _Solve:
+    """The iterate of one solve and its bookkeeping, advanced by :meth:`iterate`.
+
+    One iteration is the sequence of MuJoCo MPC's iLQG planner: derivatives
+    along the nominal (:meth:`_derivatives`), the regularised backward pass
+    (:meth:`_backward_pass`), the convergence test (:meth:`_converged`), the
+    line search (:meth:`_line_search`), then the update of the nominal or of
+    the regularisation.
+    """
+
+    def __init__(
+        self,
+        problem: IlqgProblem,
+        settings: IlqgSettings,
+        x0: FloatArray,
+        rollout: _Rollout,
+        feedforward_warm: FloatArray | None,
+        gap: bool,
+    ) -> None:
+        n, nx, nu = problem.horizon, problem.nx, problem.nu
+        self.problem = problem
+        self.settings = settings
+        self.x0 = x0
+        self.xs, self.us, self.cost = rollout.xs, rollout.us, rollout.cost
+        self.gains = np.zeros((n, nu, nx))
+        self.feedforward = (
+            np.zeros((n, nu)) if feedforward_warm is None else feedforward_warm.copy()
+        )
+        self.feedforward_warm = feedforward_warm
+        #: Across a gap (a warm start taken as it is) the backward pass's
+        #: prediction is not about the nominal: no convergence test, and any
+        #: decrease is accepted, until a step has closed it.
+        self.gap = gap
+        self.regulariser = _Regulariser(settings)
+        self.diagnostics: list[IterationDiagnostics] = []
+        self.linearize_calls = 0
+        self.seconds_linearize = 0.0
+        self.last_linearization: Linearization | None = None
+        self.derivatives: TrajectoryDerivatives | None = None
+
+    def result(self, status: IlqgStatus, message: str, t0: float, start: float) -> IlqgResult:
+        """The :class:`IlqgResult` of the current iterate."""
+        iterations = len(self.diagnostics)
         _logger.debug("iLQG stopped after %d iterations: %s", iterations, message)
+        problem = self.problem
         policy = IlqgPolicy(
-            xs=xs.copy(),
-            us=us.copy(),
-            gains=gains,
-            feedforward=feedforward,
+            xs=self.xs.copy(),
+            us=self.us.copy(),
+            gains=self.gains,
+            feedforward=self.feedforward,
             t0=float(t0),
             dt=problem.dt,
             u_min=problem.u_min.copy(),
@@ -402,196 +474,233 @@ def solve(
             state_space=problem.state_space,
         )
         return IlqgResult(
-            xs=xs,
-            us=us,
+            xs=self.xs,
+            us=self.us,
             policy=policy,
-            cost=cost,
+            cost=self.cost,
             converged=status is IlqgStatus.CONVERGED,
             status=status,
             message=message,
             iterations=iterations,
-            diagnostics=diagnostics,
-            linearize_calls=linearize_calls,
-            seconds_linearize=seconds_linearize,
+            diagnostics=self.diagnostics,
+            linearize_calls=self.linearize_calls,
+            seconds_linearize=self.seconds_linearize,
             seconds_total=time.perf_counter() - start,
-            regularisation=regulariser.value,
-            linearization=last_linearization,
+            regularisation=self.regulariser.value,
+            linearization=self.last_linearization,
         )
 
-    xs, us, cost = rollout.xs, rollout.us, rollout.cost
-    if rollout.failure is not None:
-        where = f" at knot {rollout.failed_knot}" if rollout.failed_knot is not None else ""
-        return result(rollout.failure, f"initial rollout is not finite{where}", 0)
+    def iterate(
+        self,
+        iteration: int,
+        linearization: Linearization | tuple[ArrayLike, ArrayLike] | None,
+    ) -> tuple[IlqgStatus, str] | None:
+        """One iteration; ``(status, message)`` if the solve stops here, else None.
 
-    derivatives: TrajectoryDerivatives | None = None
-    status, message = IlqgStatus.MAX_ITERATIONS, f"{settings.max_iterations} iterations reached"
-    for iteration in range(1, settings.max_iterations + 1):
-        # 1. Derivatives (only after the nominal changed).
-        seconds_lin = 0.0
-        supplied = False
-        if derivatives is None:
-            tic = time.perf_counter()
-            if iteration == 1 and linearization is not None:
-                lin = Linearization(*linearization)
-                supplied = True
-            else:
-                lin = problem.linearize(xs, us)
-                linearize_calls += 1
-            running, final = problem.quadratize(xs, us)
-            derivatives = TrajectoryDerivatives.from_terms(lin, running, final, nx, nu)
-            last_linearization = Linearization(derivatives.fx, derivatives.fu)
-            seconds_lin = time.perf_counter() - tic
-            seconds_linearize += seconds_lin
-            if not derivatives.is_finite():
-                diagnostics.append(
+        Args:
+            iteration: 1-based iteration number.
+            linearization: The caller's Jacobians, used instead of
+                ``problem.linearize`` if the derivatives are due (first iteration).
+        """
+        seconds_lin, supplied = 0.0, False
+        if self.derivatives is None:  # Only after the nominal changed.
+            seconds_lin, supplied = self._derivatives(linearization)
+            if not self.derivatives.is_finite():
+                self.diagnostics.append(
                     IterationDiagnostics(
                         iteration=iteration,
-                        cost=cost,
-                        new_cost=cost,
-                        regularisation=regulariser.value,
+                        cost=self.cost,
+                        new_cost=self.cost,
+                        regularisation=self.regulariser.value,
                         backward_pass_failures=0,
                         seconds_linearize=seconds_lin,
                         seconds_backward_pass=0.0,
                         used_supplied_linearization=supplied,
                     )
                 )
-                status, message = IlqgStatus.NAN_DERIVATIVES, "derivatives contain NaN or inf"
-                break
+                return IlqgStatus.NAN_DERIVATIVES, "derivatives contain NaN or inf"
 
-        # 2. Backward pass, growing the regularisation on failure.
-        tic = time.perf_counter()
-        failures = 0
-        capped = False
-        while True:
-            bp: BackwardPassResult = backward_pass(
-                derivatives,
-                us,
-                problem.u_min,
-                problem.u_max,
-                regulariser.value,
-                settings.regularisation_type,
-                settings.box_qp,
-                feedforward_warm,
-            )
-            if bp.success:
-                break
-            failures += 1
-            if not regulariser.increase():
-                capped = True
-                break
-        seconds_bw = time.perf_counter() - tic
-
+        bp, failures, seconds_bw = self._backward_pass()
         record = functools.partial(
             IterationDiagnostics,
             iteration=iteration,
-            cost=cost,
+            cost=self.cost,
             backward_pass_failures=failures,
             seconds_linearize=seconds_lin,
             seconds_backward_pass=seconds_bw,
             used_supplied_linearization=supplied,
         )
-
-        if capped:
-            diagnostics.append(record(new_cost=cost, regularisation=regulariser.value))
-            status = IlqgStatus.REGULARISATION_CAP
-            message = (
+        if not bp.success:
+            self.diagnostics.append(
+                record(new_cost=self.cost, regularisation=self.regulariser.value)
+            )
+            return IlqgStatus.REGULARISATION_CAP, (
                 f"backward pass failed at knot {bp.failed_knot} (Quu not positive definite "
                 f"or not finite) "
-                f"up to the regularisation cap {settings.regularisation_max:g}"
+                f"up to the regularisation cap {self.settings.regularisation_max:g}"
             )
-            break
-        lam = regulariser.value
-        gains, feedforward = bp.gains, bp.feedforward
-        feedforward_warm = feedforward
+        lam = self.regulariser.value
+        self.gains, self.feedforward = bp.gains, bp.feedforward
+        self.feedforward_warm = self.feedforward
 
-        # 3. Convergence test on what the backward pass predicts at this nominal.
-        gradient = _gradient_norm(feedforward, us)
+        gradient = _gradient_norm(self.feedforward, self.us)
         predicted = bp.expected_reduction(1.0)
         record = functools.partial(record, gradient_norm=gradient, predicted_reduction=predicted)
-        # Across a gap (a warm start taken as it is) the prediction is not
-        # about this nominal: no test until a step has closed it.
-        if not gap and lam < settings.gradient_check_regularisation:
-            message = ""
-            if gradient < settings.gradient_tolerance:
-                message = f"gradient measure {gradient:.3g} < {settings.gradient_tolerance:g}"
-            elif predicted <= settings.cost_tolerance * abs(cost):
-                message = (
-                    f"predicted reduction of the full step {predicted:.3g} <= "
-                    f"{settings.cost_tolerance:g} * |cost| ({abs(cost):.6g})"
-                )
-            if message:
-                regulariser.decrease()
-                diagnostics.append(record(new_cost=cost, regularisation=lam))
-                status = IlqgStatus.CONVERGED
-                break
+        message = self._converged(gradient, predicted, lam)
+        if message:
+            self.regulariser.decrease()
+            self.diagnostics.append(record(new_cost=self.cost, regularisation=lam))
+            return IlqgStatus.CONVERGED, message
 
-        # 4. Forward pass with line search.
+        search = self._line_search(bp)
+        record = functools.partial(
+            record,
+            regularisation=lam,
+            expected_reduction=search.expected,
+            actual_reduction=search.actual,
+            line_search_trials=search.trials,
+            nan_trials=search.nan_trials,
+            seconds_forward_pass=search.seconds,
+        )
+        if search.accepted is not None:
+            self._accept(search, record, iteration, lam)
+            return None
+        self.diagnostics.append(record(new_cost=self.cost))
+        return self._line_search_failed(predicted, search)
+
+    def _derivatives(
+        self, linearization: Linearization | tuple[ArrayLike, ArrayLike] | None
+    ) -> tuple[float, bool]:
+        """Dynamics and cost derivatives along the nominal; (seconds, supplied)."""
+        problem = self.problem
+        tic = time.perf_counter()
+        if linearization is not None:
+            lin = Linearization(*linearization)
+        else:
+            lin = problem.linearize(self.xs, self.us)
+            self.linearize_calls += 1
+        running, final = problem.quadratize(self.xs, self.us)
+        self.derivatives = TrajectoryDerivatives.from_terms(
+            lin, running, final, problem.nx, problem.nu
+        )
+        self.last_linearization = Linearization(self.derivatives.fx, self.derivatives.fu)
+        seconds = time.perf_counter() - tic
+        self.seconds_linearize += seconds
+        return seconds, linearization is not None
+
+    def _backward_pass(self) -> tuple[BackwardPassResult, int, float]:
+        """The backward pass, the regularisation grown after each failure.
+
+        Returns:
+            ``(result, failures, seconds)``; ``result.success`` is False when
+            the regularisation exceeded its cap.
+        """
+        problem = self.problem
+        tic = time.perf_counter()
+        failures = 0
+        while True:
+            bp: BackwardPassResult = backward_pass(
+                self.derivatives,
+                self.us,
+                problem.u_min,
+                problem.u_max,
+                self.regulariser.value,
+                self.settings.regularisation_type,
+                self.settings.box_qp,
+                self.feedforward_warm,
+            )
+            if bp.success:
+                break
+            failures += 1
+            if not self.regulariser.increase():
+                break
+        return bp, failures, time.perf_counter() - tic
+
+    def _converged(self, gradient: float, predicted: float, lam: float) -> str:
+        """The convergence message if the backward pass predicts little left to gain, else ""."""
+        settings = self.settings
+        if self.gap or lam >= settings.gradient_check_regularisation:
+            return ""
+        if gradient < settings.gradient_tolerance:
+            return f"gradient measure {gradient:.3g} < {settings.gradient_tolerance:g}"
+        if predicted <= settings.cost_tolerance * abs(self.cost):
+            return (
+                f"predicted reduction of the full step {predicted:.3g} <= "
+                f"{settings.cost_tolerance:g} * |cost| ({abs(self.cost):.6g})"
+            )
+        return ""
+
+    def _line_search(self, bp: BackwardPassResult) -> _LineSearch:
+        """Closed-loop rollouts for each ``alpha``; the first acceptable one is kept."""
+        settings = self.settings
         tic = time.perf_counter()
         accepted: _Rollout | None = None
         expected = actual = math.nan
         alpha = 0.0
         trials = nan_trials = 0
         for alpha in settings.line_search_alphas:
-            trial = _rollout(problem, x0, us, xs, gains, feedforward, alpha)
+            trial = _rollout(
+                self.problem, self.x0, self.us, self.xs, self.gains, self.feedforward, alpha
+            )
             trials += 1
             if trial.failure is not None:
                 nan_trials += 1
                 expected = actual = math.nan
                 continue
-            actual = cost - trial.cost
+            actual = self.cost - trial.cost
             expected = bp.expected_reduction(alpha)
             ratio = actual / expected if expected > 0.0 else math.copysign(1.0, actual)
             # Across a gap the predicted reduction does not hold: any decrease will do.
-            if actual > 0.0 and (gap or ratio > settings.acceptance_ratio):
+            if actual > 0.0 and (self.gap or ratio > settings.acceptance_ratio):
                 accepted = trial
                 break
-        seconds_fw = time.perf_counter() - tic
-        record = functools.partial(
-            record,
-            regularisation=lam,
-            expected_reduction=expected,
-            actual_reduction=actual,
-            line_search_trials=trials,
-            nan_trials=nan_trials,
-            seconds_forward_pass=seconds_fw,
+        seconds = time.perf_counter() - tic
+        return _LineSearch(accepted, alpha, expected, actual, trials, nan_trials, seconds)
+
+    def _accept(
+        self,
+        search: _LineSearch,
+        record: Callable[..., IterationDiagnostics],
+        iteration: int,
+        lam: float,
+    ) -> None:
+        """Take the accepted step as the new nominal.
+
+        No convergence test here: a short step changes the cost little
+        because it is short; the next backward pass decides.
+        """
+        settings, alpha, accepted = self.settings, search.alpha, search.accepted
+        if alpha >= settings.regularisation_decrease_step:
+            self.regulariser.decrease()
+        elif alpha < settings.regularisation_increase_step:
+            self.regulariser.increase()
+        self.diagnostics.append(record(new_cost=accepted.cost, step_size=alpha, accepted=True))
+        self.xs, self.us, self.cost = accepted.xs, accepted.us, accepted.cost
+        self.derivatives = None
+        _logger.debug(
+            "iLQG iteration %d: cost %.6g, alpha %.3g, lambda %.3g",
+            iteration,
+            self.cost,
+            alpha,
+            lam,
         )
+        self.gap = False
 
-        if accepted is not None:
-            # No convergence test here: a short step changes the cost little
-            # because it is short; the next backward pass decides.
-            if alpha >= settings.regularisation_decrease_step:
-                regulariser.decrease()
-            elif alpha < settings.regularisation_increase_step:
-                regulariser.increase()
-            diagnostics.append(record(new_cost=accepted.cost, step_size=alpha, accepted=True))
-            xs, us, cost = accepted.xs, accepted.us, accepted.cost
-            derivatives = None
-            _logger.debug(
-                "iLQG iteration %d: cost %.6g, alpha %.3g, lambda %.3g",
-                iteration,
-                cost,
-                alpha,
-                lam,
-            )
-            gap = False
-            continue
-
-        diagnostics.append(record(new_cost=cost))
-        if not gap and predicted <= settings.cost_tolerance * abs(cost):
+    def _line_search_failed(
+        self, predicted: float, search: _LineSearch
+    ) -> tuple[IlqgStatus, str] | None:
+        """After a failed line search: stop (converged or capped) or grow the regularisation."""
+        settings = self.settings
+        if not self.gap and predicted <= settings.cost_tolerance * abs(self.cost):
             # Not even the full step's (small) prediction is realised by any
             # step: nothing is left to gain, whatever the regularisation.
-            status = IlqgStatus.CONVERGED
-            message = (
+            return IlqgStatus.CONVERGED, (
                 f"line search failed with a predicted reduction of the full step "
-                f"{predicted:.3g} <= {settings.cost_tolerance:g} * |cost| ({abs(cost):.6g})"
+                f"{predicted:.3g} <= {settings.cost_tolerance:g} * |cost| ({abs(self.cost):.6g})"
             )
-            break
-        if not regulariser.increase():
-            status = IlqgStatus.REGULARISATION_CAP
-            message = (
-                f"line search failed ({nan_trials} of {trials} trials not finite) up to the "
-                f"regularisation cap {settings.regularisation_max:g}"
+        if not self.regulariser.increase():
+            return IlqgStatus.REGULARISATION_CAP, (
+                f"line search failed ({search.nan_trials} of {search.trials} trials not finite) "
+                f"up to the regularisation cap {settings.regularisation_max:g}"
             )
-            break
-
-    return result(status, message, len(diagnostics))
+        return None

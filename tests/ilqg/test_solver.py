@@ -174,6 +174,9 @@ def test_first_iteration_on_lq_problem_is_the_riccati_solution(
     # Newton step on a quadratic: the prediction is exact.
     d = result.diagnostics[0]
     assert d.actual_reduction == pytest.approx(d.expected_reduction, rel=1e-8)
+    # The stop is reported as such, even after a convergence test that did not stop it.
+    assert result.status is IlqgStatus.MAX_ITERATIONS
+    assert result.message == "1 iterations reached"
 
 
 def test_lq_problem_converges_after_one_step() -> None:
