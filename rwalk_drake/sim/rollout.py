@@ -21,7 +21,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from rwalk_drake.common.errors import ConfigError, RwalkError
+from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe
 from rwalk_drake.control.ilqg_controller import solve_time_statistics
 from rwalk_drake.robot.humanoid import SIDES
@@ -57,7 +57,7 @@ ROLLOUT_ARRAYS: dict[str, str] = {
     "touchdown_planned_position": "(m, 2) the matched planned footstep (NaN if none) [m]",
 }
 
-#: The keys of ``metrics.json`` that other tools rely on (shared/DESIGN.md).
+#: The keys of ``metrics.json`` that the tuning, the plots and the reports read.
 METRICS_KEYS: tuple[str, ...] = (
     "cost", "fell", "sim_time_s", "wall_time_s", "distance_m", "steps",
     "com_height_final_m", "velocity_rmse_mps", "controller_step_ms_median",
@@ -262,6 +262,35 @@ def _draw_pushes(walking: WalkingDiagram, root) -> None:
         )
 
 
+@dataclasses.dataclass
+class _Logs:
+    """The state, plan and torque logs, cut to a common length ``n``."""
+
+    times: np.ndarray
+    states: np.ndarray
+    plans: np.ndarray
+    torques: np.ndarray
+
+    @property
+    def n(self) -> int:
+        """Number of samples."""
+        return len(self.times)
+
+    def sample_at(self, t: float) -> int:
+        """Index of the first sample at or after ``t`` (the last one if none is)."""
+        return min(int(np.searchsorted(self.times, t - 1e-9)), self.n - 1)
+
+
+def _logs(walking: WalkingDiagram, root) -> _Logs:
+    state_log = walking.state_log.FindLog(root)
+    times = state_log.sample_times()
+    states = state_log.data().T
+    plans = walking.plan_log.FindLog(root).data().T
+    torques = walking.torque_log.FindLog(root).data().T
+    n = min(len(times), plans.shape[0], torques.shape[0])
+    return _Logs(times[:n], states[:n], plans[:n], torques[:n])
+
+
 def _score(
     walking: WalkingDiagram,
     root,
@@ -270,128 +299,35 @@ def _score(
     wall_time: float,
     monitor: _FallMonitor,
 ) -> Rollout:
+    """The rollout's arrays and metrics from its logs."""
     config = walking.config
-    plant = walking.plant
-    humanoid = walking.humanoid
-    state_log = walking.state_log.FindLog(root)
-    plan_log = walking.plan_log.FindLog(root)
-    torque_log = walking.torque_log.FindLog(root)
-    times = state_log.sample_times()
-    states = state_log.data().T
-    plans = plan_log.data().T
-    torques = torque_log.data().T
-    n = min(len(times), plans.shape[0], torques.shape[0])
-    times, states, plans, torques = times[:n], states[:n], plans[:n], torques[:n]
-
-    context = plant.CreateDefaultContext()
-    com = np.zeros((n, 3))
-    com_velocity = np.zeros((n, 3))
-    pelvis_z = humanoid.pelvis.floating_positions_start() + 6  # [quaternion, xyz]
-    pelvis_height = states[:, pelvis_z].copy() if n else np.zeros(0)
-    for i in range(n):
-        if not np.all(np.isfinite(states[i])):
-            com[i:] = np.nan
-            com_velocity[i:] = np.nan
-            break
-        plant.SetPositionsAndVelocities(context, states[i])
-        com[i] = plant.CalcCenterOfMassPositionInWorld(context)
-        com_velocity[i] = plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
-
-    desired = np.asarray(config.pattern_generator.desired_velocity[:2], dtype=float)
-    sample_period = config.objective.sample_period
-    total = samples_in(config.duration, sample_period)
-    # Velocity samples of J: the log at the objective's period, up to the stop
-    # (or the fall time if the monitor did not stop the run).
+    logs = _logs(walking, root)
+    com, com_velocity = _com_trajectory(walking, logs)
+    # Velocity samples of J up to the stop (or the fall time if the monitor
+    # did not stop the run).
     end_time = monitor.time if fell and math.isfinite(monitor.time) else root.get_time()
-    sample_times = sample_period * np.arange(1, total + 1)
-    sample_times = sample_times[sample_times <= end_time + 1e-9]
-    if n:
-        idx = np.clip(np.searchsorted(times, sample_times - 1e-9), 0, n - 1)
-        v_samples = com_velocity[idx, :2]
-    else:
-        v_samples = np.zeros((0, 2))
-    desired_height = config.objective.desired_height or humanoid.standing_com_height
-    final_height = float(com[-1, 2]) if n else math.nan
-    parts = objective(
-        v_samples, desired, final_height, fell, total, config.objective, desired_height
-    )
+    parts, final_height = _objective_parts(walking, logs, com, com_velocity, fell, end_time)
     if parts["fell"] and not fell:  # A non-finite velocity sample the monitor missed.
         fell, reason = True, "nan_state"
-
-    # Footsteps completed: planned touch-downs before the end (steps_planned).
-    gait = walking.pattern_generator.gait
     end = root.get_time()
-    steps = []
-    k = 1
-    while (
-        math.isfinite(gait.touchdown_time(k))
-        and gait.touchdown_time(k) + FOOTSTEP_SETTLE_TIME <= end + 1e-9
-    ):
-        steps.append(k)
-        k += 1
-    foot_index = np.array(steps, dtype=int)
-    sides = np.array([0 if gait.footstep_side(k) == "left" else 1 for k in steps], dtype=int)
-    foot_time = np.array([gait.touchdown_time(k) for k in steps])
-    planned_steps = np.zeros((len(steps), 2))
-    realised_steps = np.zeros((len(steps), 2))
-    for j, side_index in enumerate(sides):
-        side = SIDES[side_index]
-        i_plan = min(int(np.searchsorted(times, foot_time[j] - 1e-9)), n - 1)
-        column = _PLAN["left_x"] if side == "left" else _PLAN["right_x"]
-        planned_steps[j] = plans[i_plan, column : column + 2]
-        i_real = min(int(np.searchsorted(times, foot_time[j] + FOOTSTEP_SETTLE_TIME - 1e-9)), n - 1)
-        if np.all(np.isfinite(states[i_real])):
-            plant.SetPositionsAndVelocities(context, states[i_real])
-            realised_steps[j] = humanoid.sole_pose(context, side).translation()[:2]
-        else:
-            realised_steps[j] = np.nan
-
-    # Real touch-downs, from the plant state, matched to all planned ones so far.
-    planned_k = []
-    k = 1
-    while math.isfinite(gait.touchdown_time(k)) and gait.touchdown_time(k) <= end + 1e-9:
-        planned_k.append(k)
-        k += 1
-    planned_time = np.array([gait.touchdown_time(k) for k in planned_k])
-    planned_side = np.array(
-        [0 if gait.footstep_side(k) == "left" else 1 for k in planned_k], dtype=np.int64
-    )
-    planned_position = np.full((len(planned_k), 2), np.nan)
-    for j, side_index in enumerate(planned_side):
-        i_plan = min(int(np.searchsorted(times, planned_time[j] - 1e-9)), n - 1)
-        column = _PLAN["left_x"] if side_index == 0 else _PLAN["right_x"]
-        planned_position[j] = plans[i_plan, column : column + 2]
-    touchdowns = find_touchdowns(humanoid, times, states, planned_time, planned_side)
-    matched = touchdowns.planned_index >= 0
-    touchdown_planned_time = np.full(touchdowns.time.shape, np.nan)
-    touchdown_planned_time[matched] = planned_time[touchdowns.planned_index[matched]]
-    touchdown_planned_position = np.full(touchdowns.position.shape, np.nan)
-    touchdown_planned_position[matched] = planned_position[touchdowns.planned_index[matched]]
-    nq = plant.num_positions()
-
+    pelvis_z = walking.humanoid.pelvis.floating_positions_start() + 6  # [quaternion, xyz]
+    nq = walking.plant.num_positions()
     arrays = {
-        "time": times,
+        "time": logs.times,
         "com_position": com,
         "com_velocity": com_velocity,
-        "planned_com_position": plans[:, _PLAN["com_x"] : _PLAN["com_x"] + 3],
-        "planned_com_velocity": plans[:, _PLAN["com_vx"] : _PLAN["com_vx"] + 3],
-        "planned_zmp": plans[:, _PLAN["zmp_x"] : _PLAN["zmp_x"] + 2],
-        "pelvis_height": pelvis_height,
-        "torques": torques,
-        "footstep_index": foot_index,
-        "footstep_side": sides,
-        "footstep_time": foot_time,
-        "planned_footsteps": planned_steps,
-        "realised_footsteps": realised_steps,
-        "desired_velocity": desired,
-        "q": states[:, :nq],
-        "v": states[:, nq:],
-        "touchdown_time": touchdowns.time,
-        "touchdown_side": touchdowns.side,
-        "touchdown_position": touchdowns.position,
-        "touchdown_planned_time": touchdown_planned_time,
-        "touchdown_planned_position": touchdown_planned_position,
+        "planned_com_position": logs.plans[:, _PLAN["com_x"] : _PLAN["com_x"] + 3],
+        "planned_com_velocity": logs.plans[:, _PLAN["com_vx"] : _PLAN["com_vx"] + 3],
+        "planned_zmp": logs.plans[:, _PLAN["zmp_x"] : _PLAN["zmp_x"] + 2],
+        "pelvis_height": logs.states[:, pelvis_z].copy() if logs.n else np.zeros(0),
+        "torques": logs.torques,
+        **_footstep_arrays(walking, logs, end),
+        "desired_velocity": np.asarray(config.pattern_generator.desired_velocity[:2], dtype=float),
+        "q": logs.states[:, :nq],
+        "v": logs.states[:, nq:],
     }
+    arrays = {name: arrays[name] for name in ROLLOUT_ARRAYS}  # In the documented order.
+    gait = walking.pattern_generator.gait
     metrics = compute_metrics(arrays, gait.first_step_time + gait.step_period)
     metrics.update(
         cost=parts["cost"],
@@ -404,18 +340,137 @@ def _score(
         wall_time_s=float(wall_time),
         com_height_final_m=final_height,
     )
-    metrics.update(solve_time_statistics(_solver_statistics(walking, root)))
-    qp_ms = _unique_replannings(plans)
-    metrics["qp_solve_ms_median"] = float(np.median(qp_ms)) if qp_ms.size else math.nan
-    pg_context = walking.pattern_generator.GetMyContextFromRoot(root)
-    metrics["qp_failures"] = int(walking.pattern_generator.failure_count(pg_context))
-    metrics["qp_replans"] = int(walking.pattern_generator.replan_count(pg_context))
-    metrics["qp_fallbacks"] = int(walking.pattern_generator.fallback_count(pg_context))
+    metrics.update(_solver_metrics(walking, root, logs.plans))
     metrics["scenario"] = config.scenario
     metrics["seed"] = int(config.seed)
     metrics["beta"] = float(config.pattern_generator.beta)
     metrics["gamma"] = float(config.pattern_generator.gamma)
     return Rollout(arrays=arrays, metrics=metrics, fell=bool(fell), fall_reason=reason)
+
+
+def _com_trajectory(walking: WalkingDiagram, logs: _Logs) -> tuple[np.ndarray, np.ndarray]:
+    """CoM position and velocity (n, 3) of the logged states; NaN from a non-finite state on."""
+    plant = walking.plant
+    context = plant.CreateDefaultContext()
+    com = np.zeros((logs.n, 3))
+    com_velocity = np.zeros((logs.n, 3))
+    for i in range(logs.n):
+        if not np.all(np.isfinite(logs.states[i])):
+            com[i:] = np.nan
+            com_velocity[i:] = np.nan
+            break
+        plant.SetPositionsAndVelocities(context, logs.states[i])
+        com[i] = plant.CalcCenterOfMassPositionInWorld(context)
+        com_velocity[i] = plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
+    return com, com_velocity
+
+
+def _objective_parts(
+    walking: WalkingDiagram,
+    logs: _Logs,
+    com: np.ndarray,
+    com_velocity: np.ndarray,
+    fell: bool,
+    end_time: float,
+) -> tuple[dict, float]:
+    """The terms of J (:func:`~rwalk_drake.sim.objective.objective`) and the final CoM height (m).
+
+    The velocity samples are the log's at the objective's period, up to ``end_time`` (s).
+    """
+    config = walking.config
+    desired = np.asarray(config.pattern_generator.desired_velocity[:2], dtype=float)
+    sample_period = config.objective.sample_period
+    total = samples_in(config.duration, sample_period)
+    sample_times = sample_period * np.arange(1, total + 1)
+    sample_times = sample_times[sample_times <= end_time + 1e-9]
+    if logs.n:
+        idx = np.clip(np.searchsorted(logs.times, sample_times - 1e-9), 0, logs.n - 1)
+        v_samples = com_velocity[idx, :2]
+    else:
+        v_samples = np.zeros((0, 2))
+    desired_height = config.objective.desired_height or walking.humanoid.standing_com_height
+    final_height = float(com[-1, 2]) if logs.n else math.nan
+    parts = objective(
+        v_samples, desired, final_height, fell, total, config.objective, desired_height
+    )
+    return parts, final_height
+
+
+def _footstep_arrays(walking: WalkingDiagram, logs: _Logs, end: float) -> dict[str, np.ndarray]:
+    """The planned footsteps, the realised ones and the real touch-downs matched to them.
+
+    One pass over the plan's touch-downs up to ``end`` (s): those settled by
+    then (:data:`FOOTSTEP_SETTLE_TIME`) are the completed footsteps
+    (``footstep_*``, ``planned_footsteps``, ``realised_footsteps``); all of
+    them are matched to the real touch-downs found in the plant states.
+    """
+    gait = walking.pattern_generator.gait
+    planned_k = []
+    k = 1
+    while math.isfinite(gait.touchdown_time(k)) and gait.touchdown_time(k) <= end + 1e-9:
+        planned_k.append(k)
+        k += 1
+    planned_time = np.array([gait.touchdown_time(k) for k in planned_k])
+    planned_side = np.array(
+        [0 if gait.footstep_side(k) == "left" else 1 for k in planned_k], dtype=np.int64
+    )
+    planned_position = np.full((len(planned_k), 2), np.nan)
+    for j, side_index in enumerate(planned_side):
+        column = _PLAN["left_x"] if side_index == 0 else _PLAN["right_x"]
+        planned_position[j] = logs.plans[logs.sample_at(planned_time[j]), column : column + 2]
+    # Touch-down times increase with k: the settled ones come first.
+    completed = int(np.count_nonzero(planned_time + FOOTSTEP_SETTLE_TIME <= end + 1e-9))
+    touchdowns = find_touchdowns(
+        walking.humanoid, logs.times, logs.states, planned_time, planned_side
+    )
+    matched = touchdowns.planned_index >= 0
+    touchdown_planned_time = np.full(touchdowns.time.shape, np.nan)
+    touchdown_planned_time[matched] = planned_time[touchdowns.planned_index[matched]]
+    touchdown_planned_position = np.full(touchdowns.position.shape, np.nan)
+    touchdown_planned_position[matched] = planned_position[touchdowns.planned_index[matched]]
+    return {
+        "footstep_index": np.array(planned_k[:completed], dtype=int),
+        "footstep_side": planned_side[:completed].astype(int),
+        "footstep_time": planned_time[:completed],
+        "planned_footsteps": planned_position[:completed],
+        "realised_footsteps": _realised_footsteps(
+            walking, logs, planned_time[:completed], planned_side[:completed]
+        ),
+        "touchdown_time": touchdowns.time,
+        "touchdown_side": touchdowns.side,
+        "touchdown_position": touchdowns.position,
+        "touchdown_planned_time": touchdown_planned_time,
+        "touchdown_planned_position": touchdown_planned_position,
+    }
+
+
+def _realised_footsteps(
+    walking: WalkingDiagram, logs: _Logs, times: np.ndarray, sides: np.ndarray
+) -> np.ndarray:
+    """Sole centres (k, 2) :data:`FOOTSTEP_SETTLE_TIME` after each planned touch-down, m."""
+    context = walking.plant.CreateDefaultContext()
+    realised = np.zeros((len(times), 2))
+    for j, side_index in enumerate(sides):
+        state = logs.states[logs.sample_at(times[j] + FOOTSTEP_SETTLE_TIME)]
+        if np.all(np.isfinite(state)):
+            walking.plant.SetPositionsAndVelocities(context, state)
+            realised[j] = walking.humanoid.sole_pose(context, SIDES[side_index]).translation()[:2]
+        else:
+            realised[j] = np.nan
+    return realised
+
+
+def _solver_metrics(walking: WalkingDiagram, root, plans: np.ndarray) -> dict[str, object]:
+    """The controller's solve times and the pattern generator's QP figures."""
+    metrics = solve_time_statistics(_solver_statistics(walking, root))
+    qp_ms = _unique_replannings(plans)
+    metrics["qp_solve_ms_median"] = float(np.median(qp_ms)) if qp_ms.size else math.nan
+    pattern_generator = walking.pattern_generator
+    context = pattern_generator.GetMyContextFromRoot(root)
+    metrics["qp_failures"] = int(pattern_generator.failure_count(context))
+    metrics["qp_replans"] = int(pattern_generator.replan_count(context))
+    metrics["qp_fallbacks"] = int(pattern_generator.fallback_count(context))
+    return metrics
 
 
 def _solver_statistics(walking: WalkingDiagram, root) -> np.ndarray:
@@ -502,11 +557,10 @@ def compute_metrics(arrays: dict[str, np.ndarray], first_step_end: float) -> dic
 
 
 __all__ = [
+    "FOOTSTEP_SETTLE_TIME",
     "METRICS_KEYS",
     "ROLLOUT_ARRAYS",
     "Rollout",
-    "RwalkError",
     "compute_metrics",
-    "json_safe",
     "run_rollout",
 ]
