@@ -33,7 +33,7 @@ from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
-from rwalk_drake.common.checks import integer_at_least
+from rwalk_drake.common.checks import in_range, integer_at_least
 from rwalk_drake.common.runtime import one_blas_thread
 from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
 from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
@@ -88,6 +88,11 @@ def _default_startup_settings() -> IlqgSettings:
     )
 
 
+#: Least regularisation an MPC solve starts from (each starts from the last
+#: solve's final one).
+MPC_REGULARISATION_FLOOR = 1e-6
+
+
 @dataclasses.dataclass
 class IlqgControllerConfig:
     """The whole-body iLQG controller.
@@ -118,6 +123,12 @@ class IlqgControllerConfig:
         self.cost.validate()
         self.relinearization.validate()
         self.mpc_solver.validate()
+        # Each MPC solve starts from the last solve's regularisation, floored.
+        in_range(
+            "controller.mpc_solver.regularisation_max",
+            self.mpc_solver.regularisation_max,
+            low=MPC_REGULARISATION_FLOOR,
+        )
         self.startup_solver.validate()
 
 
@@ -176,20 +187,27 @@ class IlqgController(LeafSystem):
     Args:
         config: Controller settings; :class:`IlqgControllerConfig` defaults.
         model: An internal model to use (built from ``config.model`` if None).
+        _checked: Internal: the caller has validated ``config`` already.
     """
 
     def __init__(
-        self, config: IlqgControllerConfig | None = None, model: WholeBodyModel | None = None
+        self,
+        config: IlqgControllerConfig | None = None,
+        model: WholeBodyModel | None = None,
+        *,
+        _checked: bool = False,
     ) -> None:
         super().__init__()
         self._config = config or IlqgControllerConfig()
-        self._config.validate()
+        if not _checked:
+            self._config.validate()
         self._model = model or WholeBodyModel(self._config.model)
         humanoid = self._model.humanoid
         self._cost = WholeBodyCost(
             self._model,
             self._config.cost,
             humanoid.actuated_positions(humanoid.standing_positions()),
+            _checked=True,
         )
         self.control_period = self._model.time_step
         self._state_space = self._model.state_space
@@ -295,13 +313,14 @@ class IlqgController(LeafSystem):
             elapsed = min(max(elapsed, 0), config.horizon - 1)
             warm = memory.policy.shifted(elapsed) if elapsed > 0 else memory.policy
             settings = dataclasses.replace(
-                config.mpc_solver, regularisation_initial=max(memory.regularisation, 1e-6)
+                config.mpc_solver,
+                regularisation_initial=max(memory.regularisation, MPC_REGULARISATION_FLOOR),
             )
             if elapsed > 0 and not settings.warm_start_rollout:
                 warm = self._extend(problem, warm, elapsed)
         start = time.perf_counter()
         finite_state = bool(np.all(np.isfinite(x0)))
-        result = solve(problem, x0, warm, settings, t0=t0) if finite_state else None
+        result = solve(problem, x0, warm, settings, t0=t0, _checked=True) if finite_state else None
         elapsed_s = time.perf_counter() - start
         new_memory.solves += 1
         if result is None or result.status in _BAD_STATUSES:

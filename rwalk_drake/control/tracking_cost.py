@@ -177,6 +177,7 @@ class WholeBodyCost:
         model: The controller's internal model (its double plant does the kinematics).
         config: The weights.
         nominal_joints: Posture target, joint angles in actuator order (21), rad.
+        _checked: Internal: the caller has validated ``config`` already.
     """
 
     def __init__(
@@ -184,8 +185,11 @@ class WholeBodyCost:
         model: WholeBodyModel,
         config: WholeBodyCostConfig,
         nominal_joints: FloatArray,
+        *,
+        _checked: bool = False,
     ) -> None:
-        config.validate()
+        if not _checked:
+            config.validate()
         self.model = model
         self.config = config
         nv, nq = model.nv, model.nq

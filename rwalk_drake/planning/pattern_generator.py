@@ -54,6 +54,7 @@ class PatternGenerator(LeafSystem):
         initial_right_foot_xy: (2,) right sole centre at the start (m);
             default (0, -foot_separation/2).
         yaw: heading of both initial feet and of every footstep (rad).
+        _checked: Internal: the caller has validated ``config`` already.
 
     Raises:
         ConfigError: a configuration field out of range.
@@ -68,12 +69,15 @@ class PatternGenerator(LeafSystem):
         initial_left_foot_xy: np.ndarray | None = None,
         initial_right_foot_xy: np.ndarray | None = None,
         yaw: float = 0.0,
+        *,
+        _checked: bool = False,
     ) -> None:
         super().__init__()
-        config.validate()
+        if not _checked:
+            config.validate()
         self._config = config
         self._open_loop = bool(open_loop)
-        self._qp = WalkingQp(config)
+        self._qp = WalkingQp(config, _checked=True)
         self._gait = GaitSchedule(
             config.start_time,
             config.initial_double_support_duration,
@@ -248,17 +252,8 @@ class PatternGenerator(LeafSystem):
         c = self._config
         if not np.all(np.isfinite(state)):
             return previous.shifted(t), False
-        landed: dict[int, Footstep] = {}
-        for k, f in self._initial_footsteps.items():
-            landed[k] = f
-        for f in previous.footsteps:
-            if f.index >= 1 and f.touchdown_time <= t + 1e-7:
-                src = f.source if f.source in ("initial", "fixed") else "fixed"
-                landed[f.index] = Footstep(
-                    f.index, f.side, f.position, f.yaw, f.touchdown_time, src
-                )
+        landed = self._landed_footsteps(t, previous)
         k_fixed = max(landed)
-        landed = {k: f for k, f in landed.items() if k >= k_fixed - 1}
         guess_jerks = None
         guess_feet = None
         if previous.converged:
@@ -269,7 +264,6 @@ class PatternGenerator(LeafSystem):
             return previous.shifted(t), False
         yaw = landed[k_fixed].yaw
         footsteps = list(landed.values())
-        last_xy = None
         for k in sorted(sol.footsteps):
             xy = sol.footsteps[k]
             footsteps.append(
@@ -282,15 +276,47 @@ class PatternGenerator(LeafSystem):
                     "qp" if sol.footstep_used[k] else "nominal",
                 )
             )
-            last_xy = xy
-        # Nominal footsteps beyond the QP's, so that the swing targets of every
-        # step that overlaps the horizon (plus one) exist.
+        last = footsteps[-1] if sol.footsteps else landed[k_fixed]
+        footsteps += self._nominal_footsteps_after(last, t, yaw)
+        plan = WalkingPlan(
+            t,
+            c.sampling_period,
+            state,
+            sol.jerks,
+            c.com_height,
+            c.gravity,
+            footsteps,
+            self._gait,
+            c.swing_apex_height,
+            converged=True,
+            solve_ms=sol.solve_ms,
+        )
+        return plan, True
+
+    def _landed_footsteps(self, t: float, previous: WalkingPlan) -> dict[int, Footstep]:
+        """The footsteps landed by ``t`` (fixed from now on) that the QP needs, by index."""
+        landed: dict[int, Footstep] = {}
+        for k, f in self._initial_footsteps.items():
+            landed[k] = f
+        for f in previous.footsteps:
+            if f.index >= 1 and f.touchdown_time <= t + 1e-7:
+                src = f.source if f.source in ("initial", "fixed") else "fixed"
+                landed[f.index] = Footstep(
+                    f.index, f.side, f.position, f.yaw, f.touchdown_time, src
+                )
+        k_fixed = max(landed)
+        return {k: f for k, f in landed.items() if k >= k_fixed - 1}
+
+    def _nominal_footsteps_after(self, last: Footstep, t: float, yaw: float) -> list[Footstep]:
+        """Nominal footsteps beyond ``last``, so that the swing targets of every
+        step that overlaps the horizon from ``t`` (plus one) exist."""
+        c = self._config
         end = t + c.horizon_samples * c.sampling_period
         k_need = self._gait.step_index(end) + 2
-        k = max(sol.footsteps) if sol.footsteps else k_fixed
-        if last_xy is None:
-            last_xy = landed[k_fixed].xy
+        k = last.index
+        last_xy = last.xy
         v = np.asarray(c.desired_velocity[:2])
+        footsteps = []
         while k < k_need:
             k += 1
             side = self._gait.footstep_side(k)
@@ -307,17 +333,4 @@ class PatternGenerator(LeafSystem):
                     "nominal",
                 )
             )
-        plan = WalkingPlan(
-            t,
-            c.sampling_period,
-            state,
-            sol.jerks,
-            c.com_height,
-            c.gravity,
-            footsteps,
-            self._gait,
-            c.swing_apex_height,
-            converged=True,
-            solve_ms=sol.solve_ms,
-        )
-        return plan, True
+        return footsteps

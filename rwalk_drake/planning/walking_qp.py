@@ -94,15 +94,36 @@ def _rot(yaw: float) -> np.ndarray:
     return np.array([[c, -s], [s, c]])
 
 
+class _Landed:
+    """The landed footsteps of one replanning, relative to the origin (the last landed one)."""
+
+    def __init__(self, footsteps: Mapping[int, Footstep], k_fixed: int, origin: np.ndarray) -> None:
+        self._footsteps = footsteps
+        self.k_fixed = k_fixed
+        self.origin = origin
+
+    def __call__(self, k: int) -> Footstep:
+        """Footstep ``k``; PlannerError if it has not landed."""
+        if k not in self._footsteps:
+            raise PlannerError(f"footstep {k} is needed but not in the landed footsteps.")
+        return self._footsteps[k]
+
+    def xy(self, k: int) -> np.ndarray:
+        """Footstep ``k``'s place relative to the origin, m."""
+        return self(k).xy - self.origin
+
+
 class WalkingQp:
     """The walking QP, built once and re-solved at each replanning.
 
     Args:
-        config: a validated :class:`PatternGeneratorConfig`.
+        config: the pattern generator's configuration (validated here).
+        _checked: Internal: the caller has validated ``config`` already.
     """
 
-    def __init__(self, config: PatternGeneratorConfig) -> None:
-        config.validate()
+    def __init__(self, config: PatternGeneratorConfig, *, _checked: bool = False) -> None:
+        if not _checked:
+            config.validate()
         self._config = config
         c = config
         self._N = N = int(c.horizon_samples)
@@ -249,8 +270,7 @@ class WalkingQp:
         Raises:
             PlannerError: inconsistent footsteps or initial feet too far apart.
         """
-        c, pm, N, nf, T = self._config, self._pm, self._N, self._nf, self._T
-        n = self._n
+        N, nf, T = self._N, self._nf, self._T
         state = np.asarray(state, dtype=float)
         if state.shape != (3, 2) or not np.all(np.isfinite(state)):
             raise PlannerError(f"state must be a finite (3, 2) array; got {state!r}.")
@@ -258,7 +278,6 @@ class WalkingQp:
         origin = footsteps[k_fixed].xy
         s = state.copy()
         s[0, :] -= origin
-        v_ref = np.asarray(c.desired_velocity[:2], dtype=float)
 
         # Which footstep bounds the ZMP at each sample.
         sample_k = [gait.constraint_footstep(t_now + i * T) for i in range(1, N + 1)]
@@ -269,19 +288,49 @@ class WalkingQp:
                 raise PlannerError(
                     f"footstep {k} falls in the horizon but only {nf} footstep variables exist."
                 )
+        known = _Landed(footsteps, k_fixed, origin)
+        A = np.zeros((self._m, self._n))
+        U, zref_known, zmp_lo, zmp_hi = self._zmp_rows(A, s, sample_k, known)
+        cone_lo, cone_hi = self._friction_rows(A, s)
+        nominal_rel, d_nom, reach_lo, reach_hi = self._reach_rows(A, dec, used, gait, known)
+        pin_lo, pin_hi = self._pin_rows(A, used, nominal_rel)
+        H, g = self._cost_terms(s, U, zref_known, d_nom, known.xy(k_fixed))
+        return QpData(
+            H=H,
+            g=g,
+            A=A,
+            lb=np.concatenate([zmp_lo, cone_lo, reach_lo, pin_lo]),
+            ub=np.concatenate([zmp_hi, cone_hi, reach_hi, pin_hi]),
+            origin=origin,
+            footstep_indices=tuple(dec),
+            footstep_used=tuple(used),
+            footstep_nominal=nominal_rel + origin,
+        )
 
-        def known(k: int) -> Footstep:
-            if k not in footsteps:
-                raise PlannerError(f"footstep {k} is needed but not in the landed footsteps.")
-            return footsteps[k]
+    def _zmp_rows(
+        self, A: np.ndarray, s: np.ndarray, sample_k: list[int], known: _Landed
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Fills the ZMP rows (the first 2N) of ``A``: the ZMP in its sole's rectangle.
 
+        Args:
+            A: the constraint matrix, filled in place.
+            s: (3, 2) LIPM state relative to the origin.
+            sample_k: the footstep that bounds the ZMP at each sample.
+            known: the landed footsteps.
+
+        Returns:
+            ``(U, zref_known, lo, hi)``: the selection (N, n_f) of the decision
+            footstep under each sample, the known part (N, 2) of the ZMP
+            reference (m, relative to the origin) and the rows' bounds (2N,).
+        """
+        c, pm, N, nf = self._config, self._pm, self._N, self._nf
+        origin = known.origin
         # Yaws are fixed in advance: a new footstep keeps its predecessor's yaw.
-        yaw_fixed = known(k_fixed).yaw
+        yaw_fixed = known(known.k_fixed).yaw
         U = np.zeros((N, nf))  # ZMP reference selection on decision footsteps
         zref_known = np.zeros((N, 2))  # known part of Z_ref (relative to origin)
         lo = np.zeros((2 * N,))
         hi = np.zeros((2 * N,))
-        A = np.zeros((self._m, n))
         hx_foot = 0.5 * c.foot_length - c.zmp_margin
         hy_foot = 0.5 * c.foot_width - c.zmp_margin
         zx0 = pm.P_zs @ s[:, 0]
@@ -301,12 +350,12 @@ class WalkingQp:
                     )
                 zref_known[i] = centre
                 j = None
-            elif k <= k_fixed:
+            elif k <= known.k_fixed:
                 f = known(k)
                 yaw, centre, hx, hy, j = f.yaw, f.xy - origin, hx_foot, hy_foot, None
                 zref_known[i] = centre
             else:
-                j = k - k_fixed - 1
+                j = k - known.k_fixed - 1
                 yaw, centre, hx, hy = yaw_fixed, np.zeros(2), hx_foot, hy_foot
                 U[i, j] = 1.0
             cy, sy = math.cos(yaw), math.sin(yaw)
@@ -322,9 +371,12 @@ class WalkingQp:
                     A[r, 2 * N + nf + j] = -ay
                 lo[r] = -half - offset
                 hi[r] = half - offset
+        return U, zref_known, lo, hi
 
+    def _friction_rows(self, A: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Fills the friction-cone rows of ``A`` (after the ZMP rows); their bounds (RCoF)."""
+        pm, N = self._pm, self._N
         row = 2 * N
-        # Friction cone.
         nc = self._n_cone * N
         A[row : row + nc] = self._A_cone
         mx = pm.P_ms @ s[:, 0]
@@ -335,15 +387,35 @@ class WalkingQp:
             off = dx * mx + dy * my
             cone_lo[r_i * N : (r_i + 1) * N] = -self._cone_bound - off
             cone_hi[r_i * N : (r_i + 1) * N] = self._cone_bound - off
-        row += nc
+        return cone_lo, cone_hi
 
-        # Reach polygon of each decision footstep relative to its predecessor,
-        # and the nominal displacement used by the footstep regulariser.
-        reach_lo = np.full(nf * self._n_edges, -np.inf)
-        reach_hi = np.full(nf * self._n_edges, np.inf)
+    def _reach_rows(
+        self,
+        A: np.ndarray,
+        dec: list[int],
+        used: list[bool],
+        gait: GaitSchedule,
+        known: _Landed,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Fills the reach rows of ``A``: each used decision footstep in the reach
+        polygon of its predecessor.
+
+        Returns:
+            ``(nominal_rel, d_nom, lo, hi)``: the nominal place (n_f, 2) of each
+            decision footstep relative to the origin, its nominal displacement
+            (n_f, 2) from its predecessor (m; for the footstep regulariser) and
+            the rows' bounds.
+        """
+        c, N, nf = self._config, self._N, self._nf
+        n_edges = self._n_edges
+        row = 2 * N + self._n_cone * N
+        yaw_fixed = known(known.k_fixed).yaw
+        v_ref = np.asarray(c.desired_velocity[:2], dtype=float)
+        reach_lo = np.full(nf * n_edges, -np.inf)
+        reach_hi = np.full(nf * n_edges, np.inf)
         nominal_rel = np.zeros((nf, 2))  # nominal place of each decision footstep
         d_nom = np.zeros((nf, 2))  # nominal displacement from the predecessor
-        prev_known = known(k_fixed).xy - origin
+        prev_known = known.xy(known.k_fixed)
         for j, k in enumerate(dec):
             side = gait.footstep_side(k)
             mirror = np.diag([1.0, 1.0 if side == "left" else -1.0])
@@ -355,7 +427,7 @@ class WalkingQp:
             if not used[j]:
                 continue
             G = self._reach_normals @ mirror @ R.T  # (edges, 2) on f_k - f_prev
-            rows = slice(row + j * self._n_edges, row + (j + 1) * self._n_edges)
+            rows = slice(row + j * n_edges, row + (j + 1) * n_edges)
             A[rows, 2 * N + j] = G[:, 0]
             A[rows, 2 * N + nf + j] = G[:, 1]
             bound = self._reach_offsets.copy()
@@ -364,10 +436,15 @@ class WalkingQp:
             else:
                 A[rows, 2 * N + j - 1] = -G[:, 0]
                 A[rows, 2 * N + nf + j - 1] = -G[:, 1]
-            reach_hi[j * self._n_edges : (j + 1) * self._n_edges] = bound
-        row += nf * self._n_edges
+            reach_hi[j * n_edges : (j + 1) * n_edges] = bound
+        return nominal_rel, d_nom, reach_lo, reach_hi
 
-        # Pins: unused footsteps sit at their nominal place.
+    def _pin_rows(
+        self, A: np.ndarray, used: list[bool], nominal_rel: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Fills the last 2 n_f rows of ``A``: unused footsteps sit at their nominal place."""
+        N, nf = self._N, self._nf
+        row = 2 * N + self._n_cone * N + nf * self._n_edges
         pin_lo = np.full(2 * nf, -np.inf)
         pin_hi = np.full(2 * nf, np.inf)
         for j in range(nf):
@@ -376,10 +453,19 @@ class WalkingQp:
             if not used[j]:
                 pin_lo[j] = pin_hi[j] = nominal_rel[j, 0]
                 pin_lo[nf + j] = pin_hi[nf + j] = nominal_rel[j, 1]
-        lb = np.concatenate([lo, cone_lo, reach_lo, pin_lo])
-        ub = np.concatenate([hi, cone_hi, reach_hi, pin_hi])
+        return pin_lo, pin_hi
 
-        # Cost: sum_w ||M x + m||^2 -> 0.5 x'(2 sum M'M)x + (2 sum M'm)'x.
+    def _cost_terms(
+        self,
+        s: np.ndarray,
+        U: np.ndarray,
+        zref_known: np.ndarray,
+        d_nom: np.ndarray,
+        prev_known: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(H, g)`` of the cost ``sum_w ||M x + m||^2 = 0.5 x'(2 sum M'M)x + (2 sum M'm)'x``."""
+        c, pm = self._config, self._pm
+        v_ref = np.asarray(c.desired_velocity[:2], dtype=float)
         Hh = self._H_const.copy()
         for axis, sj, sf in ((0, self._jx, self._fx), (1, self._jy, self._fy)):
             beta = c.axis_weights(axis)[0]
@@ -388,7 +474,7 @@ class WalkingQp:
                 Hh[sj, sf] += cross
                 Hh[sf, sj] += cross.T
                 Hh[sf, sf] += beta * U.T @ U
-        g = np.zeros(n)
+        g = np.zeros(self._n)
         for a, sj, sf in ((0, self._jx, self._fx), (1, self._jy, self._fy)):
             beta, gamma = c.axis_weights(a)
             v_off = pm.P_vs @ s[:, a] - v_ref[a]
@@ -404,17 +490,7 @@ class WalkingQp:
             f_off = -d_nom[:, a].copy()
             f_off[0] -= prev_known[a]
             g[sf] += c.footstep_weight * self._Dm.T @ f_off
-        return QpData(
-            H=2.0 * Hh,
-            g=2.0 * g,
-            A=A,
-            lb=lb,
-            ub=ub,
-            origin=origin,
-            footstep_indices=tuple(dec),
-            footstep_used=tuple(used),
-            footstep_nominal=nominal_rel + origin,
-        )
+        return 2.0 * Hh, 2.0 * g
 
     # ------------------------------------------------------------------ solve
     def solve(

@@ -277,6 +277,7 @@ def add_humanoid_plant(
     *,
     use_sampled_output_ports: bool = True,
     pd_gains: tuple[float, float] | None = None,
+    _checked: bool = False,
 ) -> HumanoidPlant:
     """Add the humanoid on flat ground to ``builder`` as a discrete SAP plant.
 
@@ -288,6 +289,7 @@ def add_humanoid_plant(
             (``EvalUniquePeriodicDiscreteUpdate``), as the controller's model does.
         pd_gains: If given, (kp in N m/rad, kd in N m s/rad) of Drake's implicit
             actuator PD on every joint; the plant then has a ``desired_state`` input.
+        _checked: Internal: the caller has validated ``config`` already.
 
     Returns:
         The finalized plant, its SceneGraph and the :class:`Humanoid` handles.
@@ -297,7 +299,8 @@ def add_humanoid_plant(
         ModelError: The model file is missing, unreadable or not a valid model.
     """
     config = config or PlantConfig()
-    config.validate()
+    if not _checked:
+        config.validate()
     model_file = config.resolved_model_file()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(

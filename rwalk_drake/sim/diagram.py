@@ -29,7 +29,7 @@ from rwalk_drake.control.ilqg_controller import IlqgController, IlqgControllerCo
 from rwalk_drake.control.internal_model import WholeBodyModel
 from rwalk_drake.planning.config import PatternGeneratorConfig
 from rwalk_drake.planning.pattern_generator import PatternGenerator
-from rwalk_drake.robot.humanoid import Humanoid, PlantConfig, add_humanoid_plant
+from rwalk_drake.robot.humanoid import Humanoid, HumanoidPlant, PlantConfig, add_humanoid_plant
 from rwalk_drake.sim.com_kinematics import ComKinematics
 from rwalk_drake.sim.objective import FallConfig, ObjectiveConfig
 from rwalk_drake.sim.plan_sampler import PLAN_SAMPLE_FIELDS, PlanSampler
@@ -153,7 +153,10 @@ def build_walking_diagram(
     """Assemble the walking Diagram.
 
     Args:
-        config: The rollout's configuration (validated here).
+        config: The rollout's configuration (validated here, once: the
+            systems it is built from are given it as checked; the pattern
+            generator's configuration with the robot's numbers filled in is
+            validated where it is made).
         meshcat: Draw into this Meshcat (a new one if ``record`` and None).
         record: Add a MeshcatVisualizer that records for an HTML replay.
         controller_model: Reuse this internal model for the controller (it is
@@ -165,33 +168,11 @@ def build_walking_diagram(
     """
     config.validate()
     builder = DiagramBuilder()
-    parts = add_humanoid_plant(builder, config.plant)
+    parts = add_humanoid_plant(builder, config.plant, _checked=True)
     plant, humanoid = parts.plant, parts.humanoid
-
-    controller_config = dataclasses.replace(
-        config.controller,
-        model=dataclasses.replace(config.controller.model, friction=config.nominal_friction),
-    )
-    if controller_model is not None and controller_model.config != controller_config.model:
-        raise ConfigError(
-            f"controller_model was built for {controller_model.config}, but this rollout's "
-            f"controller needs {controller_config.model}"
-        )
-    controller = builder.AddNamedSystem(
-        "ilqg_controller", IlqgController(controller_config, model=controller_model)
-    )
-    pg_config = resolved_pattern_generator_config(config, humanoid)
-    context = plant.CreateDefaultContext()
-    plant.SetPositions(context, humanoid.standing_positions())
-    feet = {s: humanoid.sole_pose(context, s).translation()[:2] for s in ("left", "right")}
+    controller = builder.AddNamedSystem("ilqg_controller", _controller(config, controller_model))
     pattern_generator = builder.AddNamedSystem(
-        "pattern_generator",
-        PatternGenerator(
-            pg_config,
-            initial_com_xy=humanoid.standing_com_xy,
-            initial_left_foot_xy=feet["left"],
-            initial_right_foot_xy=feet["right"],
-        ),
+        "pattern_generator", _pattern_generator(config, parts)
     )
     com_kinematics = builder.AddNamedSystem("com_kinematics", ComKinematics(plant))
     sampler = builder.AddNamedSystem("plan_sampler", PlanSampler())
@@ -213,13 +194,71 @@ def build_walking_diagram(
     push = None
     if config.pushes:
         push = builder.AddNamedSystem(
-            "push_disturbance", PushDisturbance(plant, config.pushes, humanoid.model_instance)
+            "push_disturbance",
+            PushDisturbance(plant, config.pushes, humanoid.model_instance, _checked=True),
         )
         builder.Connect(
             push.get_applied_spatial_force_output_port(),
             plant.get_applied_spatial_force_input_port(),
         )
+    logs = _add_logs(builder, config, plant, sampler, controller)
 
+    recorder = None
+    if record or meshcat is not None:
+        recorder = ReplayRecorder(builder, parts.scene_graph, meshcat, live=meshcat is not None)
+    diagram = builder.Build()
+    diagram.set_name("walking")
+    return WalkingDiagram(
+        diagram=diagram,
+        config=config,
+        plant=plant,
+        humanoid=humanoid,
+        pattern_generator=pattern_generator,
+        controller=controller,
+        com_kinematics=com_kinematics,
+        push=push,
+        recorder=recorder,
+        **logs,
+    )
+
+
+def _controller(config: WalkConfig, controller_model: WholeBodyModel | None) -> IlqgController:
+    """The controller of a validated ``config``, assuming its nominal friction."""
+    controller_config = dataclasses.replace(
+        config.controller,
+        model=dataclasses.replace(config.controller.model, friction=config.nominal_friction),
+    )
+    if controller_model is not None and controller_model.config != controller_config.model:
+        raise ConfigError(
+            f"controller_model was built for {controller_model.config}, but this rollout's "
+            f"controller needs {controller_config.model}"
+        )
+    return IlqgController(controller_config, model=controller_model, _checked=True)
+
+
+def _pattern_generator(config: WalkConfig, parts: HumanoidPlant) -> PatternGenerator:
+    """The pattern generator, from the standing robot's CoM and feet."""
+    plant, humanoid = parts.plant, parts.humanoid
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, humanoid.standing_positions())
+    feet = {s: humanoid.sole_pose(context, s).translation()[:2] for s in ("left", "right")}
+    # A new configuration (the robot's numbers filled in): validated here.
+    return PatternGenerator(
+        resolved_pattern_generator_config(config, humanoid),
+        initial_com_xy=humanoid.standing_com_xy,
+        initial_left_foot_xy=feet["left"],
+        initial_right_foot_xy=feet["right"],
+    )
+
+
+def _add_logs(
+    builder: DiagramBuilder,
+    config: WalkConfig,
+    plant,
+    sampler: PlanSampler,
+    controller: IlqgController,
+) -> dict[str, VectorLogSink]:
+    """The state, plan and torque logs at the log period, the solver's at the control period."""
     state_log = builder.AddNamedSystem(
         "state_log", VectorLogSink(plant.num_multibody_states(), config.log_period)
     )
@@ -239,24 +278,9 @@ def build_walking_diagram(
         "solver_log", VectorLogSink(statistics_port.size(), controller.control_period)
     )
     builder.Connect(statistics_port, solver_log.get_input_port())
-
-    recorder = None
-    if record or meshcat is not None:
-        recorder = ReplayRecorder(builder, parts.scene_graph, meshcat, live=meshcat is not None)
-    diagram = builder.Build()
-    diagram.set_name("walking")
-    return WalkingDiagram(
-        diagram=diagram,
-        config=config,
-        plant=plant,
-        humanoid=humanoid,
-        pattern_generator=pattern_generator,
-        controller=controller,
-        com_kinematics=com_kinematics,
-        push=push,
-        state_log=state_log,
-        plan_log=plan_log,
-        torque_log=torque_log,
-        recorder=recorder,
-        solver_log=solver_log,
-    )
+    return {
+        "state_log": state_log,
+        "plan_log": plan_log,
+        "torque_log": torque_log,
+        "solver_log": solver_log,
+    }

@@ -65,13 +65,21 @@ class PushDisturbance(LeafSystem):
         plant: The plant whose bodies are pushed (for the body indices).
         pushes: The schedule.
         model_instance: Where to look the body names up (default: any instance).
+        _checked: Internal: the caller has validated ``pushes`` already.
 
     Raises:
         ModelError: A push names a body that the plant does not have (the
             message lists the valid names).
     """
 
-    def __init__(self, plant: MultibodyPlant, pushes: list[Push], model_instance=None) -> None:
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        pushes: list[Push],
+        model_instance=None,
+        *,
+        _checked: bool = False,
+    ) -> None:
         super().__init__()
         self._pushes = [dataclasses.replace(p) for p in pushes]
         self._body_indices = []
@@ -86,7 +94,8 @@ class PushDisturbance(LeafSystem):
             for index in plant.GetBodyIndices(instance)
         }
         for push in self._pushes:
-            push.validate()
+            if not _checked:
+                push.validate()
             if push.body not in bodies:
                 raise ModelError(
                     f"Push body '{push.body}' not found. Valid names are: {sorted(bodies)}"
