@@ -174,39 +174,13 @@ def surrogate_figure(
         rows, columns, figsize=(5.0 * columns, 4.4 * rows + 0.5), layout="constrained",
         squeeze=False,
     )  # fmt: skip
-    surfaces = []
-    for i, j in pairs:
-        u = _axis_samples(bounds[i], GRID, log_axes)
-        v = _axis_samples(bounds[j], GRID, log_axes)
-        uu, vv = np.meshgrid(u, v)
-        grid = np.tile(best, (uu.size, 1))
-        grid[:, i] = uu.ravel()
-        grid[:, j] = vv.ravel()
-        surfaces.append((uu, vv, np.asarray(mean(grid), dtype=float).reshape(uu.shape)))
+    surfaces = [_surrogate_slice(mean, bounds, best, i, j, log_axes) for i, j in pairs]
     norm = _log_norm([z for _, _, z in surfaces] + [costs])
     for ax, (i, j), (uu, vv, z) in zip(axes.flat, pairs, surfaces, strict=False):
         image = ax.pcolormesh(
             uu, vv, np.clip(z, norm.vmin, None), shading="auto", cmap="viridis", norm=norm
         )
-        walked = ~fell
-        ax.scatter(
-            points[walked, i], points[walked, j], c="w", edgecolors="k", s=20,
-            label="evaluated (walked)", clip_on=False, zorder=3,
-        )  # fmt: skip
-        if fell.any():
-            ax.scatter(
-                points[fell, i], points[fell, j], marker="x", c="tab:red", s=30,
-                linewidths=1.5, label="evaluated (fell)", clip_on=False, zorder=3,
-            )  # fmt: skip
-        ax.plot(
-            best[i], best[j], "*", color="gold", ms=16, mec="k", label="lowest J seen",
-            clip_on=False, zorder=4,
-        )  # fmt: skip
-        if recommended is not None:
-            ax.plot(
-                recommended[i], recommended[j], "D", mfc="none", mec="tab:cyan", mew=2.0,
-                ms=13, label="recommended", clip_on=False, zorder=5,
-            )  # fmt: skip
+        _mark_points(ax, points[:, [i, j]], fell, best[[i, j]], recommended, (i, j))
         _weight_axis(ax, "x", bounds[i], log_axes)
         _weight_axis(ax, "y", bounds[j], log_axes)
         ax.set_facecolor("0.92")
@@ -226,6 +200,58 @@ def surrogate_figure(
     heading = "Surrogate mean of the cost" + (" (slices at the lowest J seen)" if d > 2 else "")
     fig.suptitle(heading + (f"\n{title}" if title else ""), fontsize="medium")
     return fig
+
+
+def _surrogate_slice(
+    mean: Callable[[np.ndarray], np.ndarray],
+    bounds: Sequence[tuple[float, float]],
+    best: np.ndarray,
+    i: int,
+    j: int,
+    log_axes: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(u, v, J)`` grids of the surrogate mean over weights ``i``, ``j``; the rest at ``best``."""
+    u = _axis_samples(bounds[i], GRID, log_axes)
+    v = _axis_samples(bounds[j], GRID, log_axes)
+    uu, vv = np.meshgrid(u, v)
+    grid = np.tile(best, (uu.size, 1))
+    grid[:, i] = uu.ravel()
+    grid[:, j] = vv.ravel()
+    return uu, vv, np.asarray(mean(grid), dtype=float).reshape(uu.shape)
+
+
+def _mark_points(
+    ax,
+    points: np.ndarray,
+    fell: np.ndarray,
+    best: np.ndarray,
+    recommended: np.ndarray | None,
+    pair: tuple[int, int],
+) -> None:
+    """The evaluated points (walked, fell), the lowest J seen and the recommendation.
+
+    ``points`` (n, 2) and ``best`` (2,) are in the plotted pair of weights;
+    ``recommended`` is the full point, ``pair`` the plotted indices in it.
+    """
+    walked = ~fell
+    ax.scatter(
+        points[walked, 0], points[walked, 1], c="w", edgecolors="k", s=20,
+        label="evaluated (walked)", clip_on=False, zorder=3,
+    )  # fmt: skip
+    if fell.any():
+        ax.scatter(
+            points[fell, 0], points[fell, 1], marker="x", c="tab:red", s=30,
+            linewidths=1.5, label="evaluated (fell)", clip_on=False, zorder=3,
+        )  # fmt: skip
+    ax.plot(
+        best[0], best[1], "*", color="gold", ms=16, mec="k", label="lowest J seen",
+        clip_on=False, zorder=4,
+    )  # fmt: skip
+    if recommended is not None:
+        ax.plot(
+            recommended[pair[0]], recommended[pair[1]], "D", mfc="none", mec="tab:cyan",
+            mew=2.0, ms=13, label="recommended", clip_on=False, zorder=5,
+        )  # fmt: skip
 
 
 def plot_surrogate(

@@ -136,9 +136,6 @@ def rollout_figure(
     initial_feet: tuple[tuple[float, float], tuple[float, float]] | None = None,
 ) -> Figure:
     """The figure of :func:`plot_rollout` (not written)."""
-    t = arrays["time"]
-    v = arrays["com_velocity"]
-    v_plan = arrays["planned_com_velocity"]
     com = arrays["com_position"]
     planned = np.asarray(arrays["planned_footsteps"]).reshape(-1, 2)
     realised = np.asarray(arrays["realised_footsteps"]).reshape(-1, 2)
@@ -164,7 +161,22 @@ def rollout_figure(
         gridspec_kw={"height_ratios": [4.6, top_height]},
     )  # fmt: skip
 
-    ax = axes[0]
+    _velocity_panel(axes[0], arrays)
+    ax = axes[1]
+    _top_view(ax, com, feet, planned, sides, realised, realised_sides)
+    ax.set_title(f"Top view; realised: the sole centre {realised_when}", fontsize=9)
+    ax.set_xlim(*x_lim)
+    ax.set_ylim(*y_lim)
+    if title:
+        fig.suptitle(title)
+    return fig
+
+
+def _velocity_panel(ax, arrays: Mapping[str, np.ndarray]) -> None:
+    """Realised and planned CoM velocity against time, with the touch-downs."""
+    t = arrays["time"]
+    v = arrays["com_velocity"]
+    v_plan = arrays["planned_com_velocity"]
     for i, (name, colour) in enumerate((("x", "C2"), ("y", "C1"))):
         ax.plot(t, v[:, i], color=colour, label=f"realised $\\dot c_{name}$")
         ax.plot(t, v_plan[:, i], color=colour, linestyle="--", label=f"planned $\\dot c_{name}$")
@@ -189,7 +201,17 @@ def rollout_figure(
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.grid(alpha=0.3)
 
-    ax = axes[1]
+
+def _top_view(
+    ax,
+    com: np.ndarray,
+    feet,
+    planned: np.ndarray,
+    sides: np.ndarray,
+    realised: np.ndarray,
+    realised_sides: np.ndarray,
+) -> None:
+    """The CoM path, the initial feet, the planned soles and the realised footsteps (m)."""
     ax.plot(com[:, 0], com[:, 1], color="C2", label="CoM")
     for side in (0, 1):
         colour = SIDE_COLOURS[side]
@@ -207,17 +229,11 @@ def rollout_figure(
         )  # fmt: skip
         ax.plot([], [], color=colour, linestyle="--", label=f"planned {name}")
         ax.plot([], [], color=colour, marker="x", linestyle="none", label=f"realised {name}")
-    ax.set_title(f"Top view; realised: the sole centre {realised_when}", fontsize=9)
     ax.set_aspect("equal", adjustable="box")
-    ax.set_xlim(*x_lim)
-    ax.set_ylim(*y_lim)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.grid(alpha=0.3)
-    if title:
-        fig.suptitle(title)
-    return fig
 
 
 def plot_rollout(
