@@ -123,18 +123,6 @@ def _skew(w: FloatArray) -> FloatArray:
     return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
 
 
-def quaternion_to_matrix(wxyz: FloatArray) -> FloatArray:
-    """Rotation matrix (3, 3) of a quaternion ``[w, x, y, z]`` (normalised here)."""
-    w, x, y, z = np.asarray(wxyz, dtype=float) / np.linalg.norm(wxyz)
-    return np.array(
-        [
-            [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
-        ]
-    )
-
-
 @dataclasses.dataclass(frozen=True)
 class Kinematics:
     """What the tracking cost needs of one state, in the world frame.
@@ -264,11 +252,6 @@ class WholeBodyModel:
         # The plant's caches do not see the collision filters change: the next
         # set_state must invalidate them.
         self._state_is_set = False
-
-    @property
-    def contact_mode(self) -> tuple[bool, bool]:
-        """Whether the (left, right) sole may touch the ground in the model."""
-        return self._contact_mode
 
     # -- points and tangent vectors --------------------------------------
     def difference(self, x_from: FloatArray, x_to: FloatArray) -> FloatArray:
@@ -426,7 +409,6 @@ __all__ = [
     "Kinematics",
     "WholeBodyModel",
     "WholeBodyModelConfig",
-    "quaternion_to_matrix",
     "rotation_exp",
     "rotation_log",
 ]

@@ -30,7 +30,6 @@ from pydrake.math import RigidTransform
 
 from rwalk_drake.common.checks import finite_vector, non_negative
 from rwalk_drake.control.internal_model import Kinematics, WholeBodyModel, rotation_log
-from rwalk_drake.ilqg import CostTerms
 from rwalk_drake.robot.humanoid import SIDES, Side
 
 FloatArray = NDArray[np.float64]
@@ -117,18 +116,50 @@ RESIDUAL_BLOCKS: tuple[tuple[str, int], ...] = (
     ("joint_velocity", 21),
     ("base_velocity", 6),
 )
-# Rows 0:24 depend on the positions through Drake's Jacobians, rows 24:45 are
-# the joint angles, 45:72 the velocities.
-_KINEMATIC_ROWS = 24
-_POSTURE = slice(24, 45)
-_JOINT_VELOCITY = slice(45, 66)
-_BASE_VELOCITY = slice(66, 72)
-_RESIDUAL_SIZE = 72
+
+
+def _block_rows() -> dict[str, slice]:
+    rows, start = {}, 0
+    for name, size in RESIDUAL_BLOCKS:
+        rows[name] = slice(start, start + size)
+        start += size
+    return rows
+
+
+#: The rows of each block of :data:`RESIDUAL_BLOCKS`, by name.
+RESIDUAL_ROWS: dict[str, slice] = _block_rows()
+_RESIDUAL_SIZE = sum(size for _, size in RESIDUAL_BLOCKS)
+# The orientation residuals, in the order of the model's KINEMATIC_FRAMES.
+_ROTATION_BLOCKS = (
+    "left_sole_rotation",
+    "right_sole_rotation",
+    "torso_rotation",
+    "pelvis_rotation",
+)
+# The blocks up to the pelvis orientation depend on the positions through
+# Drake's Jacobians; the joint and base blocks are coordinates of the state.
+_KINEMATIC_ROWS = RESIDUAL_ROWS["pelvis_rotation"].stop
 # The value alone (line search) takes the residuals that are differences of
 # vectors (60: CoM, sole positions, joints, base velocity) in one piece, and an
 # orientation residual's squared norm as its squared angle, from a trace.
-_LINEAR_ROWS = np.r_[0:9, 12:15, 24:72]
-_ROTATION_ROWS = np.array([9, 15, 18, 21])
+_LINEAR_BLOCKS = (
+    "com_position",
+    "com_velocity",
+    "left_sole_position",
+    "right_sole_position",
+    "posture",
+    "joint_velocity",
+    "base_velocity",
+)
+_LINEAR_ROWS = np.concatenate(
+    [np.arange(RESIDUAL_ROWS[b].start, RESIDUAL_ROWS[b].stop) for b in _LINEAR_BLOCKS]
+)
+# One weight per orientation residual: its blocks' three rows share it.
+_ROTATION_ROWS = np.array([RESIDUAL_ROWS[b].start for b in _ROTATION_BLOCKS])
+_POSTURE = RESIDUAL_ROWS["posture"]
+_JOINT_VELOCITY = RESIDUAL_ROWS["joint_velocity"]
+_BASE_VELOCITY = RESIDUAL_ROWS["base_velocity"]
+_COM_VELOCITY = RESIDUAL_ROWS["com_velocity"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -213,19 +244,29 @@ class WholeBodyCost:
 
     @staticmethod
     def _weights(c: WholeBodyCostConfig, stance: tuple[bool, bool]) -> FloatArray:
-        w = [np.asarray(c.com_position, dtype=float), np.asarray(c.com_velocity, dtype=float)]
-        for down in stance:
-            p = c.stance_foot_position if down else c.swing_foot_position
-            r = c.stance_foot_rotation if down else c.swing_foot_rotation
-            w += [np.full(3, p), np.full(3, r)]
-        w += [
-            np.full(3, c.torso_rotation),
-            np.full(3, c.pelvis_rotation),
-            np.full(21, c.posture),
-            np.full(21, c.joint_velocity),
-            np.full(6, c.base_velocity),
-        ]
-        return np.concatenate(w)
+        """The weights (72) of the residual rows, ``stance`` the (left, right) contact."""
+        block = {
+            "com_position": c.com_position,
+            "com_velocity": c.com_velocity,
+            "torso_rotation": c.torso_rotation,
+            "pelvis_rotation": c.pelvis_rotation,
+            "posture": c.posture,
+            "joint_velocity": c.joint_velocity,
+            "base_velocity": c.base_velocity,
+        }
+        for side, down in zip(SIDES, stance, strict=True):
+            block[f"{side}_sole_position"] = (
+                c.stance_foot_position if down else c.swing_foot_position
+            )
+            block[f"{side}_sole_rotation"] = (
+                c.stance_foot_rotation if down else c.swing_foot_rotation
+            )
+        return np.concatenate(
+            [
+                np.broadcast_to(np.asarray(block[name], dtype=float), (size,))
+                for name, size in RESIDUAL_BLOCKS
+            ]
+        )
 
     # -- reference ----------------------------------------------------------
     def targets(
@@ -330,18 +371,17 @@ class WholeBodyCost:
         knots: slice,
     ) -> FloatArray:
         """State residuals (n, 72) of the points ``x`` (n, 55) against ``targets[knots]``."""
+        rows = RESIDUAL_ROWS
         r = np.empty((x.shape[0], _RESIDUAL_SIZE))
-        r[:, 0:3] = com_p - targets.com_position[knots]
-        r[:, 3:6] = com_v - targets.com_velocity[knots]
+        r[:, rows["com_position"]] = com_p - targets.com_position[knots]
+        r[:, _COM_VELOCITY] = com_v - targets.com_velocity[knots]
+        soles = targets.sole_positions[knots]
+        for j, side in enumerate(SIDES):
+            r[:, rows[f"{side}_sole_position"]] = positions[:, j] - soles[:, j]
         # Orientation errors log(R R_ref') of the soles, torso and pelvis.
         errors = rotation_log(rotations @ np.swapaxes(targets.rotations[knots], -1, -2))
-        soles = targets.sole_positions[knots]
-        r[:, 6:9] = positions[:, 0] - soles[:, 0]
-        r[:, 9:12] = errors[:, 0]
-        r[:, 12:15] = positions[:, 1] - soles[:, 1]
-        r[:, 15:18] = errors[:, 1]
-        r[:, 18:21] = errors[:, 2]
-        r[:, 21:24] = errors[:, 3]
+        for j, name in enumerate(_ROTATION_BLOCKS):
+            r[:, rows[name]] = errors[:, j]
         r[:, _POSTURE] = x[:, self._joint_position_index] - self.nominal_joints
         velocities = x[:, self._nq :]
         r[:, _JOINT_VELOCITY] = velocities[:, self._joint_velocity_index]
@@ -405,25 +445,24 @@ class WholeBodyCost:
         wr = w * r
         values = 0.5 * np.einsum("ni,ni->n", wr, r)
         values[: us.shape[0]] += 0.5 * self.config.torque * np.einsum("ni,ni->n", us, us)
-        # Position Jacobian of the kinematic rows 0:24 (rows 3:6, the CoM
-        # velocity, have none; they depend on v through the CoM Jacobian).
+        # Position Jacobian of the kinematic rows (those of the CoM velocity
+        # have none; they depend on v through the CoM Jacobian).
+        rows = RESIDUAL_ROWS
         J = np.zeros((n, _KINEMATIC_ROWS, nv))
         J_com = np.array([k.com_jacobian for k in kinematics])
-        frames = np.array([k.jacobians for k in kinematics])
-        J[:, 0:3] = J_com
-        J[:, 6:9] = frames[:, 0, 3:]
-        J[:, 9:12] = frames[:, 0, :3]
-        J[:, 12:15] = frames[:, 1, 3:]
-        J[:, 15:18] = frames[:, 1, :3]
-        J[:, 18:21] = frames[:, 2, :3]
-        J[:, 21:24] = frames[:, 3, :3]
+        frames = np.array([k.jacobians for k in kinematics])  # angular rows, then linear
+        J[:, rows["com_position"]] = J_com
+        for j, side in enumerate(SIDES):
+            J[:, rows[f"{side}_sole_position"]] = frames[:, j, 3:]
+        for j, name in enumerate(_ROTATION_BLOCKS):
+            J[:, rows[name]] = frames[:, j, :3]
         lx = np.zeros((n, 2 * nv))
         lxx = np.zeros((n, 2 * nv, 2 * nv))
         k = _KINEMATIC_ROWS
         lx[:, :nv] = np.einsum("nij,ni->nj", J, wr[:, :k])
         lxx[:, :nv, :nv] = np.einsum("nij,nik->njk", J, w[:, :k, None] * J)
-        lx[:, nv:] = np.einsum("nij,ni->nj", J_com, wr[:, 3:6])
-        lxx[:, nv:, nv:] = np.einsum("nij,nik->njk", J_com, w[:, 3:6, None] * J_com)
+        lx[:, nv:] = np.einsum("nij,ni->nj", J_com, wr[:, _COM_VELOCITY])
+        lxx[:, nv:, nv:] = np.einsum("nij,nik->njk", J_com, w[:, _COM_VELOCITY, None] * J_com)
         # The joint and base terms are the coordinates themselves: diagonal.
         q_rows = self._joint_velocity_index
         v_rows = nv + self._joint_velocity_index
@@ -444,35 +483,3 @@ class WholeBodyCost:
             self.config.torque * np.eye(nu),
             np.zeros((nu, 2 * self._nv)),
         )
-
-    # -- one knot, from the reference (convenience; the problem uses targets) --
-    def running(
-        self, x: FloatArray, u: FloatArray, reference: TrackingReference, t: float
-    ) -> CostTerms:
-        """Running cost at time ``t`` with derivatives (Gauss-Newton)."""
-        targets = self.targets(reference, [t], [False])
-        values, lx, lxx = self.derivatives(
-            [self.model.kinematics(x, jacobian=True)], x[None], u[None], targets
-        )
-        lu, luu, lux = self.control_terms(np.asarray(u, dtype=float))
-        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0], lu=lu, luu=luu, lux=lux)
-
-    def final(self, x: FloatArray, reference: TrackingReference, t: float) -> CostTerms:
-        """Final cost at time ``t`` with derivatives (Gauss-Newton)."""
-        targets = self.targets(reference, [t], [True])
-        values, lx, lxx = self.derivatives(
-            [self.model.kinematics(x, jacobian=True)], x[None], np.zeros((0, 0)), targets
-        )
-        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0])
-
-    def running_value(
-        self, x: FloatArray, u: FloatArray, reference: TrackingReference, t: float
-    ) -> float:
-        """Running cost value only (for the line search)."""
-        targets = self.targets(reference, [t], [False])
-        return self.value(self.model.kinematics(x, jacobian=False), x, u, targets, 0)
-
-    def final_value(self, x: FloatArray, reference: TrackingReference, t: float) -> float:
-        """Final cost value only."""
-        targets = self.targets(reference, [t], [True])
-        return self.value(self.model.kinematics(x, jacobian=False), x, None, targets, 0)

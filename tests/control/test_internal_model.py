@@ -106,7 +106,6 @@ def test_jacobians_match_finite_differences_with_right_contact_disabled(model, s
     x, u = standing
     _, fx_both, fu_both = model.step_derivatives(x, u)
     model.set_contact_mode(True, False)
-    assert model.contact_mode == (True, False)
     assert contact_count(model, x, u) == 4, "only the left sole should touch"
     _, fu = assert_jacobians_match(model, x, u, "right foot in swing")
     # The mode changes the AutoDiff model too, not only the double one.

@@ -9,6 +9,7 @@ logarithm; the vectorised :class:`WholeBodyCost` and the problem's batch
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 
 import numpy as np
@@ -16,13 +17,19 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
 from rwalk_drake.control.internal_model import WholeBodyModel, rotation_exp, rotation_log
-from rwalk_drake.control.tracking_cost import WholeBodyCost, WholeBodyCostConfig
+from rwalk_drake.control.tracking_cost import (
+    RESIDUAL_BLOCKS,
+    RESIDUAL_ROWS,
+    WholeBodyCost,
+    WholeBodyCostConfig,
+)
 from rwalk_drake.control.whole_body_problem import (
     KnotValueMemo,
     LinearizationCache,
     RelinearizationConfig,
     WholeBodyProblem,
 )
+from rwalk_drake.ilqg import CostTerms
 from tests.support.reference_tracking_cost import ReferenceWholeBodyCost
 from tests.support.reference_tracking_cost import rotation_log as drake_rotation_log
 
@@ -73,6 +80,26 @@ def random_states(model, n, seed):
     return np.array([model.integrate(x, d) for d in dx]), us
 
 
+def one_knot(cost: WholeBodyCost, x, u, reference, t: float) -> CostTerms:
+    """The cost terms of one knot at ``t`` (a final one if ``u`` is None), by the
+    public path the problem takes: targets, derivatives, control terms."""
+    targets = cost.targets(reference, [t], [u is None])
+    controls = np.zeros((0, 0)) if u is None else np.asarray(u, dtype=float)[None]
+    values, lx, lxx = cost.derivatives(
+        [cost.model.kinematics(x, jacobian=True)], x[None], controls, targets
+    )
+    if u is None:
+        return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0])
+    lu, luu, lux = cost.control_terms(np.asarray(u, dtype=float))
+    return CostTerms(value=float(values[0]), lx=lx[0], lxx=lxx[0], lu=lu, luu=luu, lux=lux)
+
+
+def one_knot_value(cost: WholeBodyCost, x, u, reference, t: float) -> float:
+    """The value alone of one knot at ``t`` (final if ``u`` is None), as the line search has it."""
+    targets = cost.targets(reference, [t], [u is None])
+    return cost.value(cost.model.kinematics(x, jacobian=False), x, u, targets, 0)
+
+
 def assert_terms_equal(new, old, label):
     scale = max(abs(old.value), 1.0)
     assert new.value == pytest.approx(old.value, rel=1e-12, abs=1e-12 * scale), label
@@ -92,13 +119,15 @@ def test_one_knot_matches_the_per_term_reference(model, costs, t):
     xs, us = random_states(model, 4, seed=int(100 * t) + 3)
     for x, u in zip(xs, us, strict=True):
         assert_terms_equal(
-            new.running(x, u, reference, t), old.running(x, u, reference, t), f"running t={t}"
+            one_knot(new, x, u, reference, t), old.running(x, u, reference, t), f"running t={t}"
         )
-        assert_terms_equal(new.final(x, reference, t), old.final(x, reference, t), f"final t={t}")
-        assert new.running_value(x, u, reference, t) == pytest.approx(
+        assert_terms_equal(
+            one_knot(new, x, None, reference, t), old.final(x, reference, t), f"final t={t}"
+        )
+        assert one_knot_value(new, x, u, reference, t) == pytest.approx(
             old.running_value(x, u, reference, t), rel=1e-12
         )
-        assert new.final_value(x, reference, t) == pytest.approx(
+        assert one_knot_value(new, x, None, reference, t) == pytest.approx(
             old.final_value(x, reference, t), rel=1e-12
         )
 
@@ -296,3 +325,12 @@ def test_kinematics_after_step_derivatives_are_those_of_the_asked_state(model):
     again = model.kinematics(xs[0], jacobian=False)
     np.testing.assert_array_equal(again.positions, before.positions)
     np.testing.assert_array_equal(again.com_position, before.com_position)
+
+
+def test_residual_blocks_tile_the_residual_rows_in_order():
+    rows = list(RESIDUAL_ROWS.values())
+    assert [name for name, _ in RESIDUAL_BLOCKS] == list(RESIDUAL_ROWS)
+    assert rows[0].start == 0
+    assert all(a.stop == b.start for a, b in itertools.pairwise(rows))
+    assert [r.stop - r.start for r in rows] == [size for _, size in RESIDUAL_BLOCKS]
+    assert rows[-1].stop == 72
