@@ -8,6 +8,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rwalk_drake.common.checks import integer_at_least
 from rwalk_drake.common.errors import SolverError
 from rwalk_drake.ilqg.state_space import StateSpace, VectorSpace
 
@@ -124,11 +125,14 @@ class IlqgPolicy:
         Drops the first ``n_knots`` knots; the controls, gains and states at
         the end are padded by repeating the last ones, the feedforward with
         zeros. ``t0`` advances by ``n_knots * dt``.
+
+        Raises:
+            ConfigError: ``n_knots`` is not an integer >= 0.
+            SolverError: ``n_knots`` is not less than the horizon.
         """
         n = self.horizon
-        if isinstance(n_knots, bool) or not isinstance(n_knots, int | np.integer):
-            raise SolverError(f"n_knots must be an integer, got {n_knots!r}")
-        if not 0 <= n_knots < n:
+        n_knots = integer_at_least("n_knots", n_knots, 0)
+        if n_knots >= n:
             raise SolverError(f"cannot shift a policy of {n} knots by {n_knots} knots")
         u_index = np.minimum(np.arange(n_knots, n_knots + n), n - 1)
         x_index = np.minimum(np.arange(n_knots, n_knots + n + 1), n)

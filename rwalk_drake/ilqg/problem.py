@@ -36,6 +36,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rwalk_drake.common.checks import integer_at_least, positive
 from rwalk_drake.common.errors import ConfigError, SolverError
 from rwalk_drake.ilqg.state_space import FunctionStateSpace, StateSpace, VectorSpace
 
@@ -191,15 +192,10 @@ class IlqgProblem(abc.ABC):
             ConfigError: A dimension is not a positive integer, ``dt`` is not
                 positive, or the bounds have the wrong shape or cross.
         """
-        for name, value in (("nx", nx), ("nu", nu), ("horizon", horizon)):
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
-                raise ConfigError(f"problem {name} must be a positive integer, got {value!r}")
-        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0.0):
-            raise ConfigError(f"problem dt must be a positive number of seconds, got {dt!r}")
-        self.nx = int(nx)
-        self.nu = int(nu)
-        self.horizon = int(horizon)
-        self.dt = float(dt)
+        self.nx = integer_at_least("problem nx", nx, 1)
+        self.nu = integer_at_least("problem nu", nu, 1)
+        self.horizon = integer_at_least("problem horizon", horizon, 1)
+        self.dt = positive("problem dt", dt, "s")
         self._state_space: StateSpace | None = state_space
         self.u_min = _bounds(u_min, self.nu, -math.inf, "u_min")
         self.u_max = _bounds(u_max, self.nu, math.inf, "u_max")

@@ -605,6 +605,9 @@ def test_policy_action_knots_and_shift() -> None:
     assert shifted.t0 == pytest.approx(1.1)
     with pytest.raises(SolverError, match="cannot shift"):
         policy.shifted(3)
+    for bad in (-1, 1.0, True):
+        with pytest.raises(ConfigError, match="n_knots must be an integer >= 0"):
+            policy.shifted(bad)
 
 
 def test_policy_interpolation_lands_on_the_knots_on_a_manifold() -> None:
@@ -704,8 +707,10 @@ def test_problem_bounds_are_checked() -> None:
         FunctionProblem(
             2, 1, 5, 0.1, base.step, base.running_cost, base.final_cost, u_max=[1.0, 2.0]
         )
-    with pytest.raises(ConfigError, match="problem horizon must be a positive integer"):
+    with pytest.raises(ConfigError, match="problem horizon must be an integer >= 1"):
         FunctionProblem(2, 1, 0, 0.1, base.step, base.running_cost, base.final_cost)
+    with pytest.raises(ConfigError, match="problem dt must be a finite number > 0 s"):
+        FunctionProblem(2, 1, 5, 0.0, base.step, base.running_cost, base.final_cost)
 
 
 def test_same_input_same_history() -> None:
