@@ -17,6 +17,7 @@ robot while it walks.
 
 from __future__ import annotations
 
+import logging
 import math
 import pathlib
 import re
@@ -40,6 +41,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
 from rwalk_drake.common.errors import RwalkError
+from rwalk_drake.common.runtime import DRAKE_LOGGER
 
 _EXTERNAL_SCRIPT = re.compile(r"<script[^>]*\bsrc\s*=\s*[\"']?https?://", re.IGNORECASE)
 _EXTERNAL_STYLESHEET = re.compile(r"<link[^>]*\bhref\s*=\s*[\"']?https?://", re.IGNORECASE)
@@ -100,9 +102,30 @@ _FOLLOW_SCRIPT = """
 """
 
 
-def create_meshcat() -> Meshcat:
-    """A Meshcat server on loopback, at the first free port from 7000."""
-    return Meshcat(MeshcatParams(host="localhost"))
+class _DropListeningMessage(logging.Filter):
+    """Drops Drake's "Meshcat listening for connections at ..." line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.getMessage().startswith("Meshcat listening for connections")
+
+
+def create_meshcat(*, announce: bool = True) -> Meshcat:
+    """A Meshcat server on loopback, at the first free port from 7000.
+
+    Args:
+        announce: Let Drake log the viewer's address. False for a Meshcat that
+            only records (Drake has no Meshcat without a server; nobody is
+            meant to open this one).
+    """
+    if announce:
+        return Meshcat(MeshcatParams(host="localhost"))
+    logger = logging.getLogger(DRAKE_LOGGER)
+    quiet = _DropListeningMessage()
+    logger.addFilter(quiet)
+    try:
+        return Meshcat(MeshcatParams(host="localhost"))
+    finally:
+        logger.removeFilter(quiet)
 
 
 class ReplayRecorder:
@@ -111,7 +134,10 @@ class ReplayRecorder:
     Args:
         builder: The builder of the diagram to record (before ``Build``).
         scene_graph: The SceneGraph in ``builder``.
-        meshcat: An existing Meshcat to draw into; a new one on loopback if None.
+        meshcat: An existing Meshcat to draw into; if None, a new one on
+            loopback that only records: Drake serves it (it has no Meshcat
+            without a server) but does not announce it, and no frame is sent
+            to it unless ``live``.
         publish_period: Recording frame period, s (1/32 s by default).
         live: Also send every frame to the Meshcat server while simulating
             (a live viewer at ``meshcat.web_url()``); otherwise frames only go
@@ -126,7 +152,7 @@ class ReplayRecorder:
         publish_period: float = 1.0 / 32.0,
         live: bool = False,
     ) -> None:
-        self.meshcat = meshcat if meshcat is not None else create_meshcat()
+        self.meshcat = meshcat if meshcat is not None else create_meshcat(announce=live)
         self.live = bool(live)
         params = MeshcatVisualizerParams(role=Role.kIllustration, publish_period=publish_period)
         self.visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, self.meshcat, params)

@@ -2,11 +2,13 @@
 a looping animation and push arrows; and the live viewer."""
 
 import base64
+import logging
 import re
 
 import msgpack
 import numpy as np
 import pytest
+from pydrake.geometry import SceneGraph
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
@@ -108,6 +110,19 @@ def test_page_has_ground_loop_arrows_follow_script_and_no_external_request(tmp_p
     assert not re.search(r"<script[^>]*src\s*=\s*[\"']?https?://", html)
     assert not re.search(r"<link[^>]*href\s*=\s*[\"']?https?://", html)
     assert recorder.meshcat.web_url().startswith("http://localhost:")
+
+
+def test_a_recording_only_meshcat_is_not_announced_a_live_one_is(caplog):
+    caplog.set_level(logging.INFO, logger="drake")
+    builder = DiagramBuilder()
+    parts = add_humanoid_plant(builder, PlantConfig())
+    ReplayRecorder(builder, parts.scene_graph)
+    assert not [r for r in caplog.records if "Meshcat listening" in r.getMessage()]
+    # Created after the quiet one: the filter did not outlive its creation.
+    live_builder = DiagramBuilder()
+    live = ReplayRecorder(live_builder, live_builder.AddSystem(SceneGraph()), live=True)
+    announced = [r.getMessage() for r in caplog.records if "Meshcat listening" in r.getMessage()]
+    assert announced == [f"Meshcat listening for connections at {live.meshcat.web_url()}"]
 
 
 def test_live_recorder_draws_while_simulating():
