@@ -80,7 +80,9 @@ def simulate_standing(
     config = config or StandingConfig()
     config.validate()
     builder = DiagramBuilder()
-    parts = add_humanoid_plant(builder, config.plant, pd_gains=(config.kp, config.kd))
+    parts = add_humanoid_plant(
+        builder, config.plant, pd_gains=(config.kp, config.kd), _checked=True
+    )
     plant, humanoid = parts.plant, parts.humanoid
     q0 = humanoid.standing_positions()
     desired = np.concatenate([humanoid.actuated_positions(q0), np.zeros(plant.num_actuators())])

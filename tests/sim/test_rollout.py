@@ -1,10 +1,15 @@
 """The walking diagram: its structure, a short closed-loop walk, and its metrics."""
 
+import collections
 import json
 
 import numpy as np
 import pytest
 
+from rwalk_drake.control.ilqg_controller import IlqgControllerConfig
+from rwalk_drake.control.tracking_cost import WholeBodyCostConfig
+from rwalk_drake.ilqg import IlqgSettings
+from rwalk_drake.planning.config import PatternGeneratorConfig
 from rwalk_drake.sim.diagram import WalkConfig, build_walking_diagram
 from rwalk_drake.sim.objective import objective, samples_in
 from rwalk_drake.sim.push_disturbance import Push
@@ -46,6 +51,35 @@ def test_diagram_structure():
         assert connection in connections, sorted(connections)
     assert walking.controller.get_actuation_output_port().size() == 21
     assert walking.pattern_generator.get_com_state_input_port().size() == 6
+
+
+def test_a_rollout_validates_its_configuration_where_it_enters(monkeypatch):
+    counts: collections.Counter[str] = collections.Counter()
+    for cls in (
+        WalkConfig, IlqgControllerConfig, IlqgSettings, WholeBodyCostConfig,
+        PatternGeneratorConfig, Push,
+    ):  # fmt: skip
+        original = cls.validate
+
+        def counted(self, *args, _original=original, _name=cls.__name__, **kwargs):
+            counts[_name] += 1
+            return _original(self, *args, **kwargs)
+
+        monkeypatch.setattr(cls, "validate", counted)
+    config = WalkConfig(duration=0.05, pushes=[Push(start=0.0, duration=0.02)])
+    rollout = run_rollout(config)
+    assert rollout.metrics["sim_time_s"] == pytest.approx(0.05)
+    # Once, by run_rollout, with everything nested in it (the controller's two
+    # solver settings among them), and not again in the MPC solves; the pattern
+    # generator's configuration once more where the robot's numbers are filled in.
+    assert counts == {
+        "WalkConfig": 1,
+        "IlqgControllerConfig": 1,
+        "IlqgSettings": 2,
+        "WholeBodyCostConfig": 1,
+        "PatternGeneratorConfig": 2,
+        "Push": 1,
+    }
 
 
 @pytest.fixture(scope="module")
