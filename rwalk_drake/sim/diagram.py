@@ -149,6 +149,7 @@ def build_walking_diagram(
     meshcat: Meshcat | None = None,
     record: bool = False,
     controller_model: WholeBodyModel | None = None,
+    _checked: bool = False,
 ) -> WalkingDiagram:
     """Assemble the walking Diagram.
 
@@ -161,12 +162,14 @@ def build_walking_diagram(
         record: Add a MeshcatVisualizer that records for an HTML replay.
         controller_model: Reuse this internal model for the controller (it is
             expensive to build); it must match ``config.controller.model``.
+        _checked: Internal: the caller has validated ``config`` already.
 
     Raises:
         ConfigError: A configuration value is out of range.
         PlannerError: The desired velocity is out of the footsteps' reach.
     """
-    config.validate()
+    if not _checked:
+        config.validate()
     builder = DiagramBuilder()
     parts = add_humanoid_plant(builder, config.plant, _checked=True)
     plant, humanoid = parts.plant, parts.humanoid

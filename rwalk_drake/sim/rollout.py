@@ -165,6 +165,7 @@ def run_rollout(
     progress: Callable[[float, float], None] | None = None,
     progress_period: float = 1.0,
     meshcat: Meshcat | None = None,
+    _checked: bool = False,
 ) -> Rollout:
     """Simulate one walk and score it.
 
@@ -179,6 +180,8 @@ def run_rollout(
         progress_period: s.
         meshcat: Draw the rollout live in this Meshcat while simulating, then
             publish its recording there (replayable at real speed).
+        _checked: Internal: the caller has validated ``config`` already (a
+            factory that returns validated configurations).
 
     Raises:
         ConfigError, PlannerError: Bad configuration. A fall, a NaN state or a
@@ -186,7 +189,9 @@ def run_rollout(
             fall with its reason.
     """
     start = time.perf_counter()
-    walking = build_walking_diagram(config, record=html is not None, meshcat=meshcat)
+    walking = build_walking_diagram(
+        config, record=html is not None, meshcat=meshcat, _checked=_checked
+    )
     simulator = Simulator(walking.diagram)
     root = simulator.get_mutable_context()
     plant = walking.plant
