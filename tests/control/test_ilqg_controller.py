@@ -34,6 +34,7 @@ from rwalk_drake.control.ilqg_controller import (
 from rwalk_drake.control.standing_reference import StandingReference
 from rwalk_drake.control.tracking_cost import WholeBodyCostConfig
 from rwalk_drake.control.whole_body_problem import RelinearizationConfig
+from rwalk_drake.ilqg import IlqgSettings
 
 GOOD_STATUSES = {"converged", "max_iterations"}
 
@@ -343,9 +344,17 @@ def test_nan_state_after_a_good_solve_keeps_the_previous_policy(controller):
             IlqgControllerConfig(relinearization=RelinearizationConfig(max_jacobians=0)),
             r"relinearization\.max_jacobians must be an integer >= 1; got 0",
         ),
+        (
+            IlqgControllerConfig(
+                mpc_solver=IlqgSettings(
+                    regularisation_initial=0.0, regularisation_min=1e-9, regularisation_max=1e-7
+                )
+            ),
+            r"controller\.mpc_solver\.regularisation_max must be a finite number >= 1e-06",
+        ),
     ],
     ids=["negative-horizon", "zero-horizon", "fractional-horizon", "negative-weight",
-         "negative-com-weight", "nan-weight", "no-jacobians"],
+         "negative-com-weight", "nan-weight", "no-jacobians", "mpc-cap-below-warm-start"],
 )  # fmt: skip
 def test_bad_config_raises_config_error(config, message):
     with pytest.raises(ConfigError, match=message):
