@@ -33,11 +33,11 @@ from pydrake.common.containers import namedview
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, State
 
-from rwalk_drake.common.checks import integer_at_least
+from rwalk_drake.common.checks import in_range, integer_at_least
 from rwalk_drake.common.runtime import one_blas_thread
 from rwalk_drake.control.floating_base_state_space import FloatingBaseStateSpace
-from rwalk_drake.control.internal_model import WholeBodyModel, WholeBodyModelConfig
-from rwalk_drake.control.model_backends import make_whole_body_model
+from rwalk_drake.control.internal_model import WholeBodyModelConfig
+from rwalk_drake.control.model_backends import InternalModel, make_whole_body_model
 from rwalk_drake.control.standing_reference import StandingReference
 from rwalk_drake.control.tracking_cost import TrackingReference, WholeBodyCost, WholeBodyCostConfig
 from rwalk_drake.control.whole_body_problem import (
@@ -89,6 +89,11 @@ def _default_startup_settings() -> IlqgSettings:
     )
 
 
+#: Least regularisation an MPC solve starts from (each starts from the last
+#: solve's final one).
+MPC_REGULARISATION_FLOOR = 1e-6
+
+
 @dataclasses.dataclass
 class IlqgControllerConfig:
     """The whole-body iLQG controller.
@@ -119,6 +124,12 @@ class IlqgControllerConfig:
         self.cost.validate()
         self.relinearization.validate()
         self.mpc_solver.validate()
+        # Each MPC solve starts from the last solve's regularisation, floored.
+        in_range(
+            "controller.mpc_solver.regularisation_max",
+            self.mpc_solver.regularisation_max,
+            low=MPC_REGULARISATION_FLOOR,
+        )
         self.startup_solver.validate()
 
 
@@ -177,20 +188,27 @@ class IlqgController(LeafSystem):
     Args:
         config: Controller settings; :class:`IlqgControllerConfig` defaults.
         model: An internal model to use (built from ``config.model`` if None).
+        _checked: Internal: the caller has validated ``config`` already.
     """
 
     def __init__(
-        self, config: IlqgControllerConfig | None = None, model: WholeBodyModel | None = None
+        self,
+        config: IlqgControllerConfig | None = None,
+        model: InternalModel | None = None,
+        *,
+        _checked: bool = False,
     ) -> None:
         super().__init__()
         self._config = config or IlqgControllerConfig()
-        self._config.validate()
-        self._model = model or make_whole_body_model(self._config.model)
+        if not _checked:
+            self._config.validate()
+        self._model = model or make_whole_body_model(self._config.model, _checked=True)
         humanoid = self._model.humanoid
         self._cost = WholeBodyCost(
             self._model,
             self._config.cost,
             humanoid.actuated_positions(humanoid.standing_positions()),
+            _checked=True,
         )
         self.control_period = self._model.time_step
         self._state_space = self._model.state_space
@@ -237,7 +255,7 @@ class IlqgController(LeafSystem):
         return self._state_space
 
     @property
-    def model(self) -> WholeBodyModel:
+    def model(self) -> InternalModel:
         """The internal model."""
         return self._model
 
@@ -296,13 +314,14 @@ class IlqgController(LeafSystem):
             elapsed = min(max(elapsed, 0), config.horizon - 1)
             warm = memory.policy.shifted(elapsed) if elapsed > 0 else memory.policy
             settings = dataclasses.replace(
-                config.mpc_solver, regularisation_initial=max(memory.regularisation, 1e-6)
+                config.mpc_solver,
+                regularisation_initial=max(memory.regularisation, MPC_REGULARISATION_FLOOR),
             )
             if elapsed > 0 and not settings.warm_start_rollout:
                 warm = self._extend(problem, warm, elapsed)
         start = time.perf_counter()
         finite_state = bool(np.all(np.isfinite(x0)))
-        result = solve(problem, x0, warm, settings, t0=t0) if finite_state else None
+        result = solve(problem, x0, warm, settings, t0=t0, _checked=True) if finite_state else None
         elapsed_s = time.perf_counter() - start
         new_memory.solves += 1
         if result is None or result.status in _BAD_STATUSES:

@@ -16,14 +16,21 @@ __all__ = ["InternalModel", "make_whole_body_model"]
 InternalModel = WholeBodyModel | MujocoWholeBodyModel
 
 
-def make_whole_body_model(config: WholeBodyModelConfig | None = None) -> InternalModel:
-    """Build the internal model that ``config.backend`` names (validated here).
+def make_whole_body_model(
+    config: WholeBodyModelConfig | None = None, *, _checked: bool = False
+) -> InternalModel:
+    """Build the internal model that ``config.backend`` names.
+
+    Args:
+        config: The internal model; :class:`WholeBodyModelConfig` defaults.
+        _checked: Internal: the caller has validated ``config`` already.
 
     Raises:
         ConfigError: A field of ``config`` is out of range or the backend unknown.
     """
     config = config or WholeBodyModelConfig()
-    config.validate()
+    if not _checked:
+        config.validate()
     if config.backend == "mujoco":
-        return MujocoWholeBodyModel(config)
-    return WholeBodyModel(config)
+        return MujocoWholeBodyModel(config, _checked=True)
+    return WholeBodyModel(config, _checked=True)

@@ -61,16 +61,22 @@ class MujocoWholeBodyModel:
             ``discrete_contact_approximation`` are SAP's and apply to the Drake
             plant that only names the robot here).
         mjcf_file: The MJCF of the robot; None: the packaged ``humanoid.xml``.
+        _checked: Internal: the caller has validated ``config`` already.
     """
 
     def __init__(
-        self, config: WholeBodyModelConfig | None = None, mjcf_file: str | None = None
+        self,
+        config: WholeBodyModelConfig | None = None,
+        mjcf_file: str | None = None,
+        *,
+        _checked: bool = False,
     ) -> None:
         self.config = config or WholeBodyModelConfig()
-        self.config.validate()
+        if not _checked:
+            self.config.validate()
         builder = DiagramBuilder()
         parts = add_humanoid_plant(
-            builder, self.config.plant_config(), use_sampled_output_ports=False
+            builder, self.config.plant_config(), use_sampled_output_ports=False, _checked=True
         )
         builder.Build()
         self.plant = parts.plant
