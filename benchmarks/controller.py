@@ -18,11 +18,26 @@ excluded from every figure. Reported, per update:
   ms_per_jacobian``), and ``update_ms_above_floor_median``, the rest (cost,
   kinematics, backward pass, box QP, bookkeeping);
 
-plus the whole run's real-time factor and the machine. ``plant_step_ms`` is
-the time of one 0.002 s SAP step of the simulated plant standing
-(``benchmarks/plant_step.py``), measured in the same run before and after the
-simulation (mean of the two medians); ``controller_update_in_plant_steps`` is
-the median update divided by it, a figure that compares across machines. The process pins itself
+* ``update_split``: where the updates' wall time goes (``benchmarks/update_split.py``):
+  the parts ``model_steps`` (the internal model's steps, in rollouts and line
+  searches), ``backward_pass`` (with its box QPs), ``jacobians`` (the step
+  Jacobians), ``cost_values``, ``quadratisation`` (the cost's derivatives) and
+  ``rest``, each as ``shares`` (its time summed over the updates over their
+  summed wall time; exclusive times, so they add up to 1) and ``ms_median``
+  (per update, median; with ``total``, the median solve as the split timed
+  it), with ``updates`` and ``wrapped_calls_per_update`` (the wrappers cost
+  about a microsecond a call). ``--no-split`` runs without the wrappers
+  (``update_split`` null);
+
+plus ``backend`` and ``kernels`` (``--backend``, ``--kernels``:
+``benchmarks/controller_options.py``) with ``internal_model``, the class of the
+model that ran, the whole run's real-time factor and the machine.
+``plant_step_ms`` is the time of one 0.002 s SAP step of the simulated plant
+standing (``benchmarks/plant_step.py``), measured in the same run before and
+after the simulation (mean of the two medians);
+``controller_update_in_plant_steps`` and
+``controller_update_p95_in_plant_steps`` are the median and the p95 update
+divided by it, figures that compare across machines. The process pins itself
 to one core (``os.sched_setaffinity``) and limits BLAS to one thread; on a
 machine without ``sched_setaffinity`` run it as
 ``taskset -c 0 python benchmarks/controller.py``.
@@ -35,6 +50,7 @@ whole walking diagram (the pattern generator's plan at 0.3 m/s; use
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib.metadata
 import json
 import os
@@ -44,6 +60,8 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import update_split
+from controller_options import add_arguments, configured, recorded
 from plant_step import plant_step_seconds
 from pydrake.common.value import AbstractValue
 from pydrake.systems.analysis import Simulator
@@ -51,18 +69,22 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import ConstantValueSource
 from threadpoolctl import threadpool_limits
 
-from rwalk_drake.control.ilqg_controller import IlqgController, SolverStatistics
+from rwalk_drake.control.ilqg_controller import (
+    IlqgController,
+    IlqgControllerConfig,
+    SolverStatistics,
+)
 from rwalk_drake.robot.humanoid import Humanoid, PlantConfig, add_humanoid_plant
 from rwalk_drake.sim.diagram import WalkConfig, build_walking_diagram
 
 PLANT_DT = 0.002
 
 
-def standing_case() -> tuple[Diagram, object, Humanoid, IlqgController]:
+def standing_case(config: IlqgControllerConfig) -> tuple[Diagram, object, Humanoid, IlqgController]:
     """The humanoid under the controller, tracking the standing plan."""
     builder = DiagramBuilder()
     parts = add_humanoid_plant(builder, PlantConfig(time_step=PLANT_DT))
-    controller = builder.AddSystem(IlqgController())
+    controller = builder.AddSystem(IlqgController(config))
     builder.Connect(parts.plant.get_state_output_port(), controller.get_state_input_port())
     builder.Connect(controller.get_actuation_output_port(), parts.plant.get_actuation_input_port())
     plan = builder.AddSystem(
@@ -72,21 +94,31 @@ def standing_case() -> tuple[Diagram, object, Humanoid, IlqgController]:
     return builder.Build(), parts.plant, parts.humanoid, controller
 
 
-def walking_case() -> tuple[Diagram, object, Humanoid, IlqgController]:
+def walking_case(config: IlqgControllerConfig) -> tuple[Diagram, object, Humanoid, IlqgController]:
     """The whole walking diagram (pattern generator + controller), 0.3 m/s."""
-    walking = build_walking_diagram(WalkConfig(plant=PlantConfig(time_step=PLANT_DT)))
+    walking = build_walking_diagram(
+        WalkConfig(plant=PlantConfig(time_step=PLANT_DT), controller=config)
+    )
     return walking.diagram, walking.plant, walking.humanoid, walking.controller
 
 
-#: Case name -> function that builds (diagram, plant, humanoid, controller).
-CASES: dict[str, Callable[[], tuple[Diagram, object, Humanoid, IlqgController]]] = {
+#: Case name -> function that builds (diagram, plant, humanoid, controller) from the
+#: controller's configuration.
+CASES: dict[
+    str, Callable[[IlqgControllerConfig], tuple[Diagram, object, Humanoid, IlqgController]]
+] = {
     "standing": standing_case,
     "walking": walking_case,
 }
 
 
-def run(case: str, duration: float) -> dict:
-    diagram, plant, humanoid, controller = CASES[case]()
+def run(case: str, duration: float, config: IlqgControllerConfig, split: bool) -> dict:
+    """Simulates ``case`` for ``duration`` s under ``config``; the figures of one run.
+
+    With ``split``, the updates are timed by part (:mod:`update_split`) while
+    they run.
+    """
+    diagram, plant, humanoid, controller = CASES[case](config)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), humanoid.standing_positions())
@@ -117,9 +149,17 @@ def run(case: str, duration: float) -> dict:
         return EventStatus.Succeeded()
 
     simulator.set_monitor(monitor)
-    tic = time.perf_counter()
-    simulator.AdvanceTo(duration)
-    run_s = time.perf_counter() - tic
+    timer = update_split.SplitTimer()
+    wrapped = (
+        update_split.install(timer, type(controller.model)) if split else contextlib.nullcontext()
+    )
+    try:
+        with wrapped:
+            tic = time.perf_counter()
+            simulator.AdvanceTo(duration)
+            run_s = time.perf_counter() - tic
+    except update_split.SplitError as error:
+        raise SystemExit(f"error: {error}") from None
 
     memory = controller.memory(controller_context)
     model_step_ms = internal_model_step_ms(controller, memory.policy)
@@ -131,8 +171,17 @@ def run(case: str, duration: float) -> dict:
     q = plant.GetPositions(plant.GetMyContextFromRoot(context))
     horizon = int(np.shape(memory.policy.us)[0])
     floor_ms = horizon * model_step_ms + 1e3 * float(jac_s.mean())
+    split_summary = None
+    if split:
+        try:
+            update_split.check_seen(timer, sum(jacobians))
+            split_summary = update_split.summary(timer.updates)
+        except update_split.SplitError as error:
+            raise SystemExit(f"error: {error}") from None
     return {
         "case": case,
+        **recorded(config),
+        "internal_model": type(controller.model).__name__,
         "duration_s": duration,
         "plant_time_step_s": PLANT_DT,
         "control_period_s": controller.control_period,
@@ -150,6 +199,7 @@ def run(case: str, duration: float) -> dict:
         "internal_model_step_ms": model_step_ms,
         "update_floor_ms": floor_ms,
         "update_ms_above_floor_median": 1e3 * float(np.median(step_s)) - floor_ms,
+        "update_split": split_summary,
         "startup_solve_s": startup_s,
         "real_time_factor": run_s / duration,
         "final_pelvis_height_m": float(q[6]),
@@ -185,8 +235,16 @@ def machine() -> dict:
         "machine": platform.machine(),
         "processor": platform.processor(),
         "python": platform.python_version(),
-        "drake": importlib.metadata.version("drake"),
+        **{name: _version(name) for name in ("drake", "mujoco", "numba")},
     }
+
+
+def _version(distribution: str) -> str | None:
+    """The installed version of ``distribution`` (None if it is not installed)."""
+    try:
+        return importlib.metadata.version(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return None
 
 
 def main() -> None:
@@ -198,21 +256,27 @@ def main() -> None:
         default=2.0,
         help="simulated time, s (> 0; 2 s: about 200 updates)",
     )
+    add_arguments(parser)
+    parser.add_argument("--no-split", action="store_true", help="do not time the updates by part")
     parser.add_argument(
         "--all-cores", action="store_true", help="do not pin the process to one core"
     )
     args = parser.parse_args()
+    config = configured(IlqgControllerConfig(), args.backend, args.kernels)
     if not args.duration > 0.0:
         parser.error("--duration must be positive")
     if not args.all_cores and hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     with threadpool_limits(limits=1):
         before = plant_step_seconds()
-        result = run(args.case, args.duration)
+        result = run(args.case, args.duration, config, split=not args.no_split)
         plant_step_s = 0.5 * (before + plant_step_seconds())
     result["plant_step_ms"] = 1e3 * plant_step_s
     result["controller_update_in_plant_steps"] = (
         result["controller_step_ms_median"] / result["plant_step_ms"]
+    )
+    result["controller_update_p95_in_plant_steps"] = (
+        result["controller_step_ms_p95"] / result["plant_step_ms"]
     )
     print(json.dumps({**result, "machine": machine()}, indent=2))
 
