@@ -4,7 +4,11 @@ Every benchmark of :data:`BENCHMARKS` prints one JSON object that holds
 ``plant_step_ms``, one 0.002 s SAP step of the simulated plant measured in the
 same run (``benchmarks/plant_step.py``): each figure of the table stands beside
 its ratio to that step, which compares across machines (a machine whose plant
-step is twice as fast runs the benchmark about twice as fast).
+step is twice as fast runs the benchmark about twice as fast). The controller
+and rollout benchmarks run once per internal-model backend (``--backend``),
+one row each; the speed targets (:data:`TARGETS`: the walking update's median
+and p95, a 5 s walk, in plant steps) stand beside their measured ratios, met or
+not.
 
     python benchmarks/report.py --run     # runs every benchmark (about an hour on
                                           # 2 cores), saves its JSON, writes the page
@@ -45,32 +49,118 @@ class ReportError(Exception):
 
 
 @dataclasses.dataclass(frozen=True)
+class Target:
+    """A speed target: a figure of the JSON at most ``limit`` plant steps.
+
+    Args:
+        label: what must hold, as the table says it (e.g. "median").
+        ms: the figure in ms, from the JSON.
+        limit: its most, in plant steps of the same run.
+        applies: None if the target applies to this JSON, else why not (shown
+            instead of met / not met).
+    """
+
+    label: str
+    ms: Callable[[dict], float]
+    limit: float
+    applies: Callable[[dict], str | None] = lambda d: None
+
+    def cell(self, result: dict, plant_step_ms: float) -> str:
+        """``label <= limit: met (ratio)`` or ``not met``, or why it does not apply."""
+        reason = self.applies(result)
+        head = f"{self.label} ≤ {_steps(self.limit)}"
+        if reason is not None:
+            return f"{head}: {reason}"
+        ratio = self.ms(result) / plant_step_ms
+        return f"{head}: {'met' if ratio <= self.limit else 'not met'} ({_steps(ratio)})"
+
+
+@dataclasses.dataclass(frozen=True)
 class Row:
     """One line of the table, read from one benchmark's JSON.
 
     Args:
         what: what is timed.
         figure: the figure as the table shows it, from the JSON.
-        ms: the figure in ms, the numerator of the plant-step ratio.
+        ms: the figure in ms, the numerator of the plant-step ratio (None: the
+            row has no ratio).
+        targets: the speed targets shown beside it.
     """
 
     what: str
     figure: Callable[[dict], str]
-    ms: Callable[[dict], float]
+    ms: Callable[[dict], float] | None
+    targets: tuple[Target, ...] = ()
 
 
 @dataclasses.dataclass(frozen=True)
 class Benchmark:
-    """A benchmark: its script and arguments, those of its smallest setting, its rows."""
+    """A benchmark: its script and arguments, those of its smallest setting, its rows.
+
+    ``backend``: the controller's internal-model backend it runs (passed as
+    ``--backend``, checked against the JSON's ``backend``), None if it runs no
+    controller.
+    """
 
     name: str
     args: tuple[str, ...]
     quick: tuple[str, ...]
     rows: tuple[Row, ...]
+    backend: str | None = None
 
 
 def _ms(key: str) -> Callable[[dict], float]:
     return lambda d: float(d[key])
+
+
+#: The internal-model backends the controller and rollout benchmarks run, one row each.
+BACKENDS = ("drake", "mujoco")
+
+#: The speed targets of the default backend, in plant steps of the same run:
+#: the walking update's median and p95, and a 5 s walk.
+TARGETS = {"update_median": 65.0, "update_p95": 130.0, "walk_5s": 50_000.0}
+TARGET_WALK_S = 5.0
+
+
+def _walk_applies(d: dict) -> str | None:
+    duration = float(d["duration_s"])
+    return None if duration == TARGET_WALK_S else f"for a 5 s walk (this one: {duration:g} s)"
+
+
+#: The label of each part of the update split (``update_split`` in the controller's JSON).
+SPLIT_PARTS = {
+    "model_steps": "internal-model steps",
+    "backward_pass": "backward pass",
+    "jacobians": "Jacobians",
+    "cost_values": "cost values",
+    "quadratisation": "quadratisation",
+    "rest": "rest",
+}
+
+
+def _split_figure(d: dict) -> str:
+    split = d["update_split"]
+    shares, ms = split["shares"], split["ms_median"]
+    parts = ", ".join(
+        f"{label} {100 * shares[key]:.0f}% ({ms[key]:.1f} ms)" for key, label in SPLIT_PARTS.items()
+    )
+    return f"{parts}; shares of {split['updates']} updates, ms per update (median)"
+
+
+def _per_backend(
+    name: str, args: tuple[str, ...], quick: tuple[str, ...], rows: tuple[Row, ...]
+) -> tuple[Benchmark, ...]:
+    """The benchmark once per backend of :data:`BACKENDS`, named ``<name>_<backend>``."""
+    return tuple(
+        Benchmark(
+            f"{name}_{backend}",
+            (*args, "--backend", backend),
+            (*quick, "--backend", backend),
+            rows,
+            backend,
+        )
+        for backend in BACKENDS
+    )
 
 
 def _commands_rows() -> tuple[Row, ...]:
@@ -119,7 +209,7 @@ BENCHMARKS = (
             ),
         ),
     ),
-    Benchmark(
+    *_per_backend(
         "controller_standing",
         ("benchmarks/controller.py", "--case", "standing"),
         ("benchmarks/controller.py", "--case", "standing", "--duration", "0.05"),
@@ -135,7 +225,7 @@ BENCHMARKS = (
             ),
         ),
     ),
-    Benchmark(
+    *_per_backend(
         "controller_walking",
         ("benchmarks/controller.py", "--case", "walking", "--duration", "3"),
         ("benchmarks/controller.py", "--case", "walking", "--duration", "0.05"),
@@ -149,10 +239,15 @@ BENCHMARKS = (
                     f"(`update_floor_ms`) {d['update_floor_ms']:.1f} ms"
                 ),
                 _ms("controller_step_ms_median"),
+                (
+                    Target("median", _ms("controller_step_ms_median"), TARGETS["update_median"]),
+                    Target("p95", _ms("controller_step_ms_p95"), TARGETS["update_p95"]),
+                ),
             ),
+            Row("the walking update, split (`update_split`)", _split_figure, None),
         ),
     ),
-    Benchmark(
+    *_per_backend(
         "rollout",
         ("benchmarks/rollout.py", "--repeats", "3"),
         ("benchmarks/rollout.py", "--repeats", "1", "--duration", "0.05"),
@@ -164,6 +259,14 @@ BENCHMARKS = (
                     f"simulated (median of {d['repeats']})"
                 ),
                 lambda d: 1e3 * float(d["rollout_wall_s"]),
+                (
+                    Target(
+                        "5 s walk",
+                        lambda d: 1e3 * float(d["rollout_wall_s"]),
+                        TARGETS["walk_5s"],
+                        _walk_applies,
+                    ),
+                ),
             ),
         ),
     ),
@@ -245,8 +348,21 @@ def _plant_step_ms(result: dict, path: pathlib.Path) -> float:
     return float(value)
 
 
+def _backend(benchmark: Benchmark, result: dict, path: pathlib.Path) -> str:
+    """The table's backend cell: the JSON's backend (checked) and kernels; '' if none."""
+    if benchmark.backend is None:
+        return ""
+    if result.get("backend") != benchmark.backend:
+        raise ReportError(
+            f"{path}: backend {result.get('backend')!r}, expected {benchmark.backend!r}: "
+            f"run `{command_line(benchmark.args)}`"
+        )
+    kernels = result.get("kernels")
+    return f"{benchmark.backend}, {kernels} kernels" if kernels else benchmark.backend
+
+
 def table_rows(data: pathlib.Path) -> list[dict]:
-    """Every row of the table: what, command, figure, plant-step ratio, plant step (ms)."""
+    """Every row of the table: what, backend, command, figure, ratio, targets, plant step."""
     rows = []
     for benchmark in BENCHMARKS:
         result = load(benchmark, data)
@@ -254,18 +370,23 @@ def table_rows(data: pathlib.Path) -> list[dict]:
         if not isinstance(result.get("command"), str):
             raise ReportError(f'{path}: no "command" (the command that produced it)')
         step = _plant_step_ms(result, path)
+        backend = _backend(benchmark, result, path)
         for row in benchmark.rows:
             try:
-                figure, ms = row.figure(result), row.ms(result)
+                figure = row.figure(result)
+                ratio = None if row.ms is None else row.ms(result) / step
+                targets = "; ".join(target.cell(result, step) for target in row.targets)
             except (KeyError, IndexError, TypeError, ValueError) as error:
                 raise ReportError(f"{path}: no {error} for the row '{row.what}'") from None
             rows.append(
                 {
                     "machine": _machine(result.get("machine")),
                     "what": row.what,
+                    "backend": backend,
                     "command": result["command"],
                     "figure": figure,
-                    "plant_steps": ms / step,
+                    "plant_steps": ratio,
+                    "targets": targets,
                     "plant_step_ms": step,
                     "measured": result.get("measured", "?"),
                 }
@@ -296,14 +417,21 @@ def page(rows: list[dict]) -> str:
         "stated times. Each figure stands beside its ratio to one 0.002 s SAP step of the",
         "simulated plant measured in the same run: multiply that ratio by your machine's",
         "plant step (`python benchmarks/plant_step.py`) to expect the figure there.",
+        "The controller and the rollout run once per internal-model backend",
+        "(`controller.model.backend`, the benchmarks' `--backend`). The targets, in plant",
+        "steps of the same run, are those the default backend must meet: the walking update's",
+        f"median at most {_steps(TARGETS['update_median'])} and its p95 at most "
+        f"{_steps(TARGETS['update_p95'])}, a 5 s walk at most {_steps(TARGETS['walk_5s'])}.",
         "",
-        "| what | command | figure | in plant steps | plant step of the run | measured |",
-        "|---|---|---|---|---|---|",
+        "| what | backend | command | figure | in plant steps | target (plant steps) "
+        "| plant step of the run | measured |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
+        ratio = "" if r["plant_steps"] is None else _steps(r["plant_steps"])
         lines.append(
-            f"| {r['what']} | `{r['command']}` | {r['figure']} | {_steps(r['plant_steps'])} | "
-            f"{r['plant_step_ms']:.3f} ms | {r['measured']} |"
+            f"| {r['what']} | {r['backend']} | `{r['command']}` | {r['figure']} | {ratio} | "
+            f"{r['targets']} | {r['plant_step_ms']:.3f} ms | {r['measured']} |"
         )
     machines = sorted({r["machine"] for r in rows if r["machine"]})
     if machines:
