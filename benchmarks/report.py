@@ -6,9 +6,10 @@ same run (``benchmarks/plant_step.py``): each figure of the table stands beside
 its ratio to that step, which compares across machines (a machine whose plant
 step is twice as fast runs the benchmark about twice as fast). The controller
 and rollout benchmarks run once per internal-model backend (``--backend``),
-one row each; the speed targets (:data:`TARGETS`: the walking update's median
-and p95, a 5 s walk, in plant steps) stand beside their measured ratios, met or
-not.
+one row each, saved as ``<name>_<backend>.json`` (e.g.
+``controller_walking_mujoco.json``, whose ``backend`` is checked); the speed
+targets (:data:`TARGETS`: the walking update's median and p95, a 5 s walk, in
+plant steps) stand beside their measured ratios, met or not.
 
     python benchmarks/report.py --run     # runs every benchmark (about an hour on
                                           # 2 cores), saves its JSON, writes the page
