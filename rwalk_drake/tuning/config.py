@@ -7,11 +7,10 @@ or build a :class:`TuningConfig` and call its :meth:`~TuningConfig.validate`.
 # No `from __future__ import annotations`: these dataclasses load from YAML.
 
 import dataclasses as dc
-import math
 import os
 from collections.abc import Sequence
-from typing import Any
 
+from rwalk_drake.common.checks import integer_at_least, positive
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.experiment.scenarios import SCENARIOS  # noqa: F401  (re-exported)
@@ -153,13 +152,16 @@ class TuningConfig:
         """Raises ConfigError naming the first field out of range."""
         if not (isinstance(self.scenario, str) and self.scenario):
             raise ConfigError(f"scenario must be a scenario's name; got {self.scenario!r}.")
-        _integer("calls", self.calls, 1)
-        _integer("seed", self.seed, 0)
-        _integer("workers", self.workers, 1)
-        _integer("initial_points", self.initial_points, 1)
-        _integer("disturbances", self.disturbances, 1)
-        _integer("confirm_candidates", self.confirm_candidates, 0)
-        _integer("confirm_trials", self.confirm_trials, 1)
+        for name, minimum in (
+            ("calls", 1),
+            ("seed", 0),
+            ("workers", 1),
+            ("initial_points", 1),
+            ("disturbances", 1),
+            ("confirm_candidates", 0),
+            ("confirm_trials", 1),
+        ):
+            integer_at_least(name, getattr(self, name), minimum)
         if self.executor not in EXECUTORS:
             raise ConfigError(
                 f"Executor '{self.executor}' not known. Valid names are: {list(EXECUTORS)}"
@@ -168,12 +170,10 @@ class TuningConfig:
             raise ConfigError("executor 'dask' needs a scheduler address (--scheduler).")
         if self.executor != "dask" and self.scheduler:
             raise ConfigError("a scheduler address is only used with executor 'dask'.")
-        for name in ("scheduler_timeout", "duration", "cost_cap"):
-            value = getattr(self, name)
-            if name == "duration" and value is None:
-                continue
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ConfigError(f"{name} must be a positive number; got {value!r}.")
+        positive("scheduler_timeout", self.scheduler_timeout, "s")
+        if self.duration is not None:
+            positive("duration", self.duration, "s")
+        positive("cost_cap", self.cost_cap)
         WEIGHTS.check("alpha", self.alpha)
         if self.acq_func not in ACQ_FUNCS:
             raise ConfigError(
@@ -207,13 +207,6 @@ class TuningConfig:
     def initial_point(self) -> list[float]:
         """The first evaluated point: every weight at its upper bound."""
         return [float(dim.high) for dim in self.dimensions]
-
-
-def _integer(name: str, value: Any, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float) or int(value) != value:
-        raise ConfigError(f"{name} must be an integer >= {minimum}; got {value!r}.")
-    if value < minimum:
-        raise ConfigError(f"{name} must be an integer >= {minimum}; got {value!r}.")
 
 
 def load_tuning_config(path: str | os.PathLike) -> TuningConfig:

@@ -1,13 +1,10 @@
 """Confirming a tuning's choice: its few best walking calls re-scored on fresh disturbances.
 
 A call's J under K disturbances is a mean over the K draws the whole run
-shares, and 30 calls on K = 4 draws leave the choice among the good calls
-partly to chance. Measured in case (d) on the periodic lattice
-(``runs/reproduce_periodic``): the recommendation
-(:mod:`~rwalk_drake.tuning.recommendation`), call 21 at (661.2, 69.4), fell in
-2 of 20 held-out trials; the lowest J seen, call 23 at (126.4, 65.9), walked
-all 20. On this module's 8 fresh draws both walked, with mean J 39.7 and 31.4
-(``runs/reproduce_confirm/tuning/push_friction/confirmation.json``).
+shares, so with a few tens of calls on a few draws the choice among the good
+calls is partly left to chance: a call can owe its low J to draws it happened
+to survive. Fresh disturbances, which no call of the tuning met, tell the
+robust candidates from the lucky ones.
 
 :func:`confirm` takes as candidates the ``candidates`` walking calls of lowest
 surrogate mean and the walking call of lowest J (all calls if none walked),
@@ -33,18 +30,17 @@ from pathlib import Path
 
 import numpy as np
 
+from rwalk_drake.common.checks import integer_at_least
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.experiment.evaluation import Evaluator, experiment_fingerprint
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.dispatch import default_evaluator
 from rwalk_drake.tuning.optimizer import surrogate_mean
-from rwalk_drake.tuning.robustness import (
-    VALIDATION_NAME,
-    RobustnessError,
-    measure_robustness,
-)
+from rwalk_drake.tuning.robustness import VALIDATION_NAME, RobustnessError, measure_with
 from rwalk_drake.tuning.seeds import confirmation_seeds
+from rwalk_drake.tuning.service import EvaluationService, RequestTemplate, WeightSetting
 
 CONFIRMATION_NAME = "confirmation.json"
 
@@ -98,8 +94,7 @@ def confirmation_candidates(
     Raises:
         ConfigError: ``count`` < 1 or no records.
     """
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise ConfigError(f"confirmation candidates must be an integer >= 1; got {count!r}.")
+    integer_at_least("confirmation candidates", count, 1)
     if not records:
         raise ConfigError("a confirmation needs at least one evaluation record.")
     pool = [r for r in records if not r["fell"]] or list(records)
@@ -183,56 +178,66 @@ def confirm(
         RobustnessError: a trial failed; the message names the candidate's call
             (the candidates finished before it are kept).
     """
-    if isinstance(trials, bool) or not isinstance(trials, int) or trials < 1:
-        raise ConfigError(f"confirmation trials must be an integer >= 1; got {trials!r}.")
-    out = Path(out_dir)
+    integer_at_least("confirmation trials", trials, 1)
+    experiment = load_experiment(None) if experiment is None else experiment
+    borrowed = executor if isinstance(executor, cf.Executor) else None
+    with EvaluationService(
+        default_evaluator() if evaluator is None else evaluator,
+        borrowed,
+        kind="local" if borrowed is not None else executor,  # type: ignore[arg-type]
+        workers=workers,
+        scheduler=config.scheduler if scheduler is None else scheduler,
+        timeout=config.scheduler_timeout,
+    ) as service:
+        return confirm_with(
+            service,
+            config,
+            records,
+            Path(out_dir),
+            RequestTemplate.of_tuning(config, experiment),
+            candidates=candidates,
+            trials=trials,
+            progress=progress,
+        )
+
+
+def confirm_with(
+    service: EvaluationService,
+    config: TuningConfig,
+    records: Sequence[dict],
+    out: Path,
+    template: RequestTemplate,
+    *,
+    candidates: int,
+    trials: int,
+    progress: Callable[[str], None] | None = print,
+) -> Confirmation:
+    """:func:`confirm` with checked arguments, through ``service`` (the tuning's own).
+
+    Args:
+        service: where the trials run.
+        config: the tuning run's settings.
+        records: its evaluation records.
+        out: the run's folder DIR.
+        template: the scenario, duration and experiment of the run's requests.
+        candidates: walking calls of lowest surrogate mean to confirm.
+        trials: fresh randomised disturbances per candidate.
+        progress: receives one line per finished trial and per candidate.
+    """
     say = progress if progress is not None else (lambda line: None)
     seeds = confirmation_seeds(int(config.seed), trials)
-    experiment = load_experiment(None) if experiment is None else experiment
-    duration = None if config.duration is None else float(config.duration)
     scores = []
     evaluated = 0
     for record, surrogate_cost in confirmation_candidates(config, records, candidates):
-        call = int(record["call"])
-        weights = {"alpha": float(config.alpha), **{n: float(record[n]) for n in config.names}}
-        folder = out / "confirmation" / f"call-{call}"
-        expected = {
-            "weights": weights,
-            "scenario": config.scenario,
-            "duration": duration,
-            "seed": int(config.seed),
-            "experiment_sha256": experiment_fingerprint(experiment),
-        }
-        summary = _finished(folder, expected, seeds)
-        if summary is None:
-            say(f"confirming call {call} on {trials} fresh disturbances")
-            try:
-                summary = measure_robustness(
-                    weights,
-                    config.scenario,
-                    trials,
-                    seed=int(config.seed),
-                    evaluator=evaluator,
-                    workers=workers,
-                    executor=executor,
-                    scheduler=config.scheduler if scheduler is None else scheduler,
-                    scheduler_timeout=config.scheduler_timeout,
-                    duration=duration,
-                    experiment=experiment,
-                    out_dir=folder,
-                    progress=progress,
-                    seeds=seeds,
-                )
-            except RobustnessError as err:
-                raise RobustnessError(
-                    f"confirming call {call}: {err} (the candidates confirmed before it are "
-                    f"kept in {out / 'confirmation'}; rerun to retry)"
-                ) from None
-            evaluated += 1
+        setting = WeightSetting.of_record(config, record)
+        summary, ran = _candidate(
+            service, config, template, int(record["call"]), setting, out, seeds, progress
+        )
+        evaluated += ran
         scores.append(
             {
-                "call": call,
-                "weights": weights,
+                "call": int(record["call"]),
+                "weights": setting.weights(),
                 "cost": float(record["cost"]),
                 "surrogate_cost": surrogate_cost,
                 "falls": int(summary["falls"]),
@@ -242,7 +247,7 @@ def confirm(
             }
         )
         say(
-            f"call {call}: {summary['falls']}/{summary['trials']} fell, "
+            f"call {record['call']}: {summary['falls']}/{summary['trials']} fell, "
             f"mean J {summary['cost_mean']:.4g} on the fresh disturbances"
         )
     best = scores[choose(scores)]
@@ -261,3 +266,46 @@ def confirm(
     return Confirmation(
         call=best["call"], weights=best["weights"], candidates=scores, evaluated=evaluated
     )
+
+
+def _candidate(
+    service: EvaluationService,
+    config: TuningConfig,
+    template: RequestTemplate,
+    call: int,
+    setting: WeightSetting,
+    out: Path,
+    seeds: list[int],
+    progress: Callable[[str], None] | None,
+) -> tuple[dict, bool]:
+    """One candidate's trials, read from DIR/confirmation/call-<n>/ if an earlier run
+    left them on the same settings and seeds, else run; and whether they were run here."""
+    folder = out / "confirmation" / f"call-{call}"
+    expected = {
+        "weights": setting.weights(),
+        "scenario": template.scenario,
+        "duration": template.duration,
+        "seed": int(config.seed),
+        "experiment_sha256": experiment_fingerprint(template.experiment),
+    }
+    summary = _finished(folder, expected, seeds)
+    if summary is not None:
+        return summary, False
+    if progress is not None:
+        progress(f"confirming call {call} on {len(seeds)} fresh disturbances")
+    try:
+        summary = measure_with(
+            service,
+            template,
+            setting.weights(),
+            seeds,
+            seed=int(config.seed),
+            out_dir=folder,
+            progress=progress,
+        )
+    except RobustnessError as err:
+        raise RobustnessError(
+            f"confirming call {call}: {err} (the candidates confirmed before it are "
+            f"kept in {out / 'confirmation'}; rerun to retry)"
+        ) from None
+    return summary, True

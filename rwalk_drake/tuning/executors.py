@@ -13,14 +13,19 @@ callers neither know nor care where a rollout runs:
   so a killed tuning leaves no orphans.
 - :class:`DaskExecutor`: a ``distributed.Client`` connected to a Dask
   scheduler (the ``dask`` extra: ``pip install "rwalk-drake[dask]"``). Its
-  futures are mirrored into ``concurrent.futures`` futures.
+  futures are mirrored into ``concurrent.futures`` futures. Every call runs
+  in a worker process configured as ``rwalk``'s own
+  (:func:`~rwalk_drake.common.runtime.configure_process`: one BLAS thread,
+  Drake's half-space warning dropped), once per process.
 
 The submitted function and its arguments must pickle (module-level functions,
 plain data), and on a Dask cluster rwalk_drake must be installed on every
 worker (the function is pickled by reference). :func:`make_executor` builds
-one from the names the command line uses; an unreachable scheduler raises
-:class:`~rwalk_drake.common.errors.ConfigError` after ``timeout`` seconds instead of
-hanging.
+one from the names the command line uses; an address that is not one, or a
+scheduler that does not answer within ``timeout`` seconds, raises
+:class:`~rwalk_drake.common.errors.ConfigError` (the address is tried before
+a client is made, so a failed connection leaves no client behind to time out
+at exit).
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
+from rwalk_drake.common.checks import integer_at_least
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.runtime import configure_process
 
@@ -135,6 +141,7 @@ class DaskExecutor(cf.Executor):
         if not address:
             raise ConfigError("the dask executor needs a scheduler address (--scheduler).")
         try:
+            _probe(address, timeout)
             self._client = distributed.Client(address, timeout=timeout, set_as_default=False)
         except Exception as err:
             raise ConfigError(
@@ -153,7 +160,7 @@ class DaskExecutor(cf.Executor):
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
         mirror: cf.Future = cf.Future()
         mirror.set_running_or_notify_cancel()
-        remote = self._client.submit(fn, *args, pure=False, **kwargs)
+        remote = self._client.submit(in_configured_process, fn, *args, pure=False, **kwargs)
 
         def _copy(done: Any) -> None:
             try:
@@ -166,6 +173,35 @@ class DaskExecutor(cf.Executor):
 
     def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
         self._client.close()
+
+
+def _probe(address: str, timeout: float) -> None:
+    """Opens and closes one connection to ``address`` (in a thread of its own, with its
+    own event loop); raises what ``distributed.comm.connect`` raises: ValueError for an
+    address that is not one, OSError for a scheduler that does not answer in time."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def touch() -> None:
+        comm = await connect(address, timeout=timeout)
+        await comm.close()
+
+    with cf.ThreadPoolExecutor(max_workers=1) as thread:
+        thread.submit(asyncio.run, touch()).result()
+
+
+_configured = False
+
+
+def in_configured_process(fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)`` in a process configured as ``rwalk``'s (once per process):
+    what a Dask worker runs, since no initialiser of ours starts it."""
+    global _configured
+    if not _configured:
+        configure_process()
+        _configured = True
+    return fn(*args, **kwargs)
 
 
 def initialise_worker(parent_pid: int) -> None:
@@ -195,8 +231,7 @@ def make_executor(
     """
     if kind not in EXECUTORS:
         raise ConfigError(f"Executor '{kind}' not known. Valid names are: {list(EXECUTORS)}")
-    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
-        raise ConfigError(f"workers must be an integer >= 1; got {workers!r}.")
+    integer_at_least("workers", workers, 1)
     if kind == "dask":
         return DaskExecutor(scheduler, timeout=timeout)
     if scheduler:

@@ -6,22 +6,34 @@
   flushed and fsync'ed as soon as it finishes (in completion order).
 - ``result.json``: the summary (written by :mod:`rwalk_drake.tuning.report`).
 
+A folder that a failed run created, and left without evaluations, is removed
+again (:func:`run_folder`): a failed start (a bad setting, an unreachable
+Dask scheduler) leaves nothing behind. ``run.json`` records a run and is not
+read back as settings: a resume after an edit of its ``config`` is refused,
+naming the field (``config_sha256`` is the digest of that block as written).
+
 Every file is strict JSON (no NaN or infinity); whole files are written to a
 temporary name and renamed, so a kill never leaves half a file.
 """
 
+import contextlib
 import dataclasses as dc
+import hashlib
 import json
+import math
 import os
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe, write_json
 from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION
 from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.dispatch import cost_and_fall
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 
 RUN_NAME = "run.json"
@@ -137,46 +149,189 @@ def append_record(path: Path, record: dict) -> None:
         os.fsync(file.fileno())
 
 
-def prepare_folder(
-    out: Path, fingerprint: dict, config: TuningConfig, resume: bool, experiment_yaml: str = ""
-) -> None:
-    """Checks the folder's earlier run (if any) against this one; writes run.json."""
+def check_folder(out: Path, fingerprint: dict, config: TuningConfig, resume: bool) -> None:
+    """Checks the folder's earlier run (if any) against this one, before anything runs.
+
+    Raises:
+        ConfigError: the folder holds evaluations without a readable run.json,
+            another run's (a fingerprint field differs, named), this run's
+            without ``resume``, or a run.json whose ``config`` was edited by
+            hand (the field named: run.json records a run, it is not read as
+            settings).
+    """
     log = out / LOG_NAME
     run = out / RUN_NAME
     has_log = log.exists() and log.stat().st_size > 0
     earlier = None
     if run.exists():
         try:
-            earlier = json.loads(run.read_text())["fingerprint"]
-        except (ValueError, KeyError, TypeError):
+            earlier = json.loads(run.read_text())
+            earlier["fingerprint"].items()
+        except (ValueError, KeyError, TypeError, AttributeError):
             earlier = None
-    if has_log:
-        if earlier is None:
-            raise ConfigError(
-                f"{out} holds {LOG_NAME} without a readable {RUN_NAME}: it cannot be "
-                "matched to this run; choose another --out."
-            )
-        differences = [
-            f"{key}={earlier.get(key)!r} (this run: {value!r})"
-            for key, value in fingerprint.items()
-            if earlier.get(key) != value
-        ]
-        if differences:
-            raise ConfigError(
-                f"{out} holds another run's evaluations ({'; '.join(differences)}); "
-                "choose another --out."
-            )
-        if not resume:
-            raise ConfigError(
-                f"{out} already holds evaluations of this run; pass --resume to continue "
-                "it, or choose another --out."
-            )
+    if not has_log:
+        return
+    if earlier is None:
+        raise ConfigError(
+            f"{out} holds {LOG_NAME} without a readable {RUN_NAME}: it cannot be "
+            "matched to this run; choose another --out."
+        )
+    differences = [
+        f"{key}={earlier['fingerprint'].get(key)!r} (this run: {value!r})"
+        for key, value in fingerprint.items()
+        if earlier["fingerprint"].get(key) != value
+    ]
+    if differences:
+        raise ConfigError(
+            f"{out} holds another run's evaluations ({'; '.join(differences)}); "
+            "choose another --out."
+        )
+    if not resume:
+        raise ConfigError(
+            f"{out} already holds evaluations of this run; pass --resume to continue "
+            "it, or choose another --out."
+        )
+    _check_unedited(run, earlier, config)
+
+
+def _config_block(config: TuningConfig) -> dict:
+    """``run.json``'s ``config``: the settings as JSON gives them back."""
+    return json.loads(json.dumps(json_safe(dc.asdict(config)), allow_nan=False))
+
+
+def _digest(block: Any) -> str:
+    return hashlib.sha256(json.dumps(block, sort_keys=True).encode()).hexdigest()
+
+
+def _check_unedited(run: Path, earlier: dict, config: TuningConfig) -> None:
+    """ConfigError naming the fields of run.json's ``config`` edited since it was written
+    that this run does not share (a run.json without ``config_sha256`` is not checked)."""
+    block = earlier.get("config")
+    digest = earlier.get("config_sha256")
+    if digest is None or not isinstance(block, dict) or _digest(block) == digest:
+        return
+    now = _config_block(config)
+    edited = [
+        f"{key}={block.get(key)!r} (this run: {now.get(key)!r})"
+        for key in dict.fromkeys([*block, *now])
+        if block.get(key) != now.get(key)
+    ]
+    if edited:
+        raise ConfigError(
+            f"{run} was edited after the run wrote it: its config has {'; '.join(edited)}. "
+            "A resumed run takes its settings from the command line and the tuning config, "
+            f"not from {RUN_NAME}: give them there, or undo the edit."
+        )
+
+
+def write_run(
+    out: Path, fingerprint: dict, config: TuningConfig, experiment_yaml: str = ""
+) -> None:
+    """Writes run.json: the fingerprint, the settings (and their digest), the experiment."""
+    block = _config_block(config)
     write_json(
-        run,
+        out / RUN_NAME,
         {
             "fingerprint": fingerprint,
-            "config": dc.asdict(config),
+            "config": block,
+            "config_sha256": _digest(block),
             "calls": int(config.calls),
             "experiment_yaml": experiment_yaml,
         },
     )
+
+
+def logged_anything(out: Path) -> bool:
+    """Whether ``out`` holds at least one byte of evaluations.jsonl."""
+    log = out / LOG_NAME
+    return log.exists() and log.stat().st_size > 0
+
+
+@contextlib.contextmanager
+def created_folder(path: str | os.PathLike) -> Iterator[Path]:
+    """``path``, created with its missing parents; on an error those left empty are removed.
+
+    A folder that existed before is never removed, nor one that holds anything.
+    """
+    folder = Path(path)
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
+    folder.mkdir(parents=True, exist_ok=True)
+    try:
+        yield folder
+    except BaseException:
+        for created in missing:  # the deepest first
+            try:
+                created.rmdir()
+            except OSError:
+                break
+        raise
+
+
+@contextlib.contextmanager
+def run_folder(out: Path) -> Iterator[Path]:
+    """The tuning's folder: on an error before any evaluation was logged, the run.json
+    this run wrote is removed, and the folder too if this run created it."""
+    had_run = (out / RUN_NAME).exists()
+    with created_folder(out):
+        try:
+            yield out
+        except BaseException:
+            if not had_run and not logged_anything(out):
+                (out / RUN_NAME).unlink(missing_ok=True)
+                (out / LOG_NAME).unlink(missing_ok=True)
+            raise
+
+
+def outcome(result: object, seed: int) -> dict:
+    """One disturbance's result, checked: ``seed``, ``cost``, ``fell``, ``fall_reason``,
+    ``wall_time_s`` (NaN if the evaluator gave none) and the evaluator's other keys.
+
+    Raises:
+        TuningError: the result has no finite ``cost`` or no ``fell``.
+    """
+    cost, fell = cost_and_fall(result, TuningError)
+    entry = {"seed": int(seed), **result}  # type: ignore[dict-item]
+    entry.update(cost=cost, fell=fell, fall_reason=str(entry.get("fall_reason", "")))
+    entry["wall_time_s"] = float(entry.get("wall_time_s", math.nan))
+    return entry
+
+
+def call_record(
+    config: TuningConfig,
+    call: int,
+    batch: int,
+    size: int,
+    searched: dict[str, float],
+    outcomes: list[dict],
+) -> dict:
+    """The journal line of one call from its K disturbances' outcomes (in disturbance order).
+
+    Args:
+        config: the run's settings.
+        call: the call's number (1-based).
+        batch: its batch (0-based).
+        size: that batch's size.
+        searched: the searched weights of the call, by name.
+        outcomes: one :func:`outcome` per disturbance.
+    """
+    record: dict = {"call": call, "batch": batch, "batch_size": size}
+    record.update(searched)
+    falls = sum(1 for o in outcomes if o["fell"])
+    reasons = list(dict.fromkeys(o["fall_reason"] for o in outcomes if o["fall_reason"]))
+    record.update(
+        {
+            "alpha": float(config.alpha),
+            "cost": float(np.mean([o["cost"] for o in outcomes])),
+            "fell": falls > 0,
+            "falls": falls,
+            "fall_reason": "; ".join(reasons),
+            "wall_time_s": float(sum(o["wall_time_s"] for o in outcomes)),
+        }
+    )
+    if config.disturbances == 1:
+        for key, value in outcomes[0].items():
+            if key not in record and key != "seed":
+                record[key] = value
+    else:
+        record["disturbances"] = outcomes
+    return record

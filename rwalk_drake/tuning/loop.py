@@ -49,14 +49,16 @@ as one that was never interrupted. Same seed and same ``workers``: the same
 history (results are told in submission order, never completion order).
 """
 
+from __future__ import annotations
+
 import concurrent.futures as cf
+import dataclasses as dc
 import math
 import os
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 
@@ -66,118 +68,34 @@ from rwalk_drake.experiment.evaluation import (
     experiment_fingerprint,
     experiment_yaml,
 )
-from rwalk_drake.experiment.latin_hypercube import Stratum
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning.config import TuningConfig
-from rwalk_drake.tuning.confirmation import Confirmation, confirm
-from rwalk_drake.tuning.dispatch import (
-    cost_and_fall,
-    default_evaluator,
-    evaluator_name,
-    run_evaluation,
-)
+from rwalk_drake.tuning.confirmation import Confirmation, confirm_with
+from rwalk_drake.tuning.dispatch import default_evaluator, evaluator_name
+from rwalk_drake.tuning.disturbances import Disturbance, disturbance_plan
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
-from rwalk_drake.tuning.executors import as_completed, make_executor, stop_executor
 from rwalk_drake.tuning.journal import (
     LOG_NAME,
     RESULT_NAME,
     append_record,
-    prepare_folder,
+    call_record,
+    check_folder,
+    outcome,
     read_log,
     run_fingerprint,
+    run_folder,
+    write_run,
 )
 from rwalk_drake.tuning.optimizer import WeightOptimizer
 from rwalk_drake.tuning.report import Replay, TuningResult, finish
-from rwalk_drake.tuning.seeds import design_seed, tuning_seeds
+from rwalk_drake.tuning.service import (
+    EvaluationService,
+    Finished,
+    RequestTemplate,
+    WeightSetting,
+)
 
-
-class Disturbance(NamedTuple):
-    """One of a run's K disturbances: the seed of its draw, and how it is drawn."""
-
-    seed: int
-    randomised: bool
-    stratum: Stratum | None = None
-
-
-def disturbance_plan(config: TuningConfig) -> list[Disturbance]:
-    """The run's K disturbances, the same for every call.
-
-    One disturbance: the run's seed and the nominal disturbance. K >= 2: the
-    K seeds of :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, randomised;
-    with ``disturbance_draws`` "stratified", "ends" or "corner" draw k is
-    stratum k of a Latin hypercube whose permutations come from
-    :func:`~rwalk_drake.tuning.seeds.design_seed` ("ends": its values on the
-    lattice that includes both ends of every range, except a whole-turn
-    direction range, spaced evenly around the circle; "corner": the same, with
-    draw 0 at every range's worst end).
-    """
-    if config.disturbances == 1:
-        return [Disturbance(int(config.seed), False)]
-    seeds = tuning_seeds(config.seed, config.disturbances)
-    if config.disturbance_draws == "independent":
-        return [Disturbance(s, True) for s in seeds]
-    design = design_seed(config.seed)
-    corner = config.disturbance_draws == "corner"
-    ends = corner or config.disturbance_draws == "ends"
-    return [
-        Disturbance(s, True, Stratum(k, len(seeds), design, include_ends=ends, worst_corner=corner))
-        for k, s in enumerate(seeds)
-    ]
-
-
-def _same_point(a: Sequence[float], b: Sequence[float]) -> bool:
-    return bool(np.allclose(a, b, rtol=1e-12, atol=1e-9))
-
-
-def _format_time(seconds: float) -> str:
-    seconds = round(seconds)
-    hours, rest = divmod(seconds, 3600)
-    minutes, secs = divmod(rest, 60)
-    return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
-
-
-def _outcome(out: object, seed: int, weights: dict[str, float]) -> dict:
-    """One disturbance's result, checked: ``cost``, ``fell``, ``fall_reason``, ... ."""
-    try:
-        cost, fell = cost_and_fall(out, TuningError)
-    except TuningError as err:
-        raise TuningError(f"{err} at {weights}") from None
-    entry = {"seed": int(seed), **out}  # type: ignore[dict-item]
-    entry.update(cost=cost, fell=fell, fall_reason=str(entry.get("fall_reason", "")))
-    entry["wall_time_s"] = float(entry.get("wall_time_s", math.nan))
-    return entry
-
-
-def _record(
-    config: TuningConfig,
-    call: int,
-    batch: int,
-    size: int,
-    point: Sequence[float],
-    outcomes: list[dict],
-) -> dict:
-    """The journal line of one call from its K disturbances' outcomes (in disturbance order)."""
-    record: dict = {"call": call, "batch": batch, "batch_size": size}
-    record.update({name: float(v) for name, v in zip(config.names, point, strict=True)})
-    falls = sum(1 for o in outcomes if o["fell"])
-    reasons = list(dict.fromkeys(o["fall_reason"] for o in outcomes if o["fall_reason"]))
-    record.update(
-        {
-            "alpha": float(config.alpha),
-            "cost": float(np.mean([o["cost"] for o in outcomes])),
-            "fell": falls > 0,
-            "falls": falls,
-            "fall_reason": "; ".join(reasons),
-            "wall_time_s": float(sum(o["wall_time_s"] for o in outcomes)),
-        }
-    )
-    if config.disturbances == 1:
-        for key, value in outcomes[0].items():
-            if key not in record and key != "seed":
-                record[key] = value
-    else:
-        record["disturbances"] = outcomes
-    return record
+__all__ = ["Disturbance", "disturbance_plan", "tune"]
 
 
 def tune(
@@ -196,7 +114,8 @@ def tune(
 
     Args:
         config: the run's settings (validated here).
-        out_dir: the output folder DIR (created if needed).
+        out_dir: the output folder DIR (created if needed; removed again, with
+            the run.json written, if the run fails before its first evaluation).
         evaluator: a picklable ``f(request) -> dict`` (see the module's
             docstring); the request's ``weights`` hold ``alpha`` and the
             searched weights. Default: ``rwalk_drake.experiment.evaluation.evaluate``.
@@ -218,7 +137,8 @@ def tune(
         The best weights, the history and the convergence figures.
 
     Raises:
-        ConfigError: bad settings, or DIR holds another run (or this one without resume).
+        ConfigError: bad settings, or DIR holds another run (or this one
+            without resume, or a run.json whose settings were edited).
         TuningError: an unreadable log, or an evaluator that raised or returned
             a bad result (the calls finished before it are in the log).
         RobustnessError: a confirmation trial failed; result.json is then
@@ -226,219 +146,310 @@ def tune(
             confirms again, reusing the candidates that had finished.
     """
     config.validate()
-    if evaluator is None:
-        evaluator = default_evaluator()
-    if experiment is None:
-        experiment = load_experiment(None)
+    evaluator = default_evaluator() if evaluator is None else evaluator
+    experiment = load_experiment(None) if experiment is None else experiment
+    with run_folder(Path(out_dir)) as out:
+        run = _resume(config, out, evaluator, experiment, resume, progress)
+        with EvaluationService.for_tuning(config, evaluator, executor) as service:
+            write_run(out, run.fingerprint, config, experiment_yaml(experiment))
+            records = _optimize(run, service)
+            confirmation = _confirm_or_finish(run, records, service, plots)
+    result = finish(config, out, records, replay, plots, confirmation)
+    _say_result(run, result)
+    return result
+
+
+@dc.dataclass
+class _Run:
+    """The state of one tuning run while its loop goes on.
+
+    Args:
+        config: the run's settings.
+        out: its folder DIR.
+        fingerprint: the settings that decide its history (run.json).
+        template: what every request of the run shares.
+        disturbances: the K disturbances of every call.
+        logged: the records of an earlier session, by call (resume).
+        optimizer: the surrogate, replayed over the logged batches.
+        say: where the progress lines go.
+        history: the records of this run so far, by call.
+        evaluated: calls evaluated in this session.
+        best: the lowest J seen so far.
+        start: when this session began (``time.perf_counter``, s).
+        warned: the resume's mismatch warning was given.
+        repeats_said: the line on repeated points was said.
+    """
+
+    config: TuningConfig
+    out: Path
+    fingerprint: dict
+    template: RequestTemplate
+    disturbances: list[Disturbance]
+    logged: dict[int, dict]
+    optimizer: WeightOptimizer
+    say: Callable[[str], None]
+    history: dict[int, dict] = dc.field(default_factory=dict)
+    evaluated: int = 0
+    best: float = math.inf
+    start: float = dc.field(default_factory=time.perf_counter)
+    warned: bool = False
+    repeats_said: bool = False
+
+
+@dc.dataclass
+class _Batch:
+    """One batch of calls: their numbers, points, and the calls to evaluate."""
+
+    number: int
+    calls: list[int]
+    points: dict[int, list[float]]
+    pending: list[int]
+
+    @property
+    def size(self) -> int:
+        return len(self.calls)
+
+
+def _silent(line: str) -> None:
+    del line
+
+
+def _resume(
+    config: TuningConfig,
+    out: Path,
+    evaluator: Evaluator,
+    experiment: ExperimentConfig,
+    resume: bool,
+    progress: Callable[[str], None] | None,
+) -> _Run:
+    """The run's state: the folder checked against this run, the log of a resumed one read."""
     scenario = experiment.scenario(config.scenario)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     fingerprint = run_fingerprint(
         config,
         evaluator_name(evaluator),
         experiment_fingerprint(experiment),
         periodic_draws=scenario.has_periodic_draws(),
     )
-    prepare_folder(out, fingerprint, config, resume, experiment_yaml(experiment))
+    check_folder(out, fingerprint, config, resume)
     log_path = out / LOG_NAME
     logged = {int(r["call"]): r for r in read_log(log_path, config.names)} if resume else {}
-    say = progress if progress is not None else (lambda line: None)
+    say = progress if progress is not None else _silent
     if resume:
         say(f"resuming: {len(logged)} evaluations in {log_path}, target {config.calls} calls")
+    return _Run(
+        config=config,
+        out=out,
+        fingerprint=fingerprint,
+        template=RequestTemplate.of_tuning(config, experiment),
+        disturbances=disturbance_plan(config),
+        logged=logged,
+        optimizer=WeightOptimizer(config),
+        say=say,
+        best=min((r["cost"] for r in logged.values()), default=math.inf),
+    )
 
-    disturbances = disturbance_plan(config)
-    optimizer = WeightOptimizer(config)
-    own_executor = executor is None
-    if own_executor:
-        executor = make_executor(
-            config.executor, config.workers, config.scheduler, config.scheduler_timeout
+
+def _optimize(run: _Run, service: EvaluationService) -> list[dict]:
+    """The loop: ask a batch, submit its calls, collect and journal them, tell; the records."""
+    call = batch = 0
+    while call < run.config.calls or any(c > call for c in run.logged):
+        asked = _ask(run, batch, call)
+        requests, owners = _submit(run, asked)
+        _collect(run, asked, service.run(requests), owners)
+        _tell(run, asked)
+        call += asked.size
+        batch += 1
+    return [run.history[n] for n in sorted(run.history)]
+
+
+def _ask(run: _Run, batch: int, call: int) -> _Batch:
+    """The batch's points: the optimiser's, or the logged ones for the calls in the log."""
+    config = run.config
+    in_log = [r for r in run.logged.values() if r["batch"] == batch]
+    size = int(in_log[0]["batch_size"]) if in_log else min(config.workers, config.calls - call)
+    proposed = run.optimizer.ask(batch, size)
+    _say_repeats(run, batch)
+    asked = _Batch(batch, list(range(call + 1, call + size + 1)), {}, [])
+    for number, point in zip(asked.calls, proposed, strict=True):
+        record = run.logged.get(number)
+        if record is None:
+            asked.points[number] = point
+            asked.pending.append(number)
+            continue
+        asked.points[number] = WeightSetting.of_record(config, record).point
+        run.history[number] = record
+        if not run.warned and not _same_point(asked.points[number], point):
+            warnings.warn(
+                f"resume: call {number} in the log is not the point the optimiser "
+                "proposes now (another scikit-optimize version or BLAS?); continuing "
+                "from the logged points, the history will differ from an "
+                "uninterrupted run.",
+                TuningWarning,
+                stacklevel=4,
+            )
+            run.warned = True
+    return asked
+
+
+def _same_point(a: Sequence[float], b: Sequence[float]) -> bool:
+    return bool(np.allclose(a, b, rtol=1e-12, atol=1e-9))
+
+
+def _say_repeats(run: _Run, batch: int) -> None:
+    """Says once that the optimiser has begun to propose evaluated points again."""
+    if run.optimizer.repeats and not run.repeats_said:
+        run.say(
+            f"the search has converged: from batch {batch} on, the optimiser proposes points "
+            "it has already evaluated, and scikit-optimize evaluates a random point instead "
+            "(said once)"
         )
-    history: dict[int, dict] = {}
-    start = time.perf_counter()
-    evaluated = 0
-    best_so_far = min((r["cost"] for r in logged.values()), default=math.inf)
-    mismatch_warned = False
-    call = 0
-    batch = 0
-    try:
-        while call < config.calls or any(c > call for c in logged):
-            in_log = [r for r in logged.values() if r["batch"] == batch]
-            size = (
-                int(in_log[0]["batch_size"]) if in_log else min(config.workers, config.calls - call)
-            )
-            proposed = optimizer.ask(batch, size)
-            batch_calls = list(range(call + 1, call + size + 1))
-            points: dict[int, list[float]] = {}
-            pending: list[int] = []
-            for number, point in zip(batch_calls, proposed, strict=True):
-                record = logged.get(number)
-                if record is None:
-                    points[number] = point
-                    pending.append(number)
-                    continue
-                points[number] = [float(record[name]) for name in config.names]
-                history[number] = record
-                if not _same_point(points[number], point) and not mismatch_warned:
-                    warnings.warn(
-                        f"resume: call {number} in the log is not the point the optimiser "
-                        "proposes now (another scikit-optimize version or BLAS?); continuing "
-                        "from the logged points, the history will differ from an "
-                        "uninterrupted run.",
-                        TuningWarning,
-                        stacklevel=2,
-                    )
-                    mismatch_warned = True
-            weights_of = {
-                n: {"alpha": float(config.alpha), **dict(zip(config.names, points[n], strict=True))}
-                for n in pending
-            }
-            futures = {
-                executor.submit(
-                    run_evaluation,
-                    evaluator,
-                    EvaluationRequest(
-                        weights=weights_of[n],
-                        scenario=config.scenario,
-                        duration=None if config.duration is None else float(config.duration),
-                        seed=disturbance.seed,
-                        randomised=disturbance.randomised,
-                        experiment=experiment,
-                        stratum=disturbance.stratum,
-                    ),
-                ): (n, k)
-                for n in pending
-                for k, disturbance in enumerate(disturbances)
-            }
-            outcomes: dict[int, dict[int, dict]] = {n: {} for n in pending}
-            failure: TuningError | None = None
-            for future in as_completed(futures):
-                number, k = futures[future]
-                searched = dict(zip(config.names, points[number], strict=True))
-                try:
-                    outcome = _outcome(future.result(), disturbances[k].seed, searched)
-                except TuningError as err:
-                    failure = failure or err
-                    continue
-                except Exception as err:
-                    failure = failure or TuningError(
-                        f"the evaluator failed at call {number} {searched}: "
-                        f"{type(err).__name__}: {err}"
-                    )
-                    continue
-                outcomes[number][k] = outcome
-                if len(outcomes[number]) < len(disturbances):
-                    continue
-                record = _record(
-                    config,
-                    number,
-                    batch,
-                    size,
-                    points[number],
-                    [outcomes[number][i] for i in range(len(disturbances))],
+        run.repeats_said = True
+
+
+def _submit(run: _Run, asked: _Batch) -> tuple[list[EvaluationRequest], list[tuple[int, int]]]:
+    """The K requests of every call to evaluate, and whose (call, disturbance) each is."""
+    requests: list[EvaluationRequest] = []
+    owners: list[tuple[int, int]] = []
+    for number in asked.pending:
+        setting = WeightSetting.of_point(run.config, asked.points[number])
+        for k, disturbance in enumerate(run.disturbances):
+            requests.append(run.template.request(setting, disturbance))
+            owners.append((number, k))
+    return requests, owners
+
+
+def _collect(
+    run: _Run, asked: _Batch, finished: Iterable[Finished], owners: list[tuple[int, int]]
+) -> None:
+    """Journals every call as soon as its K rollouts are in; raises the first failure
+    once the batch's other calls are in (so the log keeps every finished call)."""
+    outcomes: dict[int, dict[int, dict]] = {n: {} for n in asked.pending}
+    failure: TuningError | None = None
+    for done in finished:
+        number, k = owners[done.index]
+        searched = WeightSetting.of_point(run.config, asked.points[number]).searched
+        try:
+            if done.error is not None:
+                raise TuningError(
+                    f"the evaluator failed at call {number} {searched}: "
+                    f"{type(done.error).__name__}: {done.error}"
                 )
-                append_record(log_path, record)
-                history[number] = record
-                evaluated += 1
-                best_so_far = min(best_so_far, record["cost"])
-                done = len(history) + sum(1 for c in logged if c not in history)
-                elapsed = time.perf_counter() - start
-                left = elapsed / evaluated * max(config.calls - done, 0)
-                shown = "  ".join(f"{k}={v:8.2f}" for k, v in searched.items())
-                fell = ""
-                if record["fell"]:
-                    fell = (
-                        " (fell)"
-                        if len(disturbances) == 1
-                        else f" ({record['falls']}/{len(disturbances)} fell)"
-                    )
-                say(
-                    f"[{done:>{len(str(config.calls))}}/{config.calls}] call {number}  {shown}  "
-                    f"J={record['cost']:.4g}{fell}  best={best_so_far:.4g}  "
-                    f"elapsed {_format_time(elapsed)}  left ~{_format_time(left)}"
-                )
-            if failure is not None:
-                raise failure
-            optimizer.tell(
-                [points[n] for n in batch_calls], [float(history[n]["cost"]) for n in batch_calls]
+            try:
+                entry = outcome(done.result, run.disturbances[k].seed)
+            except TuningError as err:
+                raise TuningError(f"{err} at {searched}") from None
+        except TuningError as err:
+            failure = failure or err
+            continue
+        outcomes[number][k] = entry
+        if len(outcomes[number]) == len(run.disturbances):
+            ordered = [outcomes[number][i] for i in range(len(run.disturbances))]
+            _journal(
+                run, call_record(run.config, number, asked.number, asked.size, searched, ordered)
             )
-            call += size
-            batch += 1
-    except BaseException:
-        if own_executor:
-            stop_executor(executor)
-        raise
-    records = [history[n] for n in sorted(history)]
-    try:
-        confirmation = _confirm(config, records, out, evaluator, experiment, executor, progress)
-    except BaseException as err:
-        if own_executor:
-            stop_executor(executor)
-        if isinstance(err, Exception):  # not on Ctrl-C: the calls are logged either way
-            say("the confirmation failed; writing the tuning's result without it")
-            finish(config, out, records, None, plots)
-        raise
-    if own_executor:
-        executor.shutdown(wait=True)
-
-    result = finish(config, out, records, replay, plots, confirmation)
-    say(
-        f"best J={result.best_cost:.4g} at call {result.best_call}: "
-        + ", ".join(f"{k}={v:.2f}" for k, v in result.best_weights.items())
-        + f"; settled after {result.calls_to_settle} calls; wrote {out / RESULT_NAME}"
-    )
-    chosen = result.recommended
-    how = (
-        f"lowest surrogate mean J={chosen.surrogate_cost:.4g}"
-        if confirmation is None
-        else f"confirmed on {config.confirm_trials} fresh disturbances"
-    )
-    say(
-        f"recommended ({how}, measured "
-        f"J={chosen.cost:.4g}{', fell: every call fell' if chosen.fell else ''}) "
-        f"at call {chosen.call}: " + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
-    )
-    return result
+    if failure is not None:
+        raise failure
 
 
-def _confirm(
-    config: TuningConfig,
-    records: list[dict],
-    out: Path,
-    evaluator: Evaluator,
-    experiment: ExperimentConfig,
-    executor: cf.Executor,
-    progress: Callable[[str], None] | None,
+def _journal(run: _Run, record: dict) -> None:
+    """Appends a finished call to the log and says its progress line."""
+    append_record(run.out / LOG_NAME, record)
+    number = int(record["call"])
+    run.history[number] = record
+    run.evaluated += 1
+    run.best = min(run.best, record["cost"])
+    calls = run.config.calls
+    done = len(run.history) + sum(1 for c in run.logged if c not in run.history)
+    elapsed = time.perf_counter() - run.start
+    left = elapsed / run.evaluated * max(calls - done, 0)
+    searched = WeightSetting.of_record(run.config, record).searched
+    shown = "  ".join(f"{k}={v:8.2f}" for k, v in searched.items())
+    fell = ""
+    if record["fell"]:
+        k = len(run.disturbances)
+        fell = " (fell)" if k == 1 else f" ({record['falls']}/{k} fell)"
+    run.say(
+        f"[{done:>{len(str(calls))}}/{calls}] call {number}  {shown}  "
+        f"J={record['cost']:.4g}{fell}  best={run.best:.4g}  "
+        f"elapsed {_format_time(elapsed)}  left ~{_format_time(left)}"
+    )
+
+
+def _format_time(seconds: float) -> str:
+    seconds = round(seconds)
+    hours, rest = divmod(seconds, 3600)
+    minutes, secs = divmod(rest, 60)
+    return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
+
+
+def _tell(run: _Run, asked: _Batch) -> None:
+    """Tells the optimiser the batch's costs, in submission order."""
+    run.optimizer.tell(
+        [asked.points[n] for n in asked.calls],
+        [float(run.history[n]["cost"]) for n in asked.calls],
+    )
+
+
+def _confirm_or_finish(
+    run: _Run, records: list[dict], service: EvaluationService, plots: bool
 ) -> Confirmation | None:
+    """The confirmation (None without one); if it fails, result.json without it, then the error."""
+    try:
+        return _confirm(run, records, service)
+    except Exception:  # not on Ctrl-C: the calls are logged either way
+        run.say("the confirmation failed; writing the tuning's result without it")
+        finish(run.config, run.out, records, None, plots)
+        raise
+
+
+def _confirm(run: _Run, records: list[dict], service: EvaluationService) -> Confirmation | None:
     """The confirmation of ``config.confirm_candidates`` candidates, or None without one.
 
     A scenario that randomises nothing is not confirmed: its trials would all
     be the same rollout, which the tuning has already measured.
     """
+    config = run.config
     if not config.confirm_candidates:
         return None
-    if not experiment.scenario(config.scenario).disturbs():
-        if progress is not None:
-            progress(
-                f"no confirmation: scenario '{config.scenario}' pushes nothing and keeps the "
-                "friction, so every trial would repeat the tuning's rollout"
-            )
-        return None
-    if progress is not None:
-        count = int(config.confirm_candidates)
-        progress(
-            f"confirmation: up to {count} walking call{'s' if count > 1 else ''} of lowest "
-            f"surrogate mean and the lowest J seen, on {config.confirm_trials} fresh "
-            "disturbances (candidates already confirmed in this folder are reused)"
+    if not run.template.experiment.scenario(config.scenario).disturbs():
+        run.say(
+            f"no confirmation: scenario '{config.scenario}' pushes nothing and keeps the "
+            "friction, so every trial would repeat the tuning's rollout"
         )
-    return confirm(
+        return None
+    count = int(config.confirm_candidates)
+    run.say(
+        f"confirmation: up to {count} walking call{'s' if count > 1 else ''} of lowest "
+        f"surrogate mean and the lowest J seen, on {config.confirm_trials} fresh "
+        "disturbances (candidates already confirmed in this folder are reused)"
+    )
+    return confirm_with(
+        service,
         config,
         records,
-        out,
-        candidates=int(config.confirm_candidates),
+        run.out,
+        run.template,
+        candidates=count,
         trials=int(config.confirm_trials),
-        evaluator=evaluator,
-        experiment=experiment,
-        workers=int(config.workers),
-        executor=executor,
-        progress=progress,
+        progress=run.say,
+    )
+
+
+def _say_result(run: _Run, result: TuningResult) -> None:
+    """The two closing lines: the lowest J seen, and the recommendation."""
+    run.say(
+        f"best J={result.best_cost:.4g} at call {result.best_call}: "
+        + ", ".join(f"{k}={v:.2f}" for k, v in result.best_weights.items())
+        + f"; settled after {result.calls_to_settle} calls; wrote {run.out / RESULT_NAME}"
+    )
+    chosen = result.recommended
+    how = (
+        f"lowest surrogate mean J={chosen.surrogate_cost:.4g}"
+        if result.confirmation is None
+        else f"confirmed on {run.config.confirm_trials} fresh disturbances"
+    )
+    run.say(
+        f"recommended ({how}, measured "
+        f"J={chosen.cost:.4g}{', fell: every call fell' if chosen.fell else ''}) "
+        f"at call {chosen.call}: " + ", ".join(f"{k}={v:.2f}" for k, v in chosen.weights.items())
     )

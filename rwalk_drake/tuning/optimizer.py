@@ -24,14 +24,25 @@ The GP is scikit-optimize's default for ``base_estimator="GP"``: a Matern
 kernel times a constant, normalised targets and a learnt white-noise term
 (``noise="gaussian"``), so repeated or noisy costs do not force the surrogate
 through every point.
+
+Once the search has converged, scikit-optimize's acquisition keeps proposing
+points it has already evaluated; it then takes a random point instead and
+warns each time ("The objective has been evaluated at point ... before,
+using random point ..."). :meth:`WeightOptimizer.ask` keeps that warning to
+itself and counts it (:attr:`WeightOptimizer.repeats`), so the tuning can say
+it once in its own words; the points asked are the same.
 """
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from rwalk_drake.tuning.config import TuningConfig
+
+#: How scikit-optimize's warning about a point proposed again begins.
+REPEATED_POINT = "The objective has been evaluated at point"
 
 
 def to_search(config: TuningConfig, weights: Sequence[float]) -> list[float]:
@@ -82,6 +93,9 @@ class WeightOptimizer:
         from skopt.space import Real
 
         self._config = config
+        #: How many asked points scikit-optimize replaced by a random one
+        #: because its acquisition proposed an evaluated point again.
+        self.repeats = 0
         space = []
         for d in config.dimensions:
             low, high = to_search(config, [d.low, d.high])
@@ -105,7 +119,16 @@ class WeightOptimizer:
             points.append(self._config.initial_point)
             size -= 1
         if size > 0:
-            asked = self._optimizer.ask(n_points=size)
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always")
+                asked = self._optimizer.ask(n_points=size)
+            for warning in caught:
+                if str(warning.message).startswith(REPEATED_POINT):
+                    self.repeats += 1
+                else:
+                    warnings.warn_explicit(
+                        warning.message, warning.category, warning.filename, warning.lineno
+                    )
             points += [from_search(self._config, x) for x in asked]
         return points
 

@@ -32,6 +32,7 @@ from rwalk_drake.tuning.confirmation import RULE as CONFIRMATION_RULE
 from rwalk_drake.tuning.journal import RESULT_NAME
 from rwalk_drake.tuning.optimizer import surrogate_mean
 from rwalk_drake.tuning.recommendation import RULE, Recommendation, recommend
+from rwalk_drake.tuning.service import WeightSetting
 
 CONVERGENCE_NAME = "convergence.png"
 SURROGATE_NAME = "surrogate.png"
@@ -84,7 +85,7 @@ def _confirmed(
     score = next(c for c in confirmation.candidates if c["call"] == confirmation.call)
     return Recommendation(
         call=confirmation.call,
-        weights={name: float(record[name]) for name in config.names},
+        weights=WeightSetting.of_record(config, record).searched,
         cost=float(record["cost"]),
         surrogate_cost=float(score["surrogate_cost"]),
         fell=bool(record["fell"]),
@@ -127,46 +128,72 @@ def finish(
             recommendation (None: the surrogate rule's).
     """
     costs = [float(r["cost"]) for r in records]
-    best_index = int(np.argmin(costs))
-    best = records[best_index]
-    best_weights = {name: float(best[name]) for name in config.names}
-    settle = calls_to_settle(costs)
+    best = records[int(np.argmin(costs))]
     # One GP fitted afresh on the whole journal: the recommendation and the
     # figure see the same surrogate, resumed run or not.
     mean = surrogate_mean(config, records) if plots or len(records) > 1 else None
     by_surrogate = recommend(config, records, mean)
-    recommended = by_surrogate
-    rule = RULE
-    confirmed = None
-    if confirmation is not None:
-        recommended = _confirmed(config, records, confirmation)
-        rule = CONFIRMATION_RULE
-        confirmed = {
-            "candidates": [int(c["call"]) for c in confirmation.candidates],
-            "trials": int(confirmation.candidates[0]["trials"]),
-            "chosen_call": confirmation.call,
-        }
-    summary: dict = {f"best_{name}": value for name, value in best_weights.items()}
+    recommended = (
+        by_surrogate if confirmation is None else _confirmed(config, records, confirmation)
+    )
+    result = TuningResult(
+        best_weights=WeightSetting.of_record(config, best).searched,
+        best_cost=float(best["cost"]),
+        best_call=int(best["call"]),
+        calls=len(records),
+        calls_to_settle=calls_to_settle(costs),
+        history=records,
+        out_dir=out,
+        recommended=recommended,
+        surrogate_recommended=by_surrogate,
+        confirmation=confirmation,
+    )
+    write_json(out / RESULT_NAME, _summary(config, result))
+    if confirmation is None:
+        # A confirmation of an earlier finish of this folder is not this result's.
+        (out / CONFIRMATION_NAME).unlink(missing_ok=True)
+    if plots:
+        _plot(config, result, mean)
+    if replay is not None:
+        _replay(config, result, replay)
+    return result
+
+
+def _setting(config: TuningConfig, searched: dict[str, float]) -> WeightSetting:
+    return WeightSetting.of_record(config, searched)
+
+
+def _summary(config: TuningConfig, result: TuningResult) -> dict:
+    """The content of ``result.json`` (see the module's docstring)."""
+    records = result.history
+    best = next(r for r in records if int(r["call"]) == result.best_call)
+    recommended = result.recommended
+    by_surrogate = result.surrogate_recommended or recommended
+    confirmation = result.confirmation
+    summary: dict = {f"best_{name}": value for name, value in result.best_weights.items()}
     summary.update(
         {
-            "best_cost": costs[best_index],
-            "best_call": int(best["call"]),
+            "best_cost": result.best_cost,
+            "best_call": result.best_call,
             "best_fell": bool(best["fell"]),
-            "best_weights": {"alpha": float(config.alpha), **best_weights},
-            "recommended_weights": {"alpha": float(config.alpha), **recommended.weights},
+            "best_weights": _setting(config, result.best_weights).weights(),
+            "recommended_weights": _setting(config, recommended.weights).weights(),
             "recommended_call": recommended.call,
             "recommended_cost": recommended.cost,
             "recommended_surrogate_cost": recommended.surrogate_cost,
             "recommended_fell": recommended.fell,
-            "recommendation": rule,
+            "recommendation": RULE if confirmation is None else CONFIRMATION_RULE,
             "surrogate_recommended_call": by_surrogate.call,
-            "surrogate_recommended_weights": {
-                "alpha": float(config.alpha),
-                **by_surrogate.weights,
+            "surrogate_recommended_weights": _setting(config, by_surrogate.weights).weights(),
+            "confirmation": None
+            if confirmation is None
+            else {
+                "candidates": [int(c["call"]) for c in confirmation.candidates],
+                "trials": int(confirmation.candidates[0]["trials"]),
+                "chosen_call": confirmation.call,
             },
-            "confirmation": confirmed,
             "calls": len(records),
-            "calls_to_settle": settle,
+            "calls_to_settle": result.calls_to_settle,
             "falls": sum(1 for r in records if r["fell"]),
             "scenario": config.scenario,
             "seed": int(config.seed),
@@ -180,58 +207,53 @@ def finish(
             "evaluation_wall_time_s": float(np.nansum([r["wall_time_s"] for r in records])),
         }
     )
-    write_json(out / RESULT_NAME, summary)
-    if confirmation is None:
-        # A confirmation of an earlier finish of this folder is not this result's.
-        (out / CONFIRMATION_NAME).unlink(missing_ok=True)
-    if plots:
-        from rwalk_drake.plotting import tuning as plots_tuning
+    return summary
 
-        title = plots_tuning.tuning_title(
-            config.scenario, int(config.seed), config.duration, int(config.disturbances)
-        )
-        fell = [bool(r["fell"]) for r in records]
-        plots_tuning.plot_convergence(
-            costs,
-            fell,
-            out / CONVERGENCE_NAME,
-            title=title,
-            initial_points=int(config.initial_points),
-        )
-        plots_tuning.plot_surrogate(
-            mean,
-            names=config.names,
-            bounds=[(d.low, d.high) for d in config.dimensions],
-            points=np.array([[float(r[name]) for name in config.names] for r in records]),
-            costs=np.array(costs),
-            best=np.array([best_weights[name] for name in config.names]),
-            path=out / SURROGATE_NAME,
-            fell=fell,
-            title=title,
-            log_axes=config.search_space == "log",
-            recommended=np.array([recommended.weights[name] for name in config.names]),
-        )
-    if replay is not None:
-        # A file left by an earlier finish of this folder must not pass for this one's.
-        for name in (REPLAY_NAME, RECOMMENDED_REPLAY_NAME):
-            (out / name).unlink(missing_ok=True)
-        replay({"alpha": float(config.alpha), **best_weights}, out / REPLAY_NAME)
-        if recommended.call == int(best["call"]) and (out / REPLAY_NAME).is_file():
-            shutil.copyfile(out / REPLAY_NAME, out / RECOMMENDED_REPLAY_NAME)
-        else:
-            replay(
-                {"alpha": float(config.alpha), **recommended.weights},
-                out / RECOMMENDED_REPLAY_NAME,
-            )
-    return TuningResult(
-        best_weights=best_weights,
-        best_cost=costs[best_index],
-        best_call=int(best["call"]),
-        calls=len(records),
-        calls_to_settle=settle,
-        history=records,
-        out_dir=out,
-        recommended=recommended,
-        surrogate_recommended=by_surrogate,
-        confirmation=confirmation,
+
+def _plot(
+    config: TuningConfig, result: TuningResult, mean: Callable[[np.ndarray], np.ndarray] | None
+) -> None:
+    """convergence.png (the paper's Fig. 3) and surrogate.png (the surrogate's mean)."""
+    from rwalk_drake.plotting import tuning as plots_tuning
+
+    records = result.history
+    costs = [float(r["cost"]) for r in records]
+    fell = [bool(r["fell"]) for r in records]
+    title = plots_tuning.tuning_title(
+        config.scenario, int(config.seed), config.duration, int(config.disturbances)
     )
+    plots_tuning.plot_convergence(
+        costs,
+        fell,
+        result.out_dir / CONVERGENCE_NAME,
+        title=title,
+        initial_points=int(config.initial_points),
+    )
+    plots_tuning.plot_surrogate(
+        mean,
+        names=config.names,
+        bounds=[(d.low, d.high) for d in config.dimensions],
+        points=np.array([WeightSetting.of_record(config, r).point for r in records]),
+        costs=np.array(costs),
+        best=np.array(_setting(config, result.best_weights).point),
+        path=result.out_dir / SURROGATE_NAME,
+        fell=fell,
+        title=title,
+        log_axes=config.search_space == "log",
+        recommended=np.array(_setting(config, result.recommended.weights).point),
+    )
+
+
+def _replay(config: TuningConfig, result: TuningResult, replay: Replay) -> None:
+    """best_replay.html, and recommended_replay.html (a copy when it is the same call)."""
+    out = result.out_dir
+    # A file left by an earlier finish of this folder must not pass for this one's.
+    for name in (REPLAY_NAME, RECOMMENDED_REPLAY_NAME):
+        (out / name).unlink(missing_ok=True)
+    replay(_setting(config, result.best_weights).weights(), out / REPLAY_NAME)
+    if result.recommended.call == result.best_call and (out / REPLAY_NAME).is_file():
+        shutil.copyfile(out / REPLAY_NAME, out / RECOMMENDED_REPLAY_NAME)
+    else:
+        replay(
+            _setting(config, result.recommended.weights).weights(), out / RECOMMENDED_REPLAY_NAME
+        )

@@ -8,8 +8,10 @@ tuning's K disturbance seeds (:mod:`rwalk_drake.tuning.seeds`). Each trial is
 one :class:`~rwalk_drake.experiment.evaluation.EvaluationRequest` with
 ``randomised=True``, run by the same evaluator as the tuning's (default
 ``rwalk_drake.experiment.evaluation.evaluate``). Trials run in parallel through
-:mod:`rwalk_drake.tuning.executors`; the summary does not depend on where or in
-which order they ran.
+an :class:`~rwalk_drake.tuning.service.EvaluationService`; the summary does not
+depend on where or in which order they ran. :func:`measure_robustness` checks
+its arguments and owns the service; :func:`measure_with` runs the trials of
+settings checked before, through a caller's service (the confirmation's).
 
 ``DIR/validation.json`` holds ``trials``, ``falls``, ``fall_rate``,
 ``fall_rate_ci95`` (Wilson), ``cost_mean``, ``cost_mean_ci95`` (percentile
@@ -25,32 +27,25 @@ two fell.
 from __future__ import annotations
 
 import concurrent.futures as cf
-import math
 import os
 import time
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from rwalk_drake.common.checks import integer_at_least, positive
 from rwalk_drake.common.errors import ConfigError, RwalkError
 from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.common.weights import WEIGHTS
-from rwalk_drake.experiment.evaluation import (
-    EvaluationRequest,
-    Evaluator,
-    experiment_fingerprint,
-)
+from rwalk_drake.experiment.evaluation import Evaluator, experiment_fingerprint
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
-from rwalk_drake.tuning.dispatch import cost_and_fall, default_evaluator, run_evaluation
-from rwalk_drake.tuning.executors import (
-    DEFAULT_SCHEDULER_TIMEOUT,
-    as_completed,
-    make_executor,
-    stop_executor,
-)
+from rwalk_drake.tuning.dispatch import cost_and_fall, default_evaluator
+from rwalk_drake.tuning.disturbances import Disturbance
+from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT
 from rwalk_drake.tuning.seeds import BOOTSTRAP_STREAM, held_out_seeds
+from rwalk_drake.tuning.service import EvaluationService, RequestTemplate
 from rwalk_drake.tuning.statistics import bootstrap_mean_ci95, wilson_ci95
 
 VALIDATION_NAME = "validation.json"
@@ -66,21 +61,23 @@ class RobustnessError(RwalkError):
 
 
 def _check(
-    weights: Mapping[str, float],
-    scenario: str,
-    trials: int,
-    seed: int,
-    workers: int,
-    duration: float | None,
+    weights: Mapping[str, float], trials: int, seed: int, workers: int, duration: float | None
 ) -> None:
-    for name, value, minimum in (("trials", trials, 1), ("seed", seed, 0), ("workers", workers, 1)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise ConfigError(f"{name} must be an integer >= {minimum}; got {value!r}.")
+    integer_at_least("trials", trials, 1)
+    integer_at_least("seed", seed, 0)
+    integer_at_least("workers", workers, 1)
     if not weights:
         raise ConfigError("validate needs the weights to check (e.g. beta and gamma).")
     WEIGHTS.check_all(weights)
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise ConfigError(f"duration must be > 0 s; got {duration!r}.")
+    if duration is not None:
+        positive("duration", duration, "s")
+
+
+def _checked_seeds(seeds: Iterable[int], trials: int) -> list[int]:
+    seeds = list(seeds)
+    if len(seeds) != trials:
+        raise ConfigError(f"seeds must hold one seed per trial ({trials}); got {len(seeds)}.")
+    return [integer_at_least("seeds", s, 0) for s in seeds]
 
 
 def _bootstrap_rng(seed: int, which: int) -> np.random.Generator:
@@ -172,91 +169,70 @@ def measure_robustness(
         ConfigError: bad arguments or an unusable executor.
         RobustnessError: a trial's evaluator raised or returned no cost.
     """
-    _check(weights, scenario, trials, seed, workers, duration)
-    settings = [dict(weights)]
+    _check(weights, trials, seed, workers, duration)
     if against is not None:
-        _check(against, scenario, trials, seed, workers, duration)
-        settings.append(dict(against))
-    if experiment is None:
-        experiment = load_experiment(None)
-    case = experiment.scenario(scenario)
-    if not case.disturbs():
+        _check(against, trials, seed, workers, duration)
+    experiment = load_experiment(None) if experiment is None else experiment
+    if not experiment.scenario(scenario).disturbs():
         warnings.warn(
             f"scenario '{scenario}' has no disturbance to randomise: every trial is the "
             "same rollout",
             stacklevel=2,
         )
-    if evaluator is None:
-        evaluator = default_evaluator()
-    if seeds is None:
-        seeds = held_out_seeds(seed, trials)
-    else:
-        seeds = list(seeds)
-        if len(seeds) != trials:
-            raise ConfigError(f"seeds must hold one seed per trial ({trials}); got {len(seeds)}.")
-        for s in seeds:
-            if isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0:
-                raise ConfigError(f"seeds must be integers >= 0; got {s!r}.")
-        seeds = [int(s) for s in seeds]
-    own = not isinstance(executor, cf.Executor)
-    pool = make_executor(executor, workers, scheduler, scheduler_timeout) if own else executor
-    say = progress if progress is not None else (lambda line: None)
-    results: list[list[dict | None]] = [[None] * trials for _ in settings]
-    start = time.perf_counter()
-    total = trials * len(settings)
-    futures: dict = {}
-    try:
-        futures = {
-            pool.submit(
-                run_evaluation,
-                evaluator,
-                EvaluationRequest(
-                    weights=w,
-                    scenario=scenario,
-                    duration=duration,
-                    seed=s,
-                    randomised=True,
-                    experiment=experiment,
-                ),
-            ): (j, i)
-            for i, s in enumerate(seeds)
-            for j, w in enumerate(settings)
-        }
-        for done, future in enumerate(as_completed(futures), start=1):
-            j, i = futures[future]
-            try:
-                out = future.result()
-                cost, fell = cost_and_fall(out, RobustnessError)
-            except Exception as err:
-                raise RobustnessError(
-                    f"trial {i} (seed {seeds[i]}) failed: {type(err).__name__}: {err}"
-                ) from None
-            record = {"trial": i, "seed": seeds[i], **out, "cost": cost, "fell": fell}
-            record.setdefault("fall_reason", "")
-            results[j][i] = record
-            label = "" if len(settings) == 1 else f" of setting {j + 1}"
-            reason = f" (fell: {record['fall_reason']})" if fell else ""
-            say(
-                f"[{done:>{len(str(total))}}/{total}] trial {i}{label} seed {seeds[i]}  "
-                f"J={cost:.4g}{reason}  elapsed {time.perf_counter() - start:.0f} s"
-            )
-    except BaseException:
-        if own:
-            stop_executor(pool)
-        else:  # the caller's pool: free it of this call's trials that have not started
-            for future in futures:
-                future.cancel()
-        raise
-    if own:
-        pool.shutdown(wait=True)
-    records = [[r for r in rows if r is not None] for rows in results]
+    seeds = held_out_seeds(seed, trials) if seeds is None else _checked_seeds(seeds, trials)
+    borrowed = executor if isinstance(executor, cf.Executor) else None
+    with EvaluationService(
+        default_evaluator() if evaluator is None else evaluator,
+        borrowed,
+        kind="local" if borrowed is not None else executor,  # type: ignore[arg-type]
+        workers=workers,
+        scheduler=scheduler,
+        timeout=scheduler_timeout,
+    ) as service:
+        return measure_with(
+            service,
+            RequestTemplate(scenario, duration, experiment),
+            weights,
+            seeds,
+            seed=seed,
+            against=against,
+            out_dir=out_dir,
+            progress=progress,
+        )
+
+
+def measure_with(
+    service: EvaluationService,
+    template: RequestTemplate,
+    weights: Mapping[str, float],
+    seeds: Sequence[int],
+    *,
+    seed: int,
+    against: Mapping[str, float] | None = None,
+    out_dir: str | os.PathLike | None = None,
+    progress: Callable[[str], None] | None = print,
+) -> dict:
+    """The trials of :func:`measure_robustness` with checked arguments, through ``service``.
+
+    Args:
+        service: where the trials run.
+        template: the scenario, duration and experiment of every trial.
+        weights: the weights to measure (and ``against``, a second setting).
+        seeds: one disturbance seed per trial.
+        seed: the seed the bootstrap derives from.
+        against: a second weight setting on the same disturbances, or None.
+        out_dir: where to write validation.json (None: nowhere).
+        progress: receives one line per finished trial (None: silent).
+    """
+    settings = [dict(weights)] + ([] if against is None else [dict(against)])
+    records = _trials(service, template, settings, list(seeds), progress)
     summary = {
         **_summary(records[0], seed, 0),
         "weights": {k: float(v) for k, v in weights.items()},
-        "scenario": scenario,
+        "scenario": template.scenario,
         "seed": seed,
-        "duration": duration,
-        "experiment_sha256": experiment_fingerprint(experiment),
+        "duration": template.duration,
+        "experiment_sha256": experiment_fingerprint(template.experiment),
         "records": records[0],
     }
     if against is not None:
@@ -271,3 +247,39 @@ def measure_robustness(
         out.mkdir(parents=True, exist_ok=True)
         write_json(out / VALIDATION_NAME, summary)
     return summary
+
+
+def _trials(
+    service: EvaluationService,
+    template: RequestTemplate,
+    settings: list[dict],
+    seeds: list[int],
+    progress: Callable[[str], None] | None,
+) -> list[list[dict]]:
+    """Every setting's trial records, in trial order; one progress line per finished trial."""
+    owners = [(j, i) for i in range(len(seeds)) for j in range(len(settings))]
+    requests = [template.request(settings[j], Disturbance(seeds[i], True)) for j, i in owners]
+    results: list[list[dict]] = [[{}] * len(seeds) for _ in settings]
+    start = time.perf_counter()
+    total = len(requests)
+    for done, finished in enumerate(service.run(requests), start=1):
+        j, i = owners[finished.index]
+        try:
+            if finished.error is not None:
+                raise finished.error
+            cost, fell = cost_and_fall(finished.result, RobustnessError)
+        except Exception as err:
+            raise RobustnessError(
+                f"trial {i} (seed {seeds[i]}) failed: {type(err).__name__}: {err}"
+            ) from None
+        record = {"trial": i, "seed": seeds[i], **finished.result, "cost": cost, "fell": fell}
+        record.setdefault("fall_reason", "")
+        results[j][i] = record
+        if progress is not None:
+            label = "" if len(settings) == 1 else f" of setting {j + 1}"
+            reason = f" (fell: {record['fall_reason']})" if fell else ""
+            progress(
+                f"[{done:>{len(str(total))}}/{total}] trial {i}{label} seed {seeds[i]}  "
+                f"J={cost:.4g}{reason}  elapsed {time.perf_counter() - start:.0f} s"
+            )
+    return results

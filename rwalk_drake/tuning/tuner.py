@@ -5,6 +5,9 @@ The public names of the tuning in one place; the work is split by role:
 - :mod:`rwalk_drake.tuning.config`: :class:`TuningConfig` and its YAML loader,
 - :mod:`rwalk_drake.tuning.journal`: ``run.json``, ``evaluations.jsonl`` (resume),
 - :mod:`rwalk_drake.tuning.dispatch`: evaluation requests run on a worker,
+- :mod:`rwalk_drake.tuning.service`: the evaluation service (the executor's life
+  cycle), a call's weights and the requests of a run,
+- :mod:`rwalk_drake.tuning.disturbances`: the K disturbances of every call,
 - :mod:`rwalk_drake.tuning.seeds`: the disturbance seeds of tuning and trials,
 - :mod:`rwalk_drake.tuning.optimizer`: the scikit-optimize adapter,
 - :mod:`rwalk_drake.tuning.loop`: :func:`tune`,
@@ -34,7 +37,8 @@ from rwalk_drake.tuning.confirmation import CONFIRMATION_NAME, Confirmation, con
 from rwalk_drake.tuning.dispatch import default_evaluator, run_evaluation
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 from rwalk_drake.tuning.journal import LOG_NAME, RESULT_NAME, RUN_NAME, read_log
-from rwalk_drake.tuning.loop import Disturbance, disturbance_plan, tune
+from rwalk_drake.tuning.disturbances import Disturbance, disturbance_plan
+from rwalk_drake.tuning.loop import tune
 from rwalk_drake.tuning.recommendation import Recommendation, recommend
 from rwalk_drake.tuning.report import (
     CONVERGENCE_NAME,

@@ -69,7 +69,7 @@ def read_lines(path: Path):
         ({"executor": "ray"}, r"Executor 'ray' not known"),
         ({"executor": "dask"}, r"needs a scheduler address"),
         ({"scheduler": "tcp://x:1"}, r"only used with executor 'dask'"),
-        ({"duration": -1.0}, r"duration must be a positive number"),
+        ({"duration": -1.0}, r"duration must be a finite number > 0 s; got -1.0"),
         ({"acq_func": "UCB"}, r"acq_func 'UCB' not known"),
         ({"dimensions": [WeightDimension("beta", 1000.0, 0.0)]}, r"'beta' are reversed"),
         ({"dimensions": [WeightDimension("beta", -1.0, 10.0)]}, r"must lie in \[0, 1000\]"),
@@ -450,7 +450,7 @@ def test_the_surrogate_is_in_units_of_j(tmp_path):
     [
         ({"search_space": "sqrt"}, r"search_space 'sqrt' not known. Valid names are: \['log'"),
         ({"cost_transform": "rank"}, r"cost_transform 'rank' not known"),
-        ({"cost_cap": 0.0}, r"cost_cap must be a positive number"),
+        ({"cost_cap": 0.0}, r"cost_cap must be a finite number > 0; got 0.0"),
         ({"disturbances": 0}, r"disturbances must be an integer >= 1; got 0"),
         ({"disturbance_draws": "sobol"}, r"disturbance_draws 'sobol' not known. Valid names"),
     ],
