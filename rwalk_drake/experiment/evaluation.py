@@ -13,27 +13,26 @@ the request, simulates it and returns a JSON-friendly dict with at least
 not defined, such as the velocity RMSE of a rollout that ends before its first
 step, is None). A failed rollout is a fall with its reason, never an
 exception; a bad argument is a :class:`~rwalk_drake.common.errors.ConfigError`.
+The request is checked once, where it arrives (:meth:`EvaluationRequest.validate`),
+and the rollout's configuration once, where the rollout starts
+(:func:`~rwalk_drake.sim.rollout.run_rollout`); nothing between checks again.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
 import hashlib
-import math
 import pathlib
 from collections.abc import Callable, Mapping
 
 from pydrake.geometry import Meshcat
 
+from rwalk_drake.common.checks import integer_at_least, positive
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe
 from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.experiment.latin_hypercube import Stratum
-from rwalk_drake.experiment.scenarios import (
-    ExperimentConfig,
-    load_experiment,
-    make_walk_config,
-)
+from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment, walk_config
 from rwalk_drake.sim.rollout import run_rollout
 
 #: Metrics copied from the rollout into an evaluation record.
@@ -96,14 +95,9 @@ class EvaluationRequest:
                 f"{type(self.experiment).__name__}."
             )
         self.experiment.scenario(self.scenario)
-        if self.duration is not None and not (
-            isinstance(self.duration, int | float)
-            and math.isfinite(self.duration)
-            and self.duration > 0
-        ):
-            raise ConfigError(f"duration must be a positive number of s; got {self.duration!r}.")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be an integer >= 0; got {self.seed!r}.")
+        if self.duration is not None:
+            positive("duration", self.duration, "s")
+        integer_at_least("seed", self.seed, 0)
         if self.stratum is not None:
             if not isinstance(self.stratum, Stratum):
                 raise ConfigError(
@@ -132,16 +126,6 @@ def experiment_fingerprint(experiment: ExperimentConfig) -> str:
     return hashlib.sha256(experiment_yaml(experiment).encode()).hexdigest()
 
 
-def _split_weights(
-    weights: Mapping[str, float], base_beta: float, base_gamma: float
-) -> tuple[float, float, dict[str, float]]:
-    """(beta, gamma, other weights by field name); names not given keep the base's."""
-    weights = dict(weights)
-    beta = float(weights.pop("beta", base_beta))
-    gamma = float(weights.pop("gamma", base_gamma))
-    return beta, gamma, weights
-
-
 def evaluate(
     request: EvaluationRequest,
     *,
@@ -161,18 +145,14 @@ def evaluate(
     """
     request.validate()
     experiment = request.experiment
-    pg = experiment.walk.pattern_generator
-    beta, gamma, extra = _split_weights(request.weights, pg.beta, pg.gamma)
-    config = make_walk_config(
+    config = walk_config(
         request.scenario,
-        beta,
-        gamma,
+        experiment.scenarios[request.scenario],
+        request.weights,
         seed=request.seed,
         duration=request.duration,
         randomised=request.randomised,
         base=experiment.walk,
-        scenarios=experiment.scenarios,
-        extra_weights=extra,
         stratum=request.stratum,
     )
     rollout = run_rollout(config, html=html, meshcat=meshcat)

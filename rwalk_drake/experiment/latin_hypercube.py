@@ -44,6 +44,7 @@ import dataclasses as dc
 
 import numpy as np
 
+from rwalk_drake.common.checks import integer_at_least
 from rwalk_drake.common.errors import ConfigError
 
 #: The version of the lattice of ``include_ends`` designs, part of a tuning
@@ -83,17 +84,9 @@ class Stratum:
         Raises:
             ConfigError: a field that is not an integer in its range.
         """
-        for name, value, low in (("count", self.count, 1), ("design_seed", self.design_seed, 0)):
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ConfigError(f"stratum {name} must be an integer >= {low}; got {value!r}.")
-        if (
-            isinstance(self.index, bool)
-            or not isinstance(self.index, int)
-            or not 0 <= self.index < self.count
-        ):
-            raise ConfigError(
-                f"stratum index must be an integer in [0, {self.count}); got {self.index!r}."
-            )
+        integer_at_least("stratum count", self.count, 1)
+        integer_at_least("stratum design_seed", self.design_seed, 0)
+        integer_at_least("stratum index", self.index, 0, self.count - 1)
         for name in ("include_ends", "worst_corner"):
             value = getattr(self, name)
             if not isinstance(value, bool):
@@ -110,7 +103,7 @@ class LatinHypercubeDraws:
     """
 
     def __init__(self, stratum: Stratum, rng: np.random.Generator) -> None:
-        self._stratum = stratum.validate()
+        self._stratum = stratum  # checked where it entered (a request, make_walk_config)
         self._rng = rng
         self._quantity = 0
 

@@ -34,7 +34,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from rwalk_drake.common.checks import finite, integer_at_least, interval, non_negative
+from rwalk_drake.common.checks import finite, integer_at_least, interval, non_negative, positive
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.experiment.latin_hypercube import LatinHypercubeDraws, Stratum
@@ -325,10 +325,13 @@ def make_walk_config(
 ) -> WalkConfig:
     """The rollout of ``scenario`` with weights (beta, gamma).
 
+    The arguments are checked here; the configuration as a whole is checked
+    where the rollout starts (:func:`~rwalk_drake.sim.rollout.run_rollout`).
+
     Args:
         scenario: A name in ``scenarios``.
         beta, gamma: The pattern generator's weights, in [0, 1000].
-        seed: Seed of the randomisation (and of the rollout).
+        seed: Seed of the randomisation (and of the rollout), >= 0.
         duration: Simulated time, s (default: the base config's).
         randomised: Draw the disturbance from the scenario's ranges.
         base: The rollout configuration to start from (defaults if None).
@@ -337,23 +340,60 @@ def make_walk_config(
         stratum: With ``randomised``, draw the disturbance as this draw of a
             Latin hypercube design (:mod:`~rwalk_drake.experiment.latin_hypercube`)
             instead of independently.
+
+    Raises:
+        ConfigError: An unknown scenario or weight, or an argument out of range.
     """
     scenarios = packaged_scenarios() if scenarios is None else scenarios
     case = scenarios[check_scenario(scenario, scenarios)]
-    WEIGHTS.check("beta", beta)
-    WEIGHTS.check("gamma", gamma)
+    WEIGHTS.check_all({"beta": beta, "gamma": gamma, **(extra_weights or {})})
     integer_at_least("seed", seed, 0)
+    if duration is not None:
+        positive("duration", duration, "s")
+    if stratum is not None:
+        if not randomised:
+            raise ConfigError("a stratum needs a randomised disturbance (randomised=True).")
+        stratum.validate()
+    weights = {"beta": float(beta), "gamma": float(gamma), **(extra_weights or {})}
+    return walk_config(
+        scenario,
+        case,
+        weights,
+        seed=seed,
+        duration=duration,
+        randomised=randomised,
+        base=base,
+        stratum=stratum,
+    )
+
+
+def walk_config(
+    name: str,
+    case: ScenarioConfig,
+    weights: Mapping[str, float],
+    *,
+    seed: int,
+    duration: float | None,
+    randomised: bool,
+    base: WalkConfig | None,
+    stratum: Stratum | None,
+) -> WalkConfig:
+    """:func:`make_walk_config` of arguments checked before (an evaluation request's).
+
+    Args:
+        name: The scenario's name (the rollout's label).
+        case: The scenario.
+        weights: Pattern-generator weights by field name (the others keep the base's).
+        seed, duration, randomised, base, stratum: As for :func:`make_walk_config`.
+    """
     config = dataclasses.replace(base) if base is not None else WalkConfig()
-    config.scenario = scenario
+    config.scenario = name
     config.seed = seed
     if duration is not None:
         config.duration = duration
-    pg = dataclasses.replace(config.pattern_generator, beta=float(beta), gamma=float(gamma))
-    for name, value in (extra_weights or {}).items():
-        setattr(pg, name, WEIGHTS.check(name, value))
-    config.pattern_generator = pg
-    if stratum is not None and not randomised:
-        raise ConfigError("a stratum needs a randomised disturbance (randomised=True).")
+    config.pattern_generator = dataclasses.replace(
+        config.pattern_generator, **{k: float(v) for k, v in weights.items()}
+    )
     rng = np.random.default_rng(seed) if randomised else None
     if rng is not None and stratum is not None:
         rng = LatinHypercubeDraws(stratum, rng)
@@ -366,5 +406,4 @@ def make_walk_config(
         )
     config.plant = dataclasses.replace(config.plant, friction=friction)
     config.pushes = case.pushes.pushes(rng) if case.push else []
-    config.validate()
     return config

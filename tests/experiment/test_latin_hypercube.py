@@ -251,7 +251,7 @@ def test_a_bad_worst_end_is_named_in_every_design(stratum):
 @pytest.mark.parametrize(
     "stratum, match",
     [
-        (Stratum(4, 4, 0), r"stratum index must be an integer in \[0, 4\); got 4"),
+        (Stratum(4, 4, 0), r"stratum index must be an integer in \[0, 3\]; got 4"),
         (Stratum(0, 0, 0), r"stratum count must be an integer >= 1; got 0"),
         (Stratum(0, 2, -1), r"stratum design_seed must be an integer >= 0; got -1"),
         (Stratum(0, 2, 0, 1), r"stratum include_ends must be a bool; got 1"),
