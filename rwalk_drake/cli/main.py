@@ -14,7 +14,12 @@ import time
 from collections.abc import Callable, Sequence
 
 from rwalk_drake.cli import options
-from rwalk_drake.cli.viewer import MESHCAT_HELP, keep_viewer, live_meshcat
+from rwalk_drake.cli.viewer import (
+    MESHCAT_HELP,
+    keep_viewer,
+    live_meshcat,
+    quiet_meshcat_servers,
+)
 from rwalk_drake.common.errors import RwalkError
 from rwalk_drake.common.runtime import configure_process
 
@@ -35,13 +40,13 @@ def _cmd_stand(args: argparse.Namespace) -> int:
         plant=PlantConfig(time_step=args.time_step, friction=args.friction),
     )
     config.validate()
-    out = options.writable_folder(args.out)
     start = time.perf_counter()
-    print(f"rwalk stand: simulating {args.duration:g} s of standing under a joint PD ...")
-    meshcat = live_meshcat(args)
-    result = simulate_standing(
-        config, html=out / "replay.html" if args.html else None, meshcat=meshcat
-    )
+    with options.output_folder(args.out) as out:
+        print(f"rwalk stand: simulating {args.duration:g} s of standing under a joint PD ...")
+        meshcat = live_meshcat(args)
+        result = simulate_standing(
+            config, html=out / "replay.html" if args.html else None, meshcat=meshcat
+        )
     wall = time.perf_counter() - start
     metrics = {
         "sim_time_s": float(result.time[-1]),
@@ -76,13 +81,7 @@ def _cmd_walk(args: argparse.Namespace) -> int:
         base=walk,
         scenarios=experiment.scenarios,
     )
-    out = options.writable_folder(args.out)
     pg = config.pattern_generator
-    print(
-        f"rwalk walk: scenario {config.scenario}, beta {pg.beta:g}, gamma {pg.gamma:g}, "
-        f"{config.duration:g} s at {pg.desired_velocity[0]:g} m/s, seed {config.seed}",
-        flush=True,
-    )
 
     def progress(sim_time: float, wall_time: float) -> None:
         rate = sim_time / wall_time if wall_time > 0 else float("nan")
@@ -93,13 +92,19 @@ def _cmd_walk(args: argparse.Namespace) -> int:
             flush=True,
         )
 
-    meshcat = live_meshcat(args)
-    rollout = run_rollout(
-        config,
-        html=out / "replay.html" if args.html else None,
-        progress=progress,
-        meshcat=meshcat,
-    )
+    with options.output_folder(args.out) as out:
+        print(
+            f"rwalk walk: scenario {config.scenario}, beta {pg.beta:g}, gamma {pg.gamma:g}, "
+            f"{config.duration:g} s at {pg.desired_velocity[0]:g} m/s, seed {config.seed}",
+            flush=True,
+        )
+        meshcat = live_meshcat(args)
+        rollout = run_rollout(
+            config,
+            html=out / "replay.html" if args.html else None,
+            progress=progress,
+            meshcat=meshcat,
+        )
     rollout.save(out)
     plot_rollout(
         rollout.arrays,
@@ -138,7 +143,17 @@ def build_parser() -> argparse.ArgumentParser:
         "Bayesian optimisation of the planner weights.",
     )
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _add_stand(commands)
+    _add_walk(commands)
+    _add_tune(commands)
+    _add_validate(commands)
+    return parser
 
+
+def _add_stand(commands: argparse._SubParsersAction) -> None:
+    from rwalk_drake.sim.standing import StandingConfig
+
+    defaults = StandingConfig()
     stand = commands.add_parser(
         "stand",
         help="simulate the humanoid standing under a joint PD",
@@ -146,22 +161,33 @@ def build_parser() -> argparse.ArgumentParser:
         "actuator PD; write DIR/metrics.json and, with --html, DIR/replay.html.",
     )
     stand.add_argument(
-        "--duration", type=options.positive_float, default=2.0, help="simulated time, s"
+        "--duration",
+        type=options.positive_float,
+        default=defaults.duration,
+        help=f"simulated time, s (default: {defaults.duration:g})",
     )
     stand.add_argument(
-        "--time-step", type=options.positive_float, default=0.002, help="plant step, s"
+        "--time-step",
+        type=options.positive_float,
+        default=defaults.plant.time_step,
+        help=f"plant step, s (default: {defaults.plant.time_step:g})",
     )
     stand.add_argument(
         "--friction",
         type=options.non_negative_float,
-        default=1.0,
-        help="ground friction coefficient",
+        default=defaults.plant.friction,
+        help=f"ground friction coefficient (default: {defaults.plant.friction:g})",
     )
     stand.add_argument("--out", default="out/stand", help="output folder (default: out/stand)")
     stand.add_argument("--html", action="store_true", help="write DIR/replay.html")
     stand.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
     stand.set_defaults(run=_cmd_stand)
 
+
+def _add_walk(commands: argparse._SubParsersAction) -> None:
+    from rwalk_drake.sim.diagram import WalkConfig
+
+    defaults = WalkConfig()
     walk = commands.add_parser(
         "walk",
         help="simulate one walking rollout and score it",
@@ -170,9 +196,13 @@ def build_parser() -> argparse.ArgumentParser:
         "and, with --html, DIR/replay.html.",
     )
     options.add_scenario_option(walk, None)
-    options.add_weight_options(walk, "default: the configuration's, 1")
+    options.add_weight_options(
+        walk, f"default: the configuration's, {defaults.pattern_generator.beta:g}"
+    )
     walk.add_argument(
-        "--duration", type=options.positive_float, help="simulated time, s (default 10)"
+        "--duration",
+        type=options.positive_float,
+        help=f"simulated time, s (default: the configuration's, {defaults.duration:g})",
     )
     walk.add_argument("--seed", type=options.non_negative_int, help="seed of the rollout")
     walk.add_argument(
@@ -186,37 +216,49 @@ def build_parser() -> argparse.ArgumentParser:
     walk.add_argument("--meshcat", action="store_true", help=MESHCAT_HELP)
     walk.set_defaults(run=_cmd_walk)
 
+
+def _add_tune(commands: argparse._SubParsersAction) -> None:
     from rwalk_drake.cli import tuning as cli_tuning
 
+    defaults = cli_tuning.DEFAULTS
+    names = " and ".join(defaults.names)
+    bounds = ", ".join(f"{d.high:g}" for d in defaults.dimensions)
+    low, high = defaults.dimensions[0].low, defaults.dimensions[0].high
     tune = commands.add_parser(
         "tune",
         help="Bayesian optimisation of the pattern generator's weights",
-        description="Tune beta and gamma in [0, 1000] (alpha = 1) with a Gaussian-process "
-        "surrogate against full-body rollouts of a scenario, starting at (1000, 1000). "
-        "Writes DIR/evaluations.jsonl as it goes (--resume continues it), then "
+        description=f"Tune {names} in [{low:g}, {high:g}] (alpha = {defaults.alpha:g}) with "
+        "a Gaussian-process surrogate against full-body rollouts of a scenario, starting at "
+        f"({bounds}). Writes DIR/evaluations.jsonl as it goes (--resume continues it), then "
         "DIR/result.json, DIR/convergence.png, DIR/surrogate.png, DIR/best_replay.html "
         "and DIR/recommended_replay.html (and, with --confirm, DIR/confirmation.json).",
     )
     cli_tuning.add_tune_arguments(tune)
     tune.set_defaults(run=cli_tuning.run_tune_command)
 
+
+def _add_validate(commands: argparse._SubParsersAction) -> None:
+    from rwalk_drake.cli import tuning as cli_tuning
+    from rwalk_drake.tuning.robustness import DEFAULT_TRIALS
+
     validate = commands.add_parser(
         "validate",
         help="robustness of given weights on randomised disturbances",
-        description="Run N rollouts (default 20) of a scenario with disturbances drawn from "
-        "its ranges (seeded, held out from the tuning's seeds) and write DIR/validation.json "
-        "(trials, falls, fall_rate with its Wilson 95% interval fall_rate_ci95, cost_mean "
-        "with its bootstrap 95% interval cost_mean_ci95, cost_std; with --compare, the "
-        "second setting on the same disturbances and the paired difference).",
+        description=f"Run N rollouts (default {DEFAULT_TRIALS}) of a scenario with "
+        "disturbances drawn from its ranges (seeded, held out from the tuning's seeds) and "
+        "write DIR/validation.json (trials, falls, fall_rate with its Wilson 95% interval "
+        "fall_rate_ci95, cost_mean with its bootstrap 95% interval cost_mean_ci95, "
+        "cost_std; with --compare, the second setting on the same disturbances and the "
+        "paired difference).",
     )
     cli_tuning.add_validate_arguments(validate)
     validate.set_defaults(run=cli_tuning.run_validate_command)
-    return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``rwalk`` console script; returns the exit status."""
     configure_process()
+    quiet_meshcat_servers()
     parser = build_parser()
     args = parser.parse_args(argv)
     run: Callable[[argparse.Namespace], int] = args.run

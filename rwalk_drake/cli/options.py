@@ -10,15 +10,18 @@
 * ``--scenario NAME``: any scenario of the experiment, the packaged ones or a
   new entry of the ``--config`` file, so it is checked after loading.
 * The output folder, checked writable before anything runs
-  (:func:`writable_folder`).
+  (:func:`writable_folder`), and removed again if the command fails and
+  leaves it empty (:func:`output_folder`): a folder that existed before is
+  never removed.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 from rwalk_drake.common import checks
@@ -30,6 +33,7 @@ from rwalk_drake.experiment.scenarios import (
     load_experiment,
     packaged_scenarios,
 )
+from rwalk_drake.tuning.journal import created_folder
 
 #: Name of the merged experiment configuration a command writes into its
 #: output folder when ``--set`` or weight options changed it (its workers read it).
@@ -173,6 +177,14 @@ def writable_folder(path: str | Path) -> Path:
         reason = err.strerror or str(err)
         raise ConfigError(f"output folder '{folder}' cannot be written: {reason}") from None
     return folder
+
+
+@contextlib.contextmanager
+def output_folder(path: str | Path) -> Iterator[Path]:
+    """The command's output folder (:func:`writable_folder`); if the command fails, the
+    folders it created here and left empty are removed (one that existed is kept)."""
+    with created_folder(path, create=writable_folder) as folder:
+        yield folder
 
 
 def write_experiment(experiment: ExperimentConfig, folder: Path, *, replace: bool = True) -> Path:

@@ -25,8 +25,10 @@ from rwalk_drake.cli.viewer import keep_viewer, live_meshcat
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.scenarios import ExperimentConfig
 from rwalk_drake.experiment.yaml_loading import load_typed
-from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
+from rwalk_drake.tuning.disturbances import Disturbance
+from rwalk_drake.tuning.executors import EXECUTORS
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS
+from rwalk_drake.tuning.service import RequestTemplate
 from rwalk_drake.tuning.tuner import (
     COST_TRANSFORMS,
     DISTURBANCE_DRAWS,
@@ -76,17 +78,27 @@ def _warnings_as_lines(command: str) -> Iterator[None]:
         yield
 
 
+#: The defaults the options' help texts show (and ``validate`` uses).
+DEFAULTS = TuningConfig()
+
+
 def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
     options.add_scenario_option(parser, None)
-    parser.add_argument("--seed", type=int, default=None, help="random seed (default: 0)")
     parser.add_argument(
-        "--workers", type=int, default=None, help="evaluations at once (default: 2)"
+        "--seed", type=int, default=None, help=f"random seed (default: {DEFAULTS.seed})"
+    )
+    parser.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        help=f"evaluations at once (default: {DEFAULTS.workers})",
     )
     parser.add_argument(
         "--executor",
         choices=EXECUTORS,
         default=None,
-        help="local processes, or a Dask cluster (needs --scheduler; default: local)",
+        help="local processes, or a Dask cluster (needs --scheduler; default: "
+        f"{DEFAULTS.executor})",
     )
     parser.add_argument(
         "--scheduler", default=None, help="Dask scheduler address, e.g. tcp://host:8786"
@@ -95,13 +107,13 @@ def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
         "--scheduler-timeout",
         type=_number,
         default=None,
-        help=f"seconds to wait for the scheduler (default: {DEFAULT_SCHEDULER_TIMEOUT:g})",
+        help=f"seconds to wait for the scheduler (default: {DEFAULTS.scheduler_timeout:g})",
     )
     parser.add_argument(
         "--duration",
         type=_number,
         default=None,
-        help="simulated time per rollout, s (default: 5)",
+        help=f"simulated time per rollout, s (default: {DEFAULTS.duration:g})",
     )
     options.add_experiment_options(parser)
     parser.add_argument(
@@ -112,7 +124,10 @@ def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
 def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
     """Declares the options of ``rwalk tune`` on its sub-parser."""
     parser.add_argument(
-        "--calls", type=int, default=None, help="number of evaluations (default: 30)"
+        "--calls",
+        type=int,
+        default=None,
+        help=f"number of evaluations (default: {DEFAULTS.calls})",
     )
     _add_common(parser, "out/tune")
     options.add_weight_options(parser, "fixed, for a weight not searched")
@@ -125,7 +140,7 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="NAMES",
         help="comma-separated weights to search, from "
-        f"{', '.join(WEIGHT_NAMES)} (default: beta,gamma)",
+        f"{', '.join(WEIGHT_NAMES)} (default: {','.join(DEFAULTS.names)})",
     )
     parser.add_argument(
         "--tuning-config",
@@ -144,14 +159,21 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         help="show the rollout of the lowest J seen live in Drake's Meshcat on localhost "
         "(URL printed)",
     )
+    _add_disturbance_arguments(parser)
+    _add_confirmation_arguments(parser)
+    _add_surrogate_arguments(parser)
+
+
+def _add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--disturbances K`` and ``--draws``."""
     parser.add_argument(
         "--disturbances",
         type=int,
         default=None,
         metavar="K",
         help="score every weight setting on K disturbances drawn from the scenario's "
-        "ranges, the same K for the whole run, J their mean (default: 1, the nominal "
-        "disturbance: the paper's setting)",
+        "ranges, the same K for the whole run, J their mean (default: "
+        f"{DEFAULTS.disturbances}; 1 is the nominal disturbance: the paper's setting)",
     )
     parser.add_argument(
         "--draws",
@@ -162,8 +184,12 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         "with the K values evenly spaced from one end of each range to the other, both "
         "included, and push directions evenly around the circle; corner: ends with draw "
         "0 at the lowest friction and the strongest pushes together) or independently "
-        "(default: stratified)",
+        f"(default: {DEFAULTS.disturbance_draws})",
     )
+
+
+def _add_confirmation_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--confirm N`` and ``--confirm-trials T``."""
     parser.add_argument(
         "--confirm",
         type=int,
@@ -172,32 +198,39 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         help="after the last call, re-score the N walking calls of lowest surrogate mean "
         "and the walking call of lowest J on fresh randomised disturbances, and recommend "
         "the one with the fewest falls, then the lowest mean J (DIR/confirmation.json; "
-        "default: 0, the call of lowest surrogate mean; a scenario that randomises nothing "
-        "is not confirmed; --resume keeps the run's own)",
+        f"default: {DEFAULTS.confirm_candidates}, the call of lowest surrogate mean; a "
+        "scenario that randomises nothing is not confirmed; --resume keeps the run's own)",
     )
     parser.add_argument(
         "--confirm-trials",
         type=int,
         default=None,
         metavar="T",
-        help="fresh disturbances per confirmed candidate, one rollout each (default: 8)",
+        help="fresh disturbances per confirmed candidate, one rollout each "
+        f"(default: {DEFAULTS.confirm_trials})",
     )
+
+
+def _add_surrogate_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--search-space`` and ``--cost-transform``."""
     parser.add_argument(
         "--search-space",
         choices=SEARCH_SPACES,
         default=None,
-        help="the surrogate's coordinates: log10(1 + w) or w (default: log)",
+        help=f"the surrogate's coordinates: log10(1 + w) or w (default: {DEFAULTS.search_space})",
     )
     parser.add_argument(
         "--cost-transform",
         choices=COST_TRANSFORMS,
         default=None,
-        help="what the surrogate models: log(1 + J), min(J, cap) or J (default: log)",
+        help="what the surrogate models: log(1 + J), min(J, cap) or J "
+        f"(default: {DEFAULTS.cost_transform})",
     )
 
 
 def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
-    """The TuningConfig of ``rwalk tune``'s arguments (validated)."""
+    """The TuningConfig of ``rwalk tune``'s arguments (not validated yet: the fixed
+    weights may still change its ``alpha``)."""
     config = TuningConfig()
     if args.tuning_config:
         # The typed loader turns malformed YAML and wrong types into one line.
@@ -230,7 +263,6 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
     config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
     if args.dimensions is not None:
         config.dimensions = dimensions_for(args.dimensions)
-    config.validate()
     return config
 
 
@@ -254,18 +286,15 @@ def _replay_writer(config: TuningConfig, experiment: ExperimentConfig, args: arg
     """
     live = [bool(getattr(args, "meshcat", False))]
 
+    template = RequestTemplate.of_tuning(config, experiment)
+    nominal = Disturbance(int(config.seed), False)
+
     def replay(weights: dict[str, float], path: Path) -> None:
-        from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
+        from rwalk_drake.experiment.evaluation import evaluate
 
         shown = ", ".join(f"{name}={value:.4g}" for name, value in weights.items())
         print(f"rwalk tune: recording the rollout of {shown} to {path} ...")
-        request = EvaluationRequest(
-            weights=weights,
-            scenario=config.scenario,
-            duration=config.duration,
-            seed=config.seed,
-            experiment=experiment,
-        )
+        request = template.request(weights, nominal)
         meshcat = live_meshcat(args) if live[0] else None
         live[0] = False
         evaluate(request, html=path, meshcat=meshcat)
@@ -304,27 +333,27 @@ def run_tune_command(args: argparse.Namespace) -> int:
     config = tuning_config_from_args(args)
     fixed = _fixed_weights(args, config)
     config.validate()
-    out = options.writable_folder(args.out)
     experiment = _experiment(args, fixed)
-    names = ", ".join(config.names)
-    scored = (
-        "the nominal disturbance"
-        if config.disturbances == 1
-        else f"{config.disturbances} disturbances"
-    )
-    print(
-        f"rwalk tune: {config.calls} calls over ({names}) on scenario '{config.scenario}' "
-        f"({scored} each), {config.workers} at once ({config.executor}), seed "
-        f"{config.seed}, into {out}"
-    )
-    with _warnings_as_lines("tune"):
-        result = tune(
-            config,
-            out,
-            experiment=experiment,
-            resume=args.resume,
-            replay=None if args.no_replay else _replay_writer(config, experiment, args),
+    with options.output_folder(args.out) as out:
+        names = ", ".join(config.names)
+        scored = (
+            "the nominal disturbance"
+            if config.disturbances == 1
+            else f"{config.disturbances} disturbances"
         )
+        print(
+            f"rwalk tune: {config.calls} calls over ({names}) on scenario '{config.scenario}' "
+            f"({scored} each), {config.workers} at once ({config.executor}), seed "
+            f"{config.seed}, into {out}"
+        )
+        with _warnings_as_lines("tune"):
+            result = tune(
+                config,
+                out,
+                experiment=experiment,
+                resume=args.resume,
+                replay=None if args.no_replay else _replay_writer(config, experiment, args),
+            )
     chosen = result.recommended
     print(
         f"rwalk tune: best J={result.best_cost:.4g}; recommended weights (call "
@@ -364,45 +393,50 @@ def run_validate_command(args: argparse.Namespace) -> int:
     weights = options.weights_from_args(args)
     if not weights:
         raise ConfigError("give the weights to validate: --beta and --gamma (or --weight).")
-    scenario = args.scenario or "none"
-    executor = args.executor or "local"
+    scenario = args.scenario or DEFAULTS.scenario
+    executor = args.executor or DEFAULTS.executor
     if executor == "dask" and not args.scheduler:
         raise ConfigError("--executor dask needs --scheduler ADDRESS.")
-    out = options.writable_folder(args.out)
     experiment = _experiment(args, {})
-    against = None if args.compare is None else {"alpha": 1.0, **args.compare}
-    print(
-        f"rwalk validate: {args.trials} randomised trials of {weights} on scenario "
-        f"'{scenario}' into {out}"
-    )
-    summary = measure_robustness(
-        {"alpha": 1.0, **weights},
-        scenario,
-        args.trials,
-        against=against,
-        seed=0 if args.seed is None else args.seed,
-        workers=2 if args.workers is None else args.workers,
-        executor=executor,
-        scheduler=args.scheduler or "",
-        scheduler_timeout=args.scheduler_timeout or DEFAULT_SCHEDULER_TIMEOUT,
-        duration=5.0 if args.duration is None else args.duration,
-        experiment=experiment,
-        out_dir=out,
-    )
+    alpha = {"alpha": float(DEFAULTS.alpha)}
+    against = None if args.compare is None else {**alpha, **args.compare}
+    with options.output_folder(args.out) as out:
+        print(
+            f"rwalk validate: {args.trials} randomised trials of {weights} on scenario "
+            f"'{scenario}' into {out}"
+        )
+        summary = measure_robustness(
+            {**alpha, **weights},
+            scenario,
+            args.trials,
+            against=against,
+            seed=DEFAULTS.seed if args.seed is None else args.seed,
+            workers=DEFAULTS.workers if args.workers is None else args.workers,
+            executor=executor,
+            scheduler=args.scheduler or "",
+            scheduler_timeout=args.scheduler_timeout or DEFAULTS.scheduler_timeout,
+            duration=DEFAULTS.duration if args.duration is None else args.duration,
+            experiment=experiment,
+            out_dir=out,
+        )
     print(f"rwalk validate: {_describe(weights, summary)}")
     if against is not None:
-        other = summary["comparison"]
-        paired = other["paired"]
-        low, high = paired["cost_difference_ci95"]
-        print(f"rwalk validate: {_describe(args.compare, other)}")
-        print(
-            f"rwalk validate: paired difference of J (first minus second) "
-            f"{paired['cost_difference_mean']:.4g} [{low:.4g}, {high:.4g}]; falls only with "
-            f"the first {paired['falls_only_these']}, only with the second "
-            f"{paired['falls_only_other']}, both {paired['falls_both']}"
-        )
+        _print_comparison(args.compare, summary["comparison"])
     print(f"rwalk validate: wrote {out / VALIDATION_NAME}")
     return 0
+
+
+def _print_comparison(weights: dict[str, float], other: dict) -> None:
+    """The second setting's line and the paired difference's."""
+    paired = other["paired"]
+    low, high = paired["cost_difference_ci95"]
+    print(f"rwalk validate: {_describe(weights, other)}")
+    print(
+        f"rwalk validate: paired difference of J (first minus second) "
+        f"{paired['cost_difference_mean']:.4g} [{low:.4g}, {high:.4g}]; falls only with "
+        f"the first {paired['falls_only_these']}, only with the second "
+        f"{paired['falls_only_other']}, both {paired['falls_both']}"
+    )
 
 
 def _describe(weights: dict[str, float], summary: dict) -> str:

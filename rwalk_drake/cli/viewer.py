@@ -1,9 +1,19 @@
-"""The live viewer of ``--meshcat``: Drake's Meshcat on loopback, its URL printed."""
+"""The live viewer of ``--meshcat``: Drake's Meshcat on loopback, its URL printed.
+
+Drake serves every Meshcat it makes, also the one that only records an HTML
+replay (``--html``, the replays of ``rwalk tune``): it has no Meshcat that
+records without a server. Each says so in a log line ("Meshcat listening for
+connections at ..."); ``rwalk`` drops that line (:func:`quiet_meshcat_servers`)
+and prints the address of the viewer it serves for ``--meshcat`` itself.
+"""
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
+
+from rwalk_drake.common.runtime import DRAKE_LOGGER
 
 MESHCAT_HELP = (
     "serve Drake's Meshcat on localhost (port 7000 or the next free one, URL printed) "
@@ -38,3 +48,17 @@ def keep_viewer(args: argparse.Namespace, meshcat) -> None:
             input(f"rwalk {args.command}: press Enter to stop the viewer ")
         except (EOFError, KeyboardInterrupt):
             pass
+
+
+class DropMeshcatListening(logging.Filter):
+    """Drops Drake's "Meshcat listening for connections at ..." line."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        return not record.getMessage().startswith("Meshcat listening for connections")
+
+
+def quiet_meshcat_servers() -> None:
+    """Drop Drake's line on every Meshcat it serves, in this process (idempotent)."""
+    logger = logging.getLogger(DRAKE_LOGGER)
+    if not any(isinstance(f, DropMeshcatListening) for f in logger.filters):
+        logger.addFilter(DropMeshcatListening())

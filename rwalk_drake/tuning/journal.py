@@ -23,7 +23,7 @@ import json
 import math
 import os
 import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -248,15 +248,25 @@ def logged_anything(out: Path) -> bool:
 
 
 @contextlib.contextmanager
-def created_folder(path: str | os.PathLike) -> Iterator[Path]:
+def created_folder(
+    path: str | os.PathLike, create: Callable[[Path], object] | None = None
+) -> Iterator[Path]:
     """``path``, created with its missing parents; on an error those left empty are removed.
+
+    Args:
+        path: the folder.
+        create: makes it (default: ``mkdir(parents=True, exist_ok=True)``); an
+            error it raises removes what it created too.
 
     A folder that existed before is never removed, nor one that holds anything.
     """
     folder = Path(path)
     missing = [p for p in (folder, *folder.parents) if not p.exists()]
-    folder.mkdir(parents=True, exist_ok=True)
     try:
+        if create is None:
+            folder.mkdir(parents=True, exist_ok=True)
+        else:
+            create(folder)
         yield folder
     except BaseException:
         for created in missing:  # the deepest first

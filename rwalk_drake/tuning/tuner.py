@@ -35,9 +35,9 @@ from rwalk_drake.tuning.config import (
 )
 from rwalk_drake.tuning.confirmation import CONFIRMATION_NAME, Confirmation, confirm
 from rwalk_drake.tuning.dispatch import default_evaluator, run_evaluation
+from rwalk_drake.tuning.disturbances import Disturbance, disturbance_plan
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 from rwalk_drake.tuning.journal import LOG_NAME, RESULT_NAME, RUN_NAME, read_log
-from rwalk_drake.tuning.disturbances import Disturbance, disturbance_plan
 from rwalk_drake.tuning.loop import tune
 from rwalk_drake.tuning.recommendation import Recommendation, recommend
 from rwalk_drake.tuning.report import (

@@ -144,3 +144,10 @@ def where_and_what(request):
         experiment_sha256=experiment_fingerprint(request.experiment),
     )
     return result
+
+
+def corner(request):
+    """A cost that falls towards the lower bounds: its minimum, 0, at beta = gamma = 0
+    (where a converged search keeps proposing the same point)."""
+    cost = (request.weights["beta"] + request.weights["gamma"]) / 1000.0
+    return {"cost": cost, "fell": False, "fall_reason": "", "wall_time_s": 0.0}

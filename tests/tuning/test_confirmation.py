@@ -201,7 +201,11 @@ def test_a_rerun_redoes_the_candidates_whose_trials_do_not_match(tmp_path, chang
 
 @pytest.mark.parametrize(
     "seeds, match",
-    [([1, 2], "one seed per trial"), ([1, 2, True], "an integer >= 0"), ([1, 2, 3.5], "an integer")],
+    [
+        ([1, 2], "one seed per trial"),
+        ([1, 2, True], "an integer >= 0"),
+        ([1, 2, 3.5], "an integer"),
+    ],
 )
 def test_measure_robustness_checks_its_seeds(seeds, match):
     with pytest.raises(ConfigError, match=match):
