@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import logging
+import pathlib
 import re
 import subprocess
 import sys
@@ -105,6 +108,8 @@ def test_walk_yaml_with_unknown_key_is_named(tmp_path):
         (["tune", "--confirm", "2", "--confirm-trials", "0"], "confirm_trials must be"),
         (["tune", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9",
           "--scheduler-timeout", "1"], "scheduler"),
+        (["tune", "--executor", "dask", "--scheduler", "notanaddress"],
+         "cannot reach the Dask scheduler at 'notanaddress'.*missing port number"),
         (["validate", "--beta", "2000", "--gamma", "1", "--scenario", "push"],
          r"\[0, 1000\]"),
         (["validate", "--beta", "1", "--gamma", "1", "--trials", "0"], "trials"),
@@ -117,6 +122,7 @@ def test_tune_and_validate_bad_input_is_one_line(tmp_path, args, pattern):
     assert len(lines) == 1, proc.stderr
     assert re.search(pattern, lines[0]), lines[0]
     assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "out").exists()  # the failed command created it, and removed it
 
 
 # -- bad input found as a new user would: one line, exit status 2, nothing simulated
@@ -347,3 +353,65 @@ def test_bad_tuning_config_file_is_one_line(tmp_path, capsys, no_simulation):
         line
         == f"rwalk tune: error: tuning config file '{path}': calls must be an integer; got 'ten'"
     )
+
+
+def test_help_reads_its_defaults_from_the_config_classes(monkeypatch, capsys):
+    from rwalk_drake.cli import tuning as cli_tuning
+
+    changed = dataclasses.replace(
+        cli_tuning.DEFAULTS, calls=17, workers=3, duration=2.5, disturbances=4, confirm_trials=6
+    )
+    monkeypatch.setattr(cli_tuning, "DEFAULTS", changed)
+    with pytest.raises(SystemExit):
+        main(["tune", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for expected in (
+        "number of evaluations (default: 17)",
+        "evaluations at once (default: 3)",
+        "simulated time per rollout, s (default: 2.5)",
+        "J their mean (default: 4;",
+        "one rollout each (default: 6)",
+    ):
+        assert expected in text
+
+
+def test_validate_runs_with_the_tunings_defaults(tmp_path, monkeypatch):
+    from rwalk_drake.tuning import robustness
+    from rwalk_drake.tuning.config import TuningConfig
+
+    seen = _capture(monkeypatch, robustness, "measure_robustness")
+    assert main(["validate", "--beta", "3", "--gamma", "4", "--out", str(tmp_path / "v")]) == 2
+    defaults = TuningConfig()
+    kwargs = seen["kwargs"]
+    assert (kwargs["seed"], kwargs["workers"], kwargs["duration"]) == (
+        defaults.seed,
+        defaults.workers,
+        defaults.duration,
+    )
+    assert not (tmp_path / "v").exists()  # the command failed (the stand-in raised)
+
+
+def test_tune_records_its_replays_without_drakes_line_on_the_meshcat_server(
+    tmp_path, monkeypatch, caplog
+):
+    """Drake serves the Meshcat of every recording and logs where; rwalk drops that line."""
+    import tests.support.tuning_evaluators as evaluators
+    from rwalk_drake.experiment import evaluation
+    from rwalk_drake.sim.replay import create_meshcat
+    from rwalk_drake.tuning import loop
+
+    monkeypatch.setattr(loop, "default_evaluator", lambda: evaluators.bowl)
+    recorded = []
+
+    def record(request, *, html=None, meshcat=None):
+        create_meshcat()  # what a recording without --meshcat makes
+        pathlib.Path(html).write_text("<html></html>")
+        recorded.append(pathlib.Path(html).name)
+        return {}
+
+    monkeypatch.setattr(evaluation, "evaluate", record)
+    caplog.set_level(logging.INFO, logger="drake")
+    argv = ["tune", "--calls", "2", "--workers", "1", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    assert recorded and recorded[0] == "best_replay.html"
+    assert not [r for r in caplog.records if "Meshcat listening" in r.getMessage()]

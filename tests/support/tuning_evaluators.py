@@ -132,11 +132,17 @@ def pid_bowl(request):
 
 
 def where_and_what(request):
-    """:func:`bowl` plus the worker's pid and working folder and facts of the configuration."""
+    """:func:`bowl` plus the worker's pid and working folder, facts of the configuration,
+    and whether the worker drops Drake's half-space warning as ``rwalk`` does."""
+    import logging
+
+    from rwalk_drake.common.runtime import DRAKE_LOGGER, DropHalfSpaceDeformableWarning
     from rwalk_drake.experiment.evaluation import experiment_fingerprint
 
     result = bowl(request)
+    filters = logging.getLogger(DRAKE_LOGGER).filters
     result.update(
+        quiet_drake=any(isinstance(f, DropHalfSpaceDeformableWarning) for f in filters),
         pid=os.getpid(),
         cwd=os.getcwd(),
         walk_duration=request.experiment.walk.duration,

@@ -56,6 +56,24 @@ def test_bad_executor_arguments(kind, workers, scheduler, match):
         make_executor(kind, workers, scheduler)
 
 
+def test_an_address_that_is_not_one_fails_at_once_and_leaves_no_client(tmp_path):
+    """No distributed.Client is made for it, so none times out at exit with a traceback."""
+    script = (
+        "from rwalk_drake.tuning.executors import DaskExecutor\n"
+        "try:\n"
+        "    DaskExecutor('notanaddress', timeout=30.0)\n"
+        "except Exception as err:\n"
+        "    print(type(err).__name__, err)\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("ConfigError cannot reach the Dask scheduler at 'notanaddress'")
+    assert "missing port number" in proc.stdout
+    assert "Traceback" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr
+
+
 def test_unreachable_scheduler_is_a_config_error_naming_the_timeout():
     # The timeout given (1 s) is the one used; the elapsed time is not asserted
     # (a loaded machine can take longer to start and stop the client).
@@ -170,6 +188,7 @@ def test_dask_workers_in_another_folder_get_the_loaded_configuration(tmp_path, m
         assert record["walk_duration"] == 3.5
         assert record["low_friction"] == 0.2
         assert record["experiment_sha256"] == fingerprint
+        assert record["quiet_drake"] is True  # the worker process is configured as rwalk's
     run = json.loads((submit_dir / "out" / "run.json").read_text())
     assert run["fingerprint"]["experiment_sha256"] == fingerprint
 

@@ -10,6 +10,7 @@ import re
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -315,6 +316,66 @@ def test_a_failing_evaluator_keeps_what_finished(tmp_path):
     assert [r["call"] for r in lines] == [1]
 
 
+def test_a_resume_after_an_edit_of_run_json_is_refused_naming_the_field(tmp_path):
+    config = fast_config(calls=2)
+    tune(config, tmp_path, evaluators.bowl, plots=False, progress=None)
+    path = tmp_path / RUN_NAME
+    written = json.loads(path.read_text())
+    for field, value in (("seed", 3), ("calls", 5), ("workers", 4)):
+        edited = json.loads(json.dumps(written))
+        edited["config"][field] = value
+        path.write_text(json.dumps(edited))
+        now = getattr(config, field)
+        with pytest.raises(ConfigError, match=rf"was edited.*{field}={value} \(this run: {now}\)"):
+            tune(config, tmp_path, evaluators.bowl, resume=True, plots=False, progress=None)
+        assert json.loads(path.read_text())["config"][field] == value  # not written away
+    # The same change given to the run itself: it goes on.
+    edited = json.loads(json.dumps(written))
+    edited["config"]["calls"] = 3
+    path.write_text(json.dumps(edited))
+    longer = dataclasses.replace(config, calls=3)
+    result = tune(longer, tmp_path, evaluators.bowl, resume=True, plots=False, progress=None)
+    assert result.calls == 3
+
+
+def test_a_run_that_fails_before_its_first_evaluation_leaves_nothing_behind(tmp_path):
+    out = tmp_path / "new" / "run"
+    with pytest.raises(ConfigError, match="unknown scenario 'wind'"):
+        tune(fast_config(scenario="wind"), out, evaluators.bowl, progress=None)
+    assert not (tmp_path / "new").exists()
+    with pytest.raises(TuningError, match="evaluator failed at call 1"):
+        tune(fast_config(), out, _no_evaluation, executor=InlineExecutor(), progress=None)
+    assert not (tmp_path / "new").exists()
+    # A folder that was there before, with the user's files, is kept as it was.
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    with pytest.raises(TuningError, match="evaluator failed at call 1"):
+        tune(fast_config(), mine, _no_evaluation, executor=InlineExecutor(), progress=None)
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
+def test_repeated_points_are_said_once_in_the_tuners_words(tmp_path):
+    """A search space so small that every point the surrogate proposes has been evaluated."""
+    tiny = [WeightDimension("beta", 0.0, 1e-9), WeightDimension("gamma", 0.0, 1e-9)]
+    config = fast_config(calls=6, workers=1, initial_points=2, dimensions=tiny)
+    lines: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        tune(
+            config,
+            tmp_path,
+            evaluators.bowl,
+            executor=InlineExecutor(),
+            plots=False,
+            progress=lines.append,
+        )
+    assert not [w for w in caught if "has been evaluated at point" in str(w.message)]
+    said = [line for line in lines if "already evaluated" in line]
+    assert len(said) == 1 and "(said once)" in said[0], lines
+    assert len(read_lines(tmp_path / LOG_NAME)) == 6
+
+
 # ---------------------------------------------------------------------------
 # The command line
 
@@ -371,6 +432,7 @@ def test_tune_command_bad_input(tmp_path, argv, match):
     with pytest.raises(ConfigError, match=match):
         cli_tuning.run_tune_command(args)
     assert not (tmp_path / LOG_NAME).exists()
+    assert not (tmp_path / RUN_NAME).exists()
 
 
 def _no_evaluation(request):
@@ -402,6 +464,7 @@ def test_unreachable_scheduler_fails_before_any_evaluation(tmp_path, monkeypatch
     ):
         cli_tuning.run_tune_command(args)
     assert not (tmp_path / "evaluations.jsonl").exists()
+    assert not (tmp_path / RUN_NAME).exists()  # nothing of the failed start is left
 
 
 # ---------------------------------------------------------------------------
