@@ -4,11 +4,7 @@ The lowest J observed is the paper's answer (its Fig. 3 plots the running
 minimum), and on a deterministic objective it is the right one. Under
 disturbances the objective is noisy in the weights: a rollout that survives a
 strong push by a hair scores like a robust one, and its neighbour one unit
-away falls. Measured in case (d) with the corner draws
-(``runs/reproduce_corner``): call 4 at (530.8, 61.8) had the lowest J of the
-run (a call's J is the mean over its four draws), 37.2 with no fall, while
-call 10 at (531.6, 62.3) fell on the harshest draw; held out, the weights of
-call 4 fell in 2 of 20 trials.
+away falls, so the call of lowest J can be a lucky one.
 
 The Gaussian process of the tuning models this noise (scikit-optimize's GP has
 a Gaussian noise term), so its posterior mean at an evaluated point averages
@@ -21,12 +17,10 @@ extrapolates; only weights that were simulated are. If every call fell, the
 recommendation is the call of lowest surrogate mean among all, and its
 ``fell`` says so.
 
-The rule is not always the better one: in the 4-D tuning of case (d) with
-the corner draws, the recommended call 29 walked all 20 held-out trials with
-mean J 34.8, and the lowest J seen, call 2, walked them with 21.2; in (d) on
-the periodic lattice (``runs/reproduce_periodic``) the recommended call 21 at
-(661.2, 69.4) fell in 2 of 20 held-out trials and the lowest J seen, call 23
-at (126.4, 65.9), beside a call that fell, walked all 20.
+The rule is not always the better one: the surrogate's mean can also favour
+a call beside one that fell. Which of the two holds up is what the
+confirmation measures (:mod:`~rwalk_drake.tuning.confirmation`); the results
+of the reproduction are in ``docs/results.md``.
 """
 
 from __future__ import annotations
