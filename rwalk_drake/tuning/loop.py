@@ -47,6 +47,14 @@ truncated last line; a call interrupted after some of its K rollouts is
 evaluated again whole). So an interrupted and resumed run has the same history
 as one that was never interrupted. Same seed and same ``workers``: the same
 history (results are told in submission order, never completion order).
+
+:func:`tune` is short: it sets the run up and hands it to a loop whose steps
+are named (as Optuna's ``Study.optimize`` hands its study to ``_optimize``):
+``_resume`` (check the folder, read the log), then per batch ``_ask``,
+``_submit``, ``_collect`` (which journals every call as it finishes, ``_journal``)
+and ``_tell``; the rollouts run through one
+:class:`~rwalk_drake.tuning.service.EvaluationService`, which the
+confirmation shares.
 """
 
 from __future__ import annotations
@@ -329,19 +337,10 @@ def _collect(
         number, k = owners[done.index]
         searched = WeightSetting.of_point(run.config, asked.points[number]).searched
         try:
-            if done.error is not None:
-                raise TuningError(
-                    f"the evaluator failed at call {number} {searched}: "
-                    f"{type(done.error).__name__}: {done.error}"
-                )
-            try:
-                entry = outcome(done.result, run.disturbances[k].seed)
-            except TuningError as err:
-                raise TuningError(f"{err} at {searched}") from None
+            outcomes[number][k] = _entry(run, done, number, k, searched)
         except TuningError as err:
             failure = failure or err
             continue
-        outcomes[number][k] = entry
         if len(outcomes[number]) == len(run.disturbances):
             ordered = [outcomes[number][i] for i in range(len(run.disturbances))]
             _journal(
@@ -349,6 +348,22 @@ def _collect(
             )
     if failure is not None:
         raise failure
+
+
+def _entry(run: _Run, done: Finished, number: int, k: int, searched: dict[str, float]) -> dict:
+    """The checked outcome of call ``number``'s rollout under disturbance ``k``;
+    TuningError naming the call and its weights if the evaluator failed."""
+    if isinstance(done.error, TuningError):
+        raise done.error
+    if done.error is not None:
+        raise TuningError(
+            f"the evaluator failed at call {number} {searched}: "
+            f"{type(done.error).__name__}: {done.error}"
+        )
+    try:
+        return outcome(done.result, run.disturbances[k].seed)
+    except TuningError as err:
+        raise TuningError(f"{err} at {searched}") from None
 
 
 def _journal(run: _Run, record: dict) -> None:
