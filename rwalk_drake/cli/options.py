@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import dataclasses
 import tempfile
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -152,14 +151,8 @@ def experiment_from_args(
     args: argparse.Namespace, weights: dict[str, float] | None = None
 ) -> ExperimentConfig:
     """The experiment of ``--config`` and ``--set``, with ``weights`` set on its
-    pattern generator, validated."""
-    experiment = load_experiment(args.config, args.overrides)
-    if weights:
-        experiment.walk.pattern_generator = dataclasses.replace(
-            experiment.walk.pattern_generator, **weights
-        )
-        experiment.validate()
-    return experiment
+    pattern generator, validated (once, with the weights)."""
+    return load_experiment(args.config, args.overrides, weights=weights)
 
 
 def writable_folder(path: str | Path) -> Path:

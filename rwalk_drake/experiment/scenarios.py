@@ -281,8 +281,9 @@ def load_experiment(
     overrides: Sequence[str] = (),
     *,
     defaults: ExperimentConfig | None = None,
+    weights: Mapping[str, float] | None = None,
 ) -> ExperimentConfig:
-    """The experiment configuration: defaults, then a file, then YAML overrides.
+    """The experiment configuration: defaults, then a file, then YAML overrides, then weights.
 
     Each layer is read with ``yaml_load_typed(..., defaults=<the layers below>)``:
     a field it names replaces the one below, a list replaces the whole list,
@@ -293,6 +294,8 @@ def load_experiment(
         overrides: YAML snippets applied in order after the file, e.g.
             ``"walk: {duration: 3}"`` (``rwalk ... --set``).
         defaults: The bottom layer (``ExperimentConfig()`` if None).
+        weights: Pattern-generator weights by field name set over every layer
+            (``rwalk ... --beta``, ``--weight``), checked with the rest.
 
     Raises:
         ConfigError: The file is missing or unreadable, a layer is malformed
@@ -306,6 +309,10 @@ def load_experiment(
         )
     for text in overrides:
         config = load_typed(ExperimentConfig, source=f"--set '{text}'", data=text, defaults=config)
+    if weights:
+        config.walk.pattern_generator = dataclasses.replace(
+            config.walk.pattern_generator, **weights
+        )
     config.validate()
     return config
 
