@@ -14,7 +14,6 @@ import argparse
 import contextlib
 import dataclasses
 import json
-import math
 import sys
 import warnings
 from collections.abc import Iterator
@@ -41,16 +40,6 @@ from rwalk_drake.tuning.tuner import (
 )
 
 
-def _number(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got '{text}'")
-    return value
-
-
 def _names(text: str) -> list[str]:
     return [name.strip() for name in text.split(",") if name.strip()]
 
@@ -61,7 +50,7 @@ def _weight_list(text: str) -> dict[str, float]:
         name, sep, value = part.partition("=")
         if not sep or not name.strip():
             raise argparse.ArgumentTypeError(f"expected NAME=VALUE,..., got '{text}'")
-        weights[name.strip()] = _number(value)
+        weights[name.strip()] = options.finite_float(value)
     return weights
 
 
@@ -105,13 +94,13 @@ def _add_common(parser: argparse.ArgumentParser, default_out: str) -> None:
     )
     parser.add_argument(
         "--scheduler-timeout",
-        type=_number,
+        type=options.finite_float,
         default=None,
         help=f"seconds to wait for the scheduler (default: {DEFAULTS.scheduler_timeout:g})",
     )
     parser.add_argument(
         "--duration",
-        type=_number,
+        type=options.finite_float,
         default=None,
         help=f"simulated time per rollout, s (default: {DEFAULTS.duration:g})",
     )

@@ -103,8 +103,6 @@ from rwalk_drake.tuning.service import (
     WeightSetting,
 )
 
-__all__ = ["Disturbance", "disturbance_plan", "tune"]
-
 
 def tune(
     config: TuningConfig,

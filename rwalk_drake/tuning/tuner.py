@@ -48,6 +48,7 @@ from rwalk_drake.tuning.report import (
     TuningResult,
     calls_to_settle,
 )
+from rwalk_drake.tuning.service import EvaluationService, RequestTemplate, WeightSetting
 
 __all__ = [
     "ACQ_FUNCS",
@@ -70,13 +71,16 @@ __all__ = [
     "Confirmation",
     "Disturbance",
     "EvaluationRequest",
+    "EvaluationService",
     "Evaluator",
     "Recommendation",
+    "RequestTemplate",
     "TuningConfig",
     "TuningError",
     "TuningResult",
     "TuningWarning",
     "WeightDimension",
+    "WeightSetting",
     "calls_to_settle",
     "confirm",
     "default_evaluator",
