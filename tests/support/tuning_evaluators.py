@@ -132,11 +132,17 @@ def pid_bowl(request):
 
 
 def where_and_what(request):
-    """:func:`bowl` plus the worker's pid and working folder and facts of the configuration."""
+    """:func:`bowl` plus the worker's pid and working folder, facts of the configuration,
+    and whether the worker drops Drake's half-space warning as ``rwalk`` does."""
+    import logging
+
+    from rwalk_drake.common.runtime import DRAKE_LOGGER, DropHalfSpaceDeformableWarning
     from rwalk_drake.experiment.evaluation import experiment_fingerprint
 
     result = bowl(request)
+    filters = logging.getLogger(DRAKE_LOGGER).filters
     result.update(
+        quiet_drake=any(isinstance(f, DropHalfSpaceDeformableWarning) for f in filters),
         pid=os.getpid(),
         cwd=os.getcwd(),
         walk_duration=request.experiment.walk.duration,
@@ -144,3 +150,10 @@ def where_and_what(request):
         experiment_sha256=experiment_fingerprint(request.experiment),
     )
     return result
+
+
+def corner(request):
+    """A cost that falls towards the lower bounds: its minimum, 0, at beta = gamma = 0
+    (where a converged search keeps proposing the same point)."""
+    cost = (request.weights["beta"] + request.weights["gamma"]) / 1000.0
+    return {"cost": cost, "fell": False, "fall_reason": "", "wall_time_s": 0.0}
