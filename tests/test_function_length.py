@@ -10,11 +10,7 @@ from collections.abc import Iterator
 MAX_LINES = 80
 
 #: Functions allowed to be longer, each with the reason. Keep it short.
-ALLOWED: dict[str, str] = {
-    # argparse tables: one add_argument call per option, nothing to split.
-    "cli/main.py:build_parser": "argparse table",
-    "cli/tuning.py:add_tune_arguments": "argparse table",
-}
+ALLOWED: dict[str, str] = {}
 
 PACKAGE = pathlib.Path(__file__).resolve().parents[1] / "rwalk_drake"
 

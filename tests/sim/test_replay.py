@@ -112,7 +112,10 @@ def test_page_has_ground_loop_arrows_follow_script_and_no_external_request(tmp_p
     assert recorder.meshcat.web_url().startswith("http://localhost:")
 
 
-def test_a_recording_only_meshcat_is_not_announced_a_live_one_is(caplog):
+def test_a_recording_only_meshcat_is_not_announced_a_live_one_is(caplog, monkeypatch):
+    # Without the filter that the rwalk command line adds for the whole process
+    # (an earlier test in this process may have added it).
+    monkeypatch.setattr(logging.getLogger("drake"), "filters", [])
     caplog.set_level(logging.INFO, logger="drake")
     builder = DiagramBuilder()
     parts = add_humanoid_plant(builder, PlantConfig())
