@@ -1,28 +1,35 @@
 """Maps the objective J over a grid of (beta, gamma) for each disturbance scenario.
 
 Each grid point is one rollout of ``rwalk_drake.experiment.evaluation.evaluate`` (the
-nominal disturbance of the scenario, seed 0). Results are appended to
-OUT/scenario_maps.jsonl as they finish, so an interrupted run continues where
-it stopped; then OUT/scenario_map_<scenario>.png shows J as a heat map with
-the falls marked, and OUT/scenario_maps.md a table of the values.
+nominal disturbance of the scenario, seed 0), once per internal-model backend
+of the controller (``--backends``, default both: ``drake``, the SAP model, and
+``mujoco``). Results are appended to OUT/scenario_maps.jsonl as they finish
+(each record names its backend), so an interrupted run continues where it
+stopped; then OUT/scenario_map_<scenario>_<backend>.png shows J as a heat map
+with the falls marked (all maps on one colour range), and OUT/scenario_maps.md
+the two backends side by side with their fall counts.
 
-    python examples/scenario_maps.py --out docs --workers 2
+    python examples/scenario_maps.py --out docs/scenario_maps --workers 2
     python examples/scenario_maps.py --grid 0,1000 --duration 1 --out /tmp/maps  # tiny
 """
 
 import argparse
-import concurrent.futures as cf
 import json
 import pathlib
 import time
 
 from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
-from rwalk_drake.experiment.scenarios import SCENARIOS, load_experiment
+from rwalk_drake.experiment.scenarios import SCENARIOS, ExperimentConfig, load_experiment
 from rwalk_drake.plotting.scenario_maps import plot_scenario_maps, push_direction_words
-from rwalk_drake.tuning.executors import make_executor, stop_executor
+from rwalk_drake.tuning.service import EvaluationService
 
 DEFAULT_GRID = "0,10,100,400,1000"
+BACKENDS = ("drake", "mujoco")
 SEED = 0
+
+
+def _key(record: dict) -> tuple:
+    return (record["backend"], record["scenario"], record["beta"], record["gamma"])
 
 
 def _read(path: pathlib.Path, duration: float, config: str | None) -> dict[tuple, dict]:
@@ -34,8 +41,14 @@ def _read(path: pathlib.Path, duration: float, config: str | None) -> dict[tuple
             except json.JSONDecodeError:
                 continue  # A line cut by an interruption: evaluated again.
             if record.get("duration") == duration and record.get("config") == config:
-                done[(record["scenario"], record["beta"], record["gamma"])] = record
+                done[_key(record)] = record
     return done
+
+
+def _experiment(config_file: str | None, backend: str) -> ExperimentConfig:
+    """The experiment of ``config_file`` with the controller's internal model on ``backend``."""
+    override = f"walk: {{controller: {{model: {{backend: {backend}}}}}}}"
+    return load_experiment(config_file, [override])
 
 
 def _describe(scenario: str, config_file: str | None) -> str:
@@ -55,83 +68,132 @@ def _describe(scenario: str, config_file: str | None) -> str:
     return "; ".join(parts) or f"no disturbance, friction {nominal:g}"
 
 
+def _evaluate(todo: list[tuple], args: argparse.Namespace, log: pathlib.Path, done: dict) -> None:
+    """Evaluates ``todo``: (backend, scenario, beta, gamma) cells, each logged as it finishes."""
+    experiments = {b: _experiment(args.config, b) for b in {cell[0] for cell in todo}}
+    requests = [
+        EvaluationRequest(
+            {"beta": b, "gamma": g}, s, args.duration, seed=SEED, experiment=experiments[backend]
+        )
+        for backend, s, b, g in todo
+    ]
+    start = time.perf_counter()
+    with EvaluationService(evaluate, workers=args.workers) as service:
+        for k, finished in enumerate(service.run(requests), 1):
+            if finished.error is not None:
+                raise finished.error
+            backend, s, b, g = todo[finished.index]
+            record = {
+                "backend": backend,
+                "scenario": s,
+                "beta": b,
+                "gamma": g,
+                "duration": args.duration,
+                "config": args.config,
+                **finished.result,
+            }
+            with log.open("a") as f:
+                f.write(json.dumps(record) + "\n")
+            done[_key(record)] = record
+            elapsed = time.perf_counter() - start
+            print(
+                f"[{k}/{len(todo)}] {backend:6s} {s:13s} beta {b:6g} gamma {g:6g}  "
+                f"J = {record['cost']:8.2f}"
+                f"{'  FELL ' + record['fall_reason'] if record['fell'] else ''}"
+                f"   elapsed {elapsed:5.0f} s, about {elapsed / k * (len(todo) - k):5.0f} s left",
+                flush=True,
+            )
+
+
+def _page(records: list[dict], scenarios: list[str], backends: list[str]) -> str:
+    """The side-by-side table of the backends, with each scenario's fall count first."""
+    cell = {_key(r): r for r in records}
+    lines = [
+        "| scenario | " + " | ".join(f"falls, {b} backend (of 25)" for b in backends) + " |",
+        "|---|" + "---|" * len(backends),
+    ]
+    for s in scenarios:
+        counts = [
+            sum(r["fell"] for r in records if r["scenario"] == s and r["backend"] == b)
+            for b in backends
+        ]
+        lines.append(f"| {s} | " + " | ".join(str(c) for c in counts) + " |")
+    totals = [sum(r["fell"] for r in records if r["backend"] == b) for b in backends]
+    lines.append("| all | " + " | ".join(str(t) for t in totals) + " |")
+    lines += [
+        "",
+        "| scenario | beta | gamma | " + " | ".join(f"J {b} | fell {b}" for b in backends) + " |",
+        "|---|---|---|" + "---|---|" * len(backends),
+    ]
+    for s in scenarios:
+        points = sorted({(r["gamma"], r["beta"]) for r in records if r["scenario"] == s})
+        for g, b in points:
+            parts = []
+            for backend in backends:
+                r = cell.get((backend, s, b, g))
+                parts.append(
+                    "| |"
+                    if r is None
+                    else f"{r['cost']:.2f} | {r['fall_reason'] if r['fell'] else 'no'} |"
+                )
+            lines.append(f"| {s} | {b:g} | {g:g} | " + " ".join(parts))
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
+    parser.add_argument("--backends", default=",".join(BACKENDS), help="comma-separated")
     parser.add_argument("--grid", default=DEFAULT_GRID, help="weights for beta and gamma")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--config", default=None, help="experiment YAML")
-    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs"))
+    parser.add_argument("--out", type=pathlib.Path, default=pathlib.Path("docs/scenario_maps"))
     args = parser.parse_args()
     scenarios = args.scenarios.split(",")
     for s in scenarios:
         if s not in SCENARIOS:
             parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
+    backends = args.backends.split(",")
+    for b in backends:
+        if b not in BACKENDS:
+            parser.error(f"unknown backend '{b}'; valid: {list(BACKENDS)}")
     grid = [float(g) for g in args.grid.split(",")]
     if any(not 0 <= g <= 1000 for g in grid) or args.duration <= 0 or args.workers < 1:
         parser.error("grid values must be in [0, 1000], --duration > 0, --workers >= 1")
     args.out.mkdir(parents=True, exist_ok=True)
     log = args.out / "scenario_maps.jsonl"
     done = _read(log, args.duration, args.config)
-    todo = [(s, b, g) for s in scenarios for g in grid for b in grid if (s, b, g) not in done]
+    todo = [
+        (k, s, b, g)
+        for k in backends
+        for s in scenarios
+        for g in grid
+        for b in grid
+        if (k, s, b, g) not in done
+    ]
     print(f"{len(done)} points logged, {len(todo)} to evaluate", flush=True)
-    start = time.perf_counter()
-    experiment = load_experiment(args.config)
-    executor = make_executor("local", args.workers)
-    try:
-        futures = {
-            executor.submit(
-                evaluate,
-                EvaluationRequest(
-                    {"beta": b, "gamma": g}, s, args.duration, seed=SEED, experiment=experiment
-                ),
-            ): (s, b, g)
-            for s, b, g in todo
-        }
-        for k, future in enumerate(cf.as_completed(futures), 1):
-            s, b, g = futures[future]
-            record = {
-                "scenario": s,
-                "beta": b,
-                "gamma": g,
-                "duration": args.duration,
-                **future.result(),
-            }
-            with log.open("a") as f:
-                f.write(json.dumps(record) + "\n")
-                f.flush()
-            done[(s, b, g)] = record
-            elapsed = time.perf_counter() - start
-            print(
-                f"[{k}/{len(todo)}] {s:13s} beta {b:6g} gamma {g:6g}  J = {record['cost']:8.2f}"
-                f"{'  FELL ' + record['fall_reason'] if record['fell'] else ''}"
-                f"   elapsed {elapsed:5.0f} s, about {elapsed / k * (len(todo) - k):5.0f} s left",
-                flush=True,
-            )
-    except KeyboardInterrupt:
-        stop_executor(executor)
-        raise
-    executor.shutdown()
-    lines = ["| scenario | beta | gamma | J | fell |", "|---|---|---|---|---|"]
-    records = [r for (sc, b, g), r in done.items() if sc in scenarios and b in grid and g in grid]
-    plot_scenario_maps(
-        records,
-        grid,
-        args.out,
-        descriptions={s: _describe(s, args.config) for s in scenarios},
-        seeds=[SEED],
-    )
-    for s in scenarios:
-        mine = [r for r in records if r["scenario"] == s]
-        for r in sorted(mine, key=lambda r: (r["gamma"], r["beta"])):
-            lines.append(
-                f"| {s} | {r['beta']:g} | {r['gamma']:g} | {r['cost']:.2f} | "
-                f"{r['fall_reason'] if r['fell'] else 'no'} |"
-            )
-    (args.out / "scenario_maps.md").write_text("\n".join(lines) + "\n")
+    if todo:
+        _evaluate(todo, args, log, done)
+    records = [
+        r
+        for (k, sc, b, g), r in done.items()
+        if k in backends and sc in scenarios and b in grid and g in grid
+    ]
+    descriptions = {s: _describe(s, args.config) for s in scenarios}
+    for backend in backends:
+        plot_scenario_maps(
+            [r for r in records if r["backend"] == backend],
+            grid,
+            args.out,
+            descriptions={s: f"{d} [{backend} backend]" for s, d in descriptions.items()},
+            seeds=[SEED],
+            suffix=f"_{backend}",
+            norm_records=records,
+        )
+    (args.out / "scenario_maps.md").write_text(_page(records, scenarios, backends))
     print(f"wrote {args.out}/scenario_map_*.png and scenario_maps.md")
 
 

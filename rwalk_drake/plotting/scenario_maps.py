@@ -167,6 +167,7 @@ def scenario_map_figures(
     *,
     descriptions: Mapping[str, str] | None = None,
     seeds: Sequence[int] = (0,),
+    norm_records: Sequence[Mapping] | None = None,
 ) -> dict[str, Figure]:
     """One :func:`scenario_map_figure` per scenario in ``records``, all on one colour range.
 
@@ -175,11 +176,13 @@ def scenario_map_figures(
         grid: The weights of the grid.
         descriptions: Each scenario's disturbance in words.
         seeds: The seeds of each cell's rollouts.
+        norm_records: The evaluations whose J span the colour range (None:
+            ``records``), e.g. those of several maps drawn to be compared.
 
     Returns:
         The figures by scenario, in the order the scenarios first appear.
     """
-    norm = shared_cost_norm(records)
+    norm = shared_cost_norm(records if norm_records is None else norm_records)
     scenarios = list(dict.fromkeys(r["scenario"] for r in records))
     return {
         scenario: scenario_map_figure(
@@ -201,8 +204,14 @@ def plot_scenario_maps(
     *,
     descriptions: Mapping[str, str] | None = None,
     seeds: Sequence[int] = (0,),
+    suffix: str = "",
+    norm_records: Sequence[Mapping] | None = None,
 ) -> list[pathlib.Path]:
-    """Write ``out_dir/scenario_map_<scenario>.png`` of :func:`scenario_map_figures`.
+    """Write ``out_dir/scenario_map_<scenario><suffix>.png`` of :func:`scenario_map_figures`.
+
+    Args:
+        suffix: Appended to each file's stem (e.g. "_mujoco").
+        norm_records: See :func:`scenario_map_figures`.
 
     Returns:
         The paths written, in the order the scenarios first appear.
@@ -210,9 +219,11 @@ def plot_scenario_maps(
     out_dir = pathlib.Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    figures = scenario_map_figures(records, grid, descriptions=descriptions, seeds=seeds)
+    figures = scenario_map_figures(
+        records, grid, descriptions=descriptions, seeds=seeds, norm_records=norm_records
+    )
     for scenario, fig in figures.items():
-        path = out_dir / f"scenario_map_{scenario}.png"
+        path = out_dir / f"scenario_map_{scenario}{suffix}.png"
         fig.savefig(path, dpi=110)
         plt.close(fig)
         paths.append(path)
