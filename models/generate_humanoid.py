@@ -58,11 +58,14 @@ DAMPING = {"abdomen": 0.5, "leg": 0.5, "arm": 0.2}
 # MJCF simulation options (models/README.md, "The MJCF and its contact parameters").
 MJCF_TIMESTEP = 0.01  # The controller's internal-model step, s.
 MJCF_INTEGRATOR = "implicitfast"  # Joint damping implicit, as in Drake's discrete step.
-#: Chosen to make MuJoCo's predictions closest to Drake's SAP internal model
-#: (measured alternatives in models/README.md).
+#: Chosen by measurement (models/README.md): a stance sole neither sinks nor
+#: rises in one step against the simulated plant's SAP, and MuJoCo's predictions
+#: stay close to Drake's SAP internal model.
 MJCF_CONTACT = {
     "solref": (0.02, 1.5),  # Time constant (s, MuJoCo's minimum 2 dt) and damping ratio.
-    "solimp": (0.9, 0.95, 0.001, 0.5, 2.0),  # MuJoCo's default impedance.
+    # A constant impedance of 0.98 (MuJoCo's default 0.9 to 0.95 over 1 mm is softer
+    # than the plant: its stance soles sank 0.17 mm per step against it).
+    "solimp": (0.98, 0.98, 0.001, 0.5, 2.0),
     "cone": "elliptic",  # Drake SAP's friction cone is elliptic (Lorentz) too.
     "impratio": 10.0,
     "friction": (1.0, 0.005, 0.0001),  # Sliding as the ground's; torsion, rolling unused.

@@ -5,7 +5,7 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.01" gravity="0 0 -9.81" integrator="implicitfast" cone="elliptic" impratio="10" noslip_iterations="0"/>
   <default>
-    <geom contype="0" conaffinity="0" condim="3" friction="1 0.005 0.0001" solref="0.02 1.5" solimp="0.9 0.95 0.001 0.5 2"/>
+    <geom contype="0" conaffinity="0" condim="3" friction="1 0.005 0.0001" solref="0.02 1.5" solimp="0.98 0.98 0.001 0.5 2"/>
     <default class="visual"><geom group="1"/></default>
     <default class="bumper"><geom group="3"/></default>
     <default class="sole"><geom group="3" contype="1"/></default>

@@ -277,8 +277,10 @@ def test_step_agrees_with_drakes_from_walking_states(mj, drake):
 def test_the_controller_walks_3_s_on_the_mujoco_backend():
     """The closed loop (Drake plant, pattern generator) with the MuJoCo internal model.
 
-    Measured: no fall, 4 steps, 0.78 m, velocity RMSE 0.096 m/s, J 4.29 (the
-    Drake backend: 4 steps, 0.78 m, 0.095 m/s, J 4.23).
+    Measured: no fall, 4 steps, 0.78 m, velocity RMSE 0.092 m/s, median
+    touch-down lag 0.028 s, J 4.12 (the Drake backend: 4 steps, 0.78 m,
+    0.095 m/s, 0.023 s, J 4.23; MuJoCo's default impedance, whose stance soles
+    sink: 0.096 m/s, 0.052 s, J 4.29).
     """
     config = WalkConfig(duration=3.0)
     config.controller = dataclasses.replace(
@@ -291,4 +293,5 @@ def test_the_controller_walks_3_s_on_the_mujoco_backend():
     assert metrics["steps"] >= 4
     assert metrics["distance_m"] >= 0.7
     assert metrics["velocity_rmse_mps"] <= 0.11
+    assert metrics["touchdown_lag_median_s"] <= 0.035
     assert metrics["controller_failures"] == 0
