@@ -3,7 +3,8 @@
 The walking QP (paper section 1) weighs the CoM velocity error by alpha, the
 ZMP's distance to the support foot by beta and the required coefficient of
 friction by gamma; the paper's future work splits beta and gamma into sagittal
-(x) and lateral (y) parts. :data:`WEIGHTS` is the one description of them that
+(x) and lateral (y) parts and weighs by delta each footstep's distance from the
+centre of the area it may land in. :data:`WEIGHTS` is the one description of them that
 the planner's configuration, the scenarios, the tuning and the robustness
 trials all check against.
 """
@@ -32,8 +33,25 @@ class WeightSpace:
             [0, 1000]); given weights other than alpha must lie in [0, search_bound].
     """
 
-    names: tuple[str, ...] = ("alpha", "beta", "gamma", "beta_x", "beta_y", "gamma_x", "gamma_y")
-    searched: tuple[str, ...] = ("beta", "gamma", "beta_x", "beta_y", "gamma_x", "gamma_y")
+    names: tuple[str, ...] = (
+        "alpha",
+        "beta",
+        "gamma",
+        "beta_x",
+        "beta_y",
+        "gamma_x",
+        "gamma_y",
+        "delta",
+    )
+    searched: tuple[str, ...] = (
+        "beta",
+        "gamma",
+        "beta_x",
+        "beta_y",
+        "gamma_x",
+        "gamma_y",
+        "delta",
+    )
     paper: tuple[str, ...] = ("beta", "gamma")
     split: tuple[str, ...] = ("beta_x", "beta_y", "gamma_x", "gamma_y")
     max_weight: float = 1.0e6

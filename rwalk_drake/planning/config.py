@@ -76,12 +76,26 @@ class PatternGeneratorConfig:
         alpha*||Xdot_i - Xdot_ref||^2 + beta*||Z_i - Z_ref_i||^2 + gamma*||mu_i||^2
         + jerk_weight*||jerk_i||^2   (+ footstep_weight*||f_k - f_{k-1} - d_k||^2)
 
+    and per decision footstep k that enters the horizon (the paper's future
+    work: footsteps away from the edges of the reachable area)::
+
+        delta*||f_k - f_{k-1} - R_k c_k||^2
+
+    with ``c_k`` the centroid of ``reach_polygon`` (mirrored y -> -y for a
+    right step) and ``R_k`` the predecessor's yaw: the squared distance (m^2) of
+    the footstep from the centre of the area it may land in.
+
     Args:
         alpha: weight of the CoM velocity tracking ((m/s)^-2), in [0, 1e6].
         beta: weight of the ZMP distance to the support foot centre (m^-2), in
             [0, 1e6]; the tuning searches [0, 1000].
         gamma: weight of the required coefficient of friction (dimensionless^-2),
             in [0, 1e6]; the tuning searches [0, 1000].
+        delta: weight of each decision footstep's squared distance from the
+            centroid of its reach polygon (m^-2, one term per footstep, where
+            beta has one per sample), in [0, 1000]; None (default) or 0 leaves
+            the term out (None keeps the configuration's YAML, and so the
+            fingerprints of earlier tuning runs, as they were).
         jerk_weight: regulariser on the CoM jerk ((m/s^3)^-2), > 0, keeps the QP
             strictly convex when beta = gamma = 0.
         footstep_weight: regulariser pulling each free footstep towards its
@@ -163,6 +177,11 @@ class PatternGeneratorConfig:
     beta_y: float | None = None
     gamma_x: float | None = None
     gamma_y: float | None = None
+    delta: float | None = None
+
+    def reach_centre_weight(self) -> float:
+        """delta, the weight of the footsteps' distance from the reach centre (m^-2); 0 if None."""
+        return 0.0 if self.delta is None else float(self.delta)
 
     def axis_weights(self, axis: int) -> tuple[float, float]:
         """(beta, gamma) of the sagittal (axis 0, world x) or lateral (1, y) terms."""
@@ -185,6 +204,8 @@ class PatternGeneratorConfig:
         for name in ("beta_x", "beta_y", "gamma_x", "gamma_y"):
             if getattr(self, name) is not None:
                 in_range(name, getattr(self, name), 0.0, WEIGHTS.max_weight)
+        if self.delta is not None:
+            in_range("delta", self.delta, 0.0, WEIGHTS.bound("delta"))
         positive("jerk_weight", self.jerk_weight)
         positive("footstep_weight", self.footstep_weight)
         T = in_range("sampling_period", self.sampling_period, 0.0, 1.0, low_open=True, unit="s")
@@ -281,6 +302,24 @@ def reach_halfspaces(polygon: list[list[float]]) -> tuple[np.ndarray, np.ndarray
     normals /= np.linalg.norm(normals, axis=1, keepdims=True)
     offsets = np.einsum("ij,ij->i", normals, P)
     return normals, offsets
+
+
+def reach_centre(polygon: list[list[float]]) -> np.ndarray:
+    """The area centroid (x, y) of the reach polygon (m), in its own frame.
+
+    Args:
+        polygon: counter-clockwise convex vertices [x, y] (m), as checked by
+            :func:`reach_halfspaces`.
+
+    Returns:
+        (2,) the centroid: with the default hexagon (0, 0.219) m, a step in
+        place a little wider than the nominal separation.
+    """
+    P = np.asarray(polygon, dtype=float)
+    Q = np.roll(P, -1, axis=0)
+    cross = P[:, 0] * Q[:, 1] - Q[:, 0] * P[:, 1]
+    area = 0.5 * np.sum(cross)
+    return np.sum((P + Q) * cross[:, None], axis=0) / (6.0 * area)
 
 
 def _inside(normals: np.ndarray, offsets: np.ndarray, p: list[float]) -> bool:

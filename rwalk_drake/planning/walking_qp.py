@@ -28,7 +28,7 @@ import numpy as np
 from pydrake.solvers import MathematicalProgram, OsqpSolver, SolverOptions
 
 from rwalk_drake.common.errors import PlannerError, SolverError
-from rwalk_drake.planning.config import PatternGeneratorConfig, reach_halfspaces
+from rwalk_drake.planning.config import PatternGeneratorConfig, reach_centre, reach_halfspaces
 from rwalk_drake.planning.gait import Footstep, GaitSchedule
 from rwalk_drake.planning.lipm import PredictionMatrices, prediction_matrices
 
@@ -132,6 +132,7 @@ class WalkingQp:
         self._nf = nf = self._max_decision_footsteps()
         self._n = n = 2 * N + 2 * nf
         self._reach_normals, self._reach_offsets = reach_halfspaces(c.reach_polygon)
+        self._reach_centre = reach_centre(c.reach_polygon)
         self._n_edges = len(self._reach_offsets)
         self._n_cone = 2 if c.friction_cone == "pyramid" else 4
         self._m = 2 * N + self._n_cone * N + nf * self._n_edges + 2 * nf
@@ -295,6 +296,8 @@ class WalkingQp:
         nominal_rel, d_nom, reach_lo, reach_hi = self._reach_rows(A, dec, used, gait, known)
         pin_lo, pin_hi = self._pin_rows(A, used, nominal_rel)
         H, g = self._cost_terms(s, U, zref_known, d_nom, known.xy(k_fixed))
+        if delta := self._config.reach_centre_weight():
+            self._add_reach_centre_cost(H, g, delta, used, dec, gait, known)
         return QpData(
             H=H,
             g=g,
@@ -491,6 +494,39 @@ class WalkingQp:
             f_off[0] -= prev_known[a]
             g[sf] += c.footstep_weight * self._Dm.T @ f_off
         return 2.0 * Hh, 2.0 * g
+
+    def _add_reach_centre_cost(
+        self,
+        H: np.ndarray,
+        g: np.ndarray,
+        delta: float,
+        used: list[bool],
+        dec: list[int],
+        gait: GaitSchedule,
+        known: _Landed,
+    ) -> None:
+        """Adds ``delta * sum_k ||f_k - f_{k-1} - R c_k||^2`` over the used decision
+        footsteps to ``(H, g)`` (in place, in the ``0.5 x'Hx + g'x`` form).
+
+        ``c_k`` is the reach polygon's centroid, mirrored for a right step, and
+        ``R`` the fixed yaw: each footstep's squared distance (m^2) from the centre
+        of the area its predecessor lets it land in. Unused footsteps are pinned
+        and carry no term.
+        """
+        nf = self._nf
+        R = _rot(known(known.k_fixed).yaw)
+        centres = np.zeros((nf, 2))  # world-frame displacement of each reach centre
+        for j, k in enumerate(dec):
+            mirror = np.diag([1.0, 1.0 if gait.footstep_side(k) == "left" else -1.0])
+            centres[j] = R @ mirror @ self._reach_centre
+        W = np.diag(np.asarray(used, dtype=float))
+        DtW = self._Dm.T @ W
+        prev_known = known.xy(known.k_fixed)
+        for a, sf in ((0, self._fx), (1, self._fy)):
+            H[sf, sf] += 2.0 * delta * DtW @ self._Dm
+            offset = -centres[:, a]
+            offset[0] -= prev_known[a]
+            g[sf] += 2.0 * delta * DtW @ offset
 
     # ------------------------------------------------------------------ solve
     def solve(

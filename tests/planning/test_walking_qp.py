@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from rwalk_drake.common.errors import ConfigError
-from rwalk_drake.planning.config import PatternGeneratorConfig, reach_halfspaces
+from rwalk_drake.planning.config import PatternGeneratorConfig, reach_centre, reach_halfspaces
 from rwalk_drake.planning.gait import Footstep, GaitSchedule
 from rwalk_drake.planning.lipm import prediction_matrices
 from rwalk_drake.planning.pattern_generator import PatternGenerator
@@ -28,12 +28,12 @@ def _gait(c: PatternGeneratorConfig) -> GaitSchedule:
     )
 
 
-def _loose_config() -> PatternGeneratorConfig:
-    """Constraints so wide that none is active."""
-    c = PatternGeneratorConfig(alpha=1.0, beta=3.0, gamma=2.0)
+def _loose_config(delta: float | None = None) -> PatternGeneratorConfig:
+    """Constraints so wide that none is active; the reach centre off the origin, at (0.2, 0.3) m."""
+    c = PatternGeneratorConfig(alpha=1.0, beta=3.0, gamma=2.0, delta=delta)
     c.foot_length, c.foot_width, c.zmp_margin = 20.0, 20.0, 0.0
     c.friction_coefficient = 100.0
-    c.reach_polygon = [[-9.0, -9.0], [9.0, -9.0], [9.0, 9.0], [-9.0, 9.0]]
+    c.reach_polygon = [[-8.8, -8.7], [9.2, -8.7], [9.2, 9.3], [-8.8, 9.3]]
     c.osqp.eps_abs = c.osqp.eps_rel = 1e-9
     c.osqp.max_iter = 100000
     return c.validated()
@@ -91,25 +91,33 @@ def _reference_qp(c, t_now, state, feet, gait, nf):
             rows.append(r)
             offs.append(0.0)
             weights.append(c.jerk_weight)
-    # footstep regulariser on successive differences
+    # footstep regulariser on successive differences, and the distance of each
+    # used footstep from its predecessor's reach centre (mirrored for a right step)
     prev = np.zeros(2)
     used = [any(gait.constraint_footstep(t_now + (i + 1) * T) == k for i in range(N)) for k in dec]
     nominal = []
+    centre = reach_centre(c.reach_polygon)
     for j, k in enumerate(dec):
-        lateral = c.foot_separation if gait.footstep_side(k) == "left" else -c.foot_separation
+        left = gait.footstep_side(k) == "left"
+        lateral = c.foot_separation if left else -c.foot_separation
         d = vref * c.step_period + np.array([0.0, lateral])
+        step_centre = centre * [1.0, 1.0 if left else -1.0]
         nominal.append((prev if j == 0 else nominal[-1]) + d)
-        for a in range(2):
-            r = np.zeros(n)
-            r[2 * N + a * nf + j] = 1.0
-            off = -d[a]
-            if j == 0:
-                off -= prev[a]
-            else:
-                r[2 * N + a * nf + j - 1] = -1.0
-            rows.append(r)
-            offs.append(off)
-            weights.append(c.footstep_weight)
+        terms = [(d, c.footstep_weight)]
+        if used[j]:
+            terms.append((step_centre, c.delta or 0.0))
+        for target, weight in terms:
+            for a in range(2):
+                r = np.zeros(n)
+                r[2 * N + a * nf + j] = 1.0
+                off = -target[a]
+                if j == 0:
+                    off -= prev[a]
+                else:
+                    r[2 * N + a * nf + j - 1] = -1.0
+                rows.append(r)
+                offs.append(off)
+                weights.append(weight)
     M, m, W = np.array(rows), np.array(offs), np.array(weights)
     H = 2.0 * M.T @ (W[:, None] * M)
     g = 2.0 * M.T @ (W * m)
@@ -124,9 +132,10 @@ def _reference_qp(c, t_now, state, feet, gait, nf):
     return H, g, np.array(E).reshape(-1, n), np.array(e), origin, dec
 
 
+@pytest.mark.parametrize("delta", [None, 40.0])
 @pytest.mark.parametrize("t_now", [0.3, 0.8, 1.2, 2.0])
-def test_unconstrained_solution_equals_dense_kkt(t_now):
-    c = _loose_config()
+def test_unconstrained_solution_equals_dense_kkt(t_now, delta):
+    c = _loose_config(delta)
     c.desired_velocity = [0.25, 0.05, 0.0]
     qp = WalkingQp(c)
     gait = _gait(c)
@@ -313,3 +322,91 @@ def test_forced_failure_is_reported_not_raised():
     assert not sol.success
     assert sol.jerks is None and sol.footsteps == {}
     assert "Iteration" in sol.status or "Limit" in sol.status, sol.status
+
+
+# ---------------------------------------------------------------------------
+# delta: the footsteps' distance from the centre of their reach polygon
+
+
+def test_reach_centre_is_the_area_centroid():
+    np.testing.assert_allclose(reach_centre([[0, 0], [3, 0], [0, 3]]), [1.0, 1.0])
+    np.testing.assert_allclose(reach_centre([[-1, 2], [3, 2], [3, 4], [-1, 4]]), [1.0, 3.0])
+    # The default hexagon: symmetric in x, its lower (wider) part pulls the
+    # centroid below the middle of its lateral range 0.15-0.30 m.
+    centre = reach_centre(PatternGeneratorConfig().reach_polygon)
+    assert centre[0] == pytest.approx(0.0, abs=1e-15)
+    assert 0.15 < centre[1] < 0.225
+
+
+def _data_and_solution(c: PatternGeneratorConfig, t_now: float = 1.0):
+    state = np.zeros((3, 2))
+    state[1] = [0.3, 0.05]
+    qp, feet = WalkingQp(c), _standing_feet(c)
+    return qp.build(t_now, state, feet, _gait(c)), qp.solve(t_now, state, feet, _gait(c))
+
+
+def test_delta_zero_leaves_the_qp_as_it_was():
+    """delta unset (None) and delta = 0 give the same program and solution, bit for bit;
+    delta > 0 changes only the footstep part of the cost."""
+    data, solutions = {}, {}
+    for delta in (None, 0.0, 5.0):
+        data[delta], solutions[delta] = _data_and_solution(PatternGeneratorConfig(delta=delta))
+    for field in ("H", "g", "A", "lb", "ub"):
+        np.testing.assert_array_equal(getattr(data[None], field), getattr(data[0.0], field))
+    np.testing.assert_array_equal(solutions[None].jerks, solutions[0.0].jerks)
+    for k, xy in solutions[None].footsteps.items():
+        np.testing.assert_array_equal(xy, solutions[0.0].footsteps[k])
+    N = PatternGeneratorConfig().horizon_samples
+    feet = slice(2 * N, None)
+    dH, dg = data[5.0].H - data[0.0].H, data[5.0].g - data[0.0].g
+    assert np.all(dH[:, : 2 * N] == 0.0) and np.all(dH[: 2 * N] == 0.0)
+    assert np.all(dg[: 2 * N] == 0.0)
+    assert np.abs(dH[feet, feet]).max() > 1.0  # 2 delta per used footstep on the diagonal
+    for field in ("A", "lb", "ub"):
+        np.testing.assert_array_equal(getattr(data[5.0], field), getattr(data[0.0], field))
+
+
+def _reach_centre_distances(c: PatternGeneratorConfig, duration: float) -> list[float]:
+    """Distance (m) of every footstep decision of an open-loop walk from the centre
+    of the reach polygon of its predecessor."""
+    centre = reach_centre(c.reach_polygon)
+    distances = []
+    for plan in walk(c, duration):
+        by_index = {f.index: f for f in plan.footsteps}
+        for f in plan.footsteps:
+            if f.source == "qp" and f.index - 1 in by_index:
+                rel = f.xy - by_index[f.index - 1].xy
+                if f.side == "right":
+                    rel[1] = -rel[1]
+                distances.append(float(np.linalg.norm(rel - centre)))
+    return distances
+
+
+@pytest.mark.parametrize("velocity", [[0.3, 0.0, 0.0], [0.2, 0.05, 0.0]])
+def test_large_delta_moves_the_footsteps_toward_the_reach_centre(velocity):
+    """At 0.3 m/s the steps are 0.24 m long (the polygon ends at 0.25 m) and as
+    narrow as allowed; sideways, the left steps are wide. delta pulls each
+    footstep decision toward the centre, the more the larger delta."""
+    distances = {
+        delta: _reach_centre_distances(
+            PatternGeneratorConfig(delta=delta, desired_velocity=velocity).validated(), 8.0
+        )
+        for delta in (0.0, 10.0, 100.0, 1000.0)
+    }
+    assert len({len(d) for d in distances.values()}) == 1 and len(distances[0.0]) > 50
+    means = [float(np.mean(d)) for d in distances.values()]
+    assert all(b < a for a, b in itertools.pairwise(means)), means
+    assert means[0] > 0.1  # off-centre without delta
+    # Every decision at delta = 1000 is nearer its centre than any at delta = 0.
+    assert max(distances[1000.0]) < min(distances[0.0])
+    assert means[-1] < 0.1 * means[0], means
+
+
+@pytest.mark.parametrize("value", [-1.0, 1000.5, math.inf, math.nan, True])
+def test_delta_out_of_range_is_a_one_line_error(value):
+    with pytest.raises(ConfigError) as error:
+        PatternGeneratorConfig(delta=value).validate()
+    message = str(error.value)
+    assert message.startswith("delta must be ") and "[0, 1000]" in message, message
+    assert "\n" not in message
+    PatternGeneratorConfig(delta=1000.0).validate()  # the bound itself is allowed
