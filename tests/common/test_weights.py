@@ -18,7 +18,7 @@ from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.cli.main import main
 from rwalk_drake.common.errors import ConfigError, RwalkError
 from rwalk_drake.common.weights import WEIGHTS
-from rwalk_drake.experiment.evaluation import EvaluationRequest
+from rwalk_drake.experiment.evaluation import EvaluationRequest, experiment_yaml
 from rwalk_drake.experiment.scenarios import load_experiment, make_walk_config
 from rwalk_drake.planning.config import PatternGeneratorConfig
 from rwalk_drake.planning.gait import Footstep, GaitSchedule
@@ -97,6 +97,13 @@ def test_weight_option_reaches_the_walking_qp(tmp_path, monkeypatch):
     qp_config = walking.pattern_generator.qp.config
     assert qp_config.delta == 5.0
     _assert_delta_in_the_qp(qp_config, 5.0)
+
+
+def test_an_unset_delta_leaves_the_experiment_yaml_as_it_was():
+    """delta unset is absent from the dumped configuration, so the fingerprints of
+    tuning runs made before it existed still match; set, it is recorded."""
+    assert "delta" not in experiment_yaml(load_experiment())
+    assert "delta: 5.0" in experiment_yaml(load_experiment(weights={"delta": 5.0}))
 
 
 def test_yaml_and_requests_set_delta():

@@ -193,9 +193,13 @@ def _support_centre(plan, t):
     return f.xy, f.yaw
 
 
-@pytest.mark.parametrize("weights", [(0.0, 0.0), (1.0, 1.0), (1000.0, 1000.0), (0.0, 1000.0)])
+@pytest.mark.parametrize(
+    "weights", [(0.0, 0.0), (1.0, 1.0), (1000.0, 1000.0), (0.0, 1000.0), (1.0, 1.0, 1000.0)]
+)
 def test_every_plan_satisfies_its_constraints(weights):
-    c = PatternGeneratorConfig(beta=weights[0], gamma=weights[1]).validated()
+    """(beta, gamma) or (beta, gamma, delta)."""
+    delta = weights[2] if len(weights) > 2 else None
+    c = PatternGeneratorConfig(beta=weights[0], gamma=weights[1], delta=delta).validated()
     normals, offsets = reach_halfspaces(c.reach_polygon)
     hx = 0.5 * c.foot_length - c.zmp_margin
     hy = 0.5 * c.foot_width - c.zmp_margin
@@ -410,3 +414,29 @@ def test_delta_out_of_range_is_a_one_line_error(value):
     assert message.startswith("delta must be ") and "[0, 1000]" in message, message
     assert "\n" not in message
     PatternGeneratorConfig(delta=1000.0).validate()  # the bound itself is allowed
+
+
+def test_the_reach_centre_turns_with_the_feet():
+    """On feet turned by 0.5 rad, a large delta puts each used footstep decision near
+    its predecessor plus the mirrored centroid turned by the same yaw (at 0.7 s, just
+    before the first lift-off, the first step is planned)."""
+    c = PatternGeneratorConfig(delta=1000.0, desired_velocity=[0.1, 0.0, 0.0]).validated()
+    yaw = 0.5
+    R = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+    half = 0.5 * c.foot_separation
+    feet = {
+        -1: Footstep(-1, "left", tuple(R @ [0.0, half]), yaw, -math.inf, "initial"),
+        0: Footstep(0, "right", tuple(R @ [0.0, -half]), yaw, -math.inf, "initial"),
+    }
+    gait = _gait(c)
+    sol = WalkingQp(c).solve(0.7, np.zeros((3, 2)), feet, gait)
+    assert sol.success, sol.status
+    centre = reach_centre(c.reach_polygon)
+    placed = {k: f.xy for k, f in feet.items()} | sol.footsteps
+    used = [k for k, u in sol.footstep_used.items() if u]
+    assert used
+    for k in used:
+        mirrored = centre * [1.0, 1.0 if gait.footstep_side(k) == "left" else -1.0]
+        miss = np.linalg.norm(placed[k] - placed[k - 1] - R @ mirrored)
+        unturned = np.linalg.norm(placed[k] - placed[k - 1] - mirrored)
+        assert miss < 0.02 < 0.08 < unturned, (k, miss, unturned)
