@@ -24,11 +24,13 @@ from rwalk_drake.cli.viewer import keep_viewer, live_meshcat
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.scenarios import ExperimentConfig
 from rwalk_drake.experiment.yaml_loading import load_typed
+from rwalk_drake.tuning.aggregates import tail_count
 from rwalk_drake.tuning.disturbances import Disturbance
 from rwalk_drake.tuning.executors import EXECUTORS
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS
 from rwalk_drake.tuning.service import RequestTemplate
 from rwalk_drake.tuning.tuner import (
+    AGGREGATES,
     COST_TRANSFORMS,
     DISTURBANCE_DRAWS,
     RUN_NAME,
@@ -149,6 +151,7 @@ def add_tune_arguments(parser: argparse.ArgumentParser) -> None:
         "(URL printed)",
     )
     _add_disturbance_arguments(parser)
+    _add_aggregate_arguments(parser)
     _add_confirmation_arguments(parser)
     _add_surrogate_arguments(parser)
 
@@ -174,6 +177,27 @@ def _add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
         "included, and push directions evenly around the circle; corner: ends with draw "
         "0 at the lowest friction and the strongest pushes together) or independently "
         f"(default: {DEFAULTS.disturbance_draws})",
+    )
+
+
+def _add_aggregate_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--aggregate mean|cvar`` and ``--cvar-fraction F``."""
+    parser.add_argument(
+        "--aggregate",
+        choices=AGGREGATES,
+        default=None,
+        help="what a call scores from the J of its K rollouts: their mean (the paper's "
+        "objective) or their CVaR, the mean of the ceil(F*K) largest (the worst "
+        f"rollouts; F below) (default: {DEFAULTS.aggregate})",
+    )
+    parser.add_argument(
+        "--cvar-fraction",
+        type=options.finite_float,
+        default=None,
+        metavar="F",
+        help="the fraction F of --aggregate cvar, in (0, 1]: with K = 8 and 0.25 the mean "
+        "of the worst 2 rollouts, with F*K not an integer the tail rounded up to whole "
+        f"rollouts, 1 the mean (default: {DEFAULTS.cvar_fraction:g})",
     )
 
 
@@ -239,6 +263,8 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
         "duration": args.duration,
         "disturbances": args.disturbances,
         "disturbance_draws": args.draws,
+        "aggregate": args.aggregate,
+        "cvar_fraction": args.cvar_fraction,
         "search_space": args.search_space,
         "cost_transform": args.cost_transform,
         "confirm_candidates": args.confirm,
@@ -250,6 +276,11 @@ def tuning_config_from_args(args: argparse.Namespace) -> TuningConfig:
             if overrides[name] is None:
                 overrides[name] = value
     config = dataclasses.replace(config, **{k: v for k, v in overrides.items() if v is not None})
+    if args.cvar_fraction is not None and config.aggregate != "cvar":
+        raise ConfigError(
+            f"cvar_fraction is used only with aggregate 'cvar' (this run: "
+            f"'{config.aggregate}'); add --aggregate cvar, or leave --cvar-fraction out."
+        )
     if args.dimensions is not None:
         config.dimensions = dimensions_for(args.dimensions)
     return config
@@ -330,6 +361,9 @@ def run_tune_command(args: argparse.Namespace) -> int:
             if config.disturbances == 1
             else f"{config.disturbances} disturbances"
         )
+        if config.aggregate == "cvar":
+            worst = tail_count(config.disturbances, config.cvar_fraction)
+            scored += f", scored by the mean J of the worst {worst} (CVaR {config.cvar_fraction:g})"
         print(
             f"rwalk tune: {config.calls} calls over ({names}) on scenario '{config.scenario}' "
             f"({scored} each), {config.workers} at once ({config.executor}), seed "

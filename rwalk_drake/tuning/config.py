@@ -10,10 +10,11 @@ import dataclasses as dc
 import os
 from collections.abc import Sequence
 
-from rwalk_drake.common.checks import integer_at_least, positive
+from rwalk_drake.common.checks import in_range, integer_at_least, positive
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.experiment.scenarios import SCENARIOS  # noqa: F401  (re-exported)
+from rwalk_drake.tuning.aggregates import AGGREGATES
 from rwalk_drake.tuning.executors import DEFAULT_SCHEDULER_TIMEOUT, EXECUTORS
 
 #: Weights the tuner may search: the paper's (beta, gamma), or its future work
@@ -114,6 +115,16 @@ class TuningConfig:
             with draw 0 at the joint worst corner: lowest friction and
             strongest pushes together) or "independent" (K independent
             uniform draws).
+        aggregate: what a call scores, one of AGGREGATES
+            (:mod:`~rwalk_drake.tuning.aggregates`): "mean" (the default, the
+            paper's: the mean J of its K rollouts) or "cvar" (the mean of the
+            ceil(cvar_fraction * K) largest J of its K rollouts, the tail
+            rounded up to whole rollouts: K = 6 and 0.25 average the worst
+            two). The score is the record's ``cost``: what the optimiser is
+            told, what the surrogate models, and what ``best_cost`` and the
+            recommendation rank.
+        cvar_fraction: f of "cvar", in (0, 1] (0.25: the worst quarter; 1:
+            the mean). Not used by "mean".
         confirm_candidates: after the last call, re-score this many walking
             calls of lowest surrogate mean, and the walking call of lowest J,
             on ``confirm_trials`` fresh randomised disturbances and recommend
@@ -145,6 +156,8 @@ class TuningConfig:
     cost_cap: float = 100.0
     disturbances: int = 1
     disturbance_draws: str = "stratified"
+    aggregate: str = "mean"
+    cvar_fraction: float = 0.25
     confirm_candidates: int = 0
     confirm_trials: int = 8
 
@@ -188,9 +201,11 @@ class TuningConfig:
             ("search_space", self.search_space, SEARCH_SPACES),
             ("cost_transform", self.cost_transform, COST_TRANSFORMS),
             ("disturbance_draws", self.disturbance_draws, DISTURBANCE_DRAWS),
+            ("aggregate", self.aggregate, AGGREGATES),
         ):
             if value not in choices:
                 raise ConfigError(f"{name} '{value}' not known. Valid names are: {list(choices)}")
+        in_range("cvar_fraction", self.cvar_fraction, 0.0, 1.0, low_open=True)
         self._validate_dimensions()
 
     def _validate_dimensions(self) -> None:

@@ -18,6 +18,18 @@ call. Each candidate's trials are written to
 redoes only the candidates that had not finished on the same scenario,
 duration, experiment and disturbances; ``DIR/confirmation.json`` holds the
 candidates, their scores and the choice.
+
+A run scored by the CVaR (``aggregate`` "cvar",
+:mod:`~rwalk_drake.tuning.aggregates`) keeps this rule. Its candidates are
+already its own: the surrogate models the run's score, so they are the
+walking calls of lowest surrogate CVaR and the walking call of lowest CVaR.
+Among them the fresh trials rank by falls first, and a fall is the rare bad
+outcome the CVaR is chosen for, counted directly on draws the tuning never
+met; the tie among equal falls is broken by the mean J, because with the
+default 8 trials the CVaR of the worst quarter would rest on 2 rollouts, no
+steadier than the tuning's score the confirmation is there to check. For
+reading, each candidate's score of such a run adds ``cost_cvar``, the CVaR of
+its trials at the run's fraction.
 """
 
 from __future__ import annotations
@@ -35,6 +47,7 @@ from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.experiment.evaluation import Evaluator, experiment_fingerprint
 from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
+from rwalk_drake.tuning.aggregates import cvar
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.dispatch import default_evaluator
 from rwalk_drake.tuning.optimizer import surrogate_mean
@@ -62,7 +75,7 @@ class Confirmation:
         candidates: per candidate, in the order tried: ``call``, ``weights``,
             ``cost`` (the tuning's J), ``surrogate_cost``, ``falls``,
             ``trials``, ``cost_mean`` and ``cost_mean_ci95`` on the fresh
-            disturbances.
+            disturbances (and ``cost_cvar``, their CVaR, in a run scored by it).
         evaluated: how many candidates this call simulated (the others were
             read from an earlier run's files).
     """
@@ -234,18 +247,20 @@ def confirm_with(
             service, config, template, int(record["call"]), setting, out, seeds, progress
         )
         evaluated += ran
-        scores.append(
-            {
-                "call": int(record["call"]),
-                "weights": setting.weights(),
-                "cost": float(record["cost"]),
-                "surrogate_cost": surrogate_cost,
-                "falls": int(summary["falls"]),
-                "trials": int(summary["trials"]),
-                "cost_mean": float(summary["cost_mean"]),
-                "cost_mean_ci95": summary["cost_mean_ci95"],
-            }
-        )
+        score = {
+            "call": int(record["call"]),
+            "weights": setting.weights(),
+            "cost": float(record["cost"]),
+            "surrogate_cost": surrogate_cost,
+            "falls": int(summary["falls"]),
+            "trials": int(summary["trials"]),
+            "cost_mean": float(summary["cost_mean"]),
+            "cost_mean_ci95": summary["cost_mean_ci95"],
+        }
+        if config.aggregate == "cvar":
+            trial_costs = [float(r["cost"]) for r in summary["records"]]
+            score["cost_cvar"] = cvar(trial_costs, float(config.cvar_fraction))
+        scores.append(score)
         say(
             f"call {record['call']}: {summary['falls']}/{summary['trials']} fell, "
             f"mean J {summary['cost_mean']:.4g} on the fresh disturbances"

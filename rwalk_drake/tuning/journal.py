@@ -27,11 +27,10 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe, write_json
 from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION
+from rwalk_drake.tuning.aggregates import aggregate_costs
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.dispatch import cost_and_fall
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
@@ -39,6 +38,11 @@ from rwalk_drake.tuning.errors import TuningError, TuningWarning
 RUN_NAME = "run.json"
 LOG_NAME = "evaluations.jsonl"
 RESULT_NAME = "result.json"
+
+#: Fingerprint fields a run leaves out when they hold their default (so that the
+#: fingerprint of such a run reads as it did before the field existed), with
+#: the value their absence stands for when two runs are compared.
+ABSENT_MEANS = {"aggregate": "mean"}
 
 
 def run_fingerprint(
@@ -58,7 +62,10 @@ def run_fingerprint(
 
     ``calls`` (a resumed run may go further), ``workers`` (the batch sizes are
     in the log), the executor and the confirmation (``confirm_candidates``,
-    ``confirm_trials``: it comes after the calls) are not part of it.
+    ``confirm_trials``: it comes after the calls) are not part of it. The
+    ``aggregate`` is, with its ``cvar_fraction``, when it is "cvar"; a run of
+    the mean leaves both out (:data:`ABSENT_MEANS`), as every run did before
+    the aggregate could be chosen.
     """
     fingerprint = {
         "evaluator": evaluator,
@@ -82,7 +89,24 @@ def run_fingerprint(
         if periodic_draws and config.disturbance_draws in ("ends", "corner"):
             # A run drawn on the earlier lattice (no such key) is not resumed on this one.
             fingerprint["lattice_version"] = LATTICE_VERSION
+    if config.aggregate != ABSENT_MEANS["aggregate"]:
+        fingerprint["aggregate"] = config.aggregate
+        fingerprint["cvar_fraction"] = float(config.cvar_fraction)
     return fingerprint
+
+
+def fingerprint_differences(earlier: dict, fingerprint: dict) -> list[str]:
+    """The fields in which an earlier run's fingerprint differs from this one's, as
+    ``key=earlier (this run: value)``; a field of :data:`ABSENT_MEANS` missing on
+    either side counts as its default."""
+    keys = [*fingerprint, *(k for k in ABSENT_MEANS if k in earlier and k not in fingerprint)]
+    differences = []
+    for key in keys:
+        before = earlier.get(key, ABSENT_MEANS.get(key))
+        value = fingerprint.get(key, ABSENT_MEANS.get(key))
+        if before != value:
+            differences.append(f"{key}={before!r} (this run: {value!r})")
+    return differences
 
 
 def read_log(path: Path, names: Sequence[str]) -> list[dict]:
@@ -176,11 +200,7 @@ def check_folder(out: Path, fingerprint: dict, config: TuningConfig, resume: boo
             f"{out} holds {LOG_NAME} without a readable {RUN_NAME}: it cannot be "
             "matched to this run; choose another --out."
         )
-    differences = [
-        f"{key}={earlier['fingerprint'].get(key)!r} (this run: {value!r})"
-        for key, value in fingerprint.items()
-        if earlier["fingerprint"].get(key) != value
-    ]
+    differences = fingerprint_differences(earlier["fingerprint"], fingerprint)
     if differences:
         raise ConfigError(
             f"{out} holds another run's evaluations ({'; '.join(differences)}); "
@@ -316,6 +336,13 @@ def call_record(
 ) -> dict:
     """The journal line of one call from its K disturbances' outcomes (in disturbance order).
 
+    Its ``cost`` is the call's score by the run's aggregate
+    (:func:`~rwalk_drake.tuning.aggregates.aggregate_costs`): the mean J, or
+    with ``aggregate`` "cvar" the CVaR, and then ``cost_mean`` holds the mean
+    J too. The K rollouts' own J are in ``disturbances`` (K >= 2; with one
+    disturbance the record is its rollout), so either score can be recomputed
+    (:func:`~rwalk_drake.tuning.aggregates.record_score`).
+
     Args:
         config: the run's settings.
         call: the call's number (1-based).
@@ -328,10 +355,13 @@ def call_record(
     record.update(searched)
     falls = sum(1 for o in outcomes if o["fell"])
     reasons = list(dict.fromkeys(o["fall_reason"] for o in outcomes if o["fall_reason"]))
+    costs = [o["cost"] for o in outcomes]
+    record["alpha"] = float(config.alpha)
+    record["cost"] = aggregate_costs(costs, config.aggregate, config.cvar_fraction)
+    if config.aggregate != "mean":
+        record["cost_mean"] = aggregate_costs(costs, "mean", config.cvar_fraction)
     record.update(
         {
-            "alpha": float(config.alpha),
-            "cost": float(np.mean([o["cost"] for o in outcomes])),
             "fell": falls > 0,
             "falls": falls,
             "fall_reason": "; ".join(reasons),

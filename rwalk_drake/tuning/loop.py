@@ -10,7 +10,10 @@ Every weight setting (a *call*) is scored on K disturbances
 (the paper's setting); K >= 2 are K disturbances drawn from the scenario's
 ranges with the seeds :func:`~rwalk_drake.tuning.seeds.tuning_seeds`, the same
 K for every call (common random numbers: the differences between calls come
-from the weights), and J is their mean. By default the K draws form a Latin
+from the weights), and the call's J is their mean (``aggregate`` "mean", the
+default) or their CVaR (``aggregate`` "cvar": the mean of the
+ceil(``cvar_fraction`` K) largest; :mod:`~rwalk_drake.tuning.aggregates`).
+By default the K draws form a Latin
 hypercube over the ranges (``disturbance_draws``, :class:`Disturbance`), so
 they cover each range's ends. The K rollouts of every call of a
 batch are submitted at once, so they share the worker pool.
@@ -24,13 +27,15 @@ walking simulation).
 
 Each line of ``evaluations.jsonl`` holds ``call`` (1-based, in the optimiser's
 order), ``batch``, ``batch_size``, one key per searched weight (``beta``,
-``gamma``, ...), ``alpha``, ``cost`` (J, the mean over the disturbances),
-``fell`` (any disturbance fell), ``falls`` (how many), ``fall_reason``,
+``gamma``, ...), ``alpha``, ``cost`` (the call's J: the mean over the
+disturbances, or their CVaR with ``aggregate`` "cvar", which adds
+``cost_mean``, the mean), ``fell`` (any disturbance fell), ``falls`` (how many), ``fall_reason``,
 ``wall_time_s`` (summed over the disturbances) and, with one disturbance, the
 evaluator's other keys; with K, ``disturbances`` holds one entry per
 disturbance (``seed``, ``cost``, ``fell``, ``fall_reason``, ``wall_time_s``
-and the evaluator's other keys). A call is written once all its K rollouts
-have finished.
+and the evaluator's other keys), so either aggregate can be recomputed from
+a line (:func:`~rwalk_drake.tuning.aggregates.record_score`). A call is
+written once all its K rollouts have finished.
 
 With ``TuningConfig.confirm_candidates`` N >= 1, the last call is followed by
 :func:`~rwalk_drake.tuning.confirmation.confirm`: the N walking calls of
@@ -152,6 +157,7 @@ def tune(
             confirms again, reusing the candidates that had finished.
     """
     config.validate()
+    _warn_single_rollout_cvar(config)
     evaluator = default_evaluator() if evaluator is None else evaluator
     experiment = load_experiment(None) if experiment is None else experiment
     with run_folder(Path(out_dir)) as out:
@@ -163,6 +169,17 @@ def tune(
     result = finish(config, out, records, replay, plots, confirmation)
     _say_result(run, result)
     return result
+
+
+def _warn_single_rollout_cvar(config: TuningConfig) -> None:
+    """TuningWarning: the CVaR of one rollout is that rollout, the mean's score."""
+    if config.aggregate == "cvar" and config.disturbances == 1:
+        warnings.warn(
+            "aggregate 'cvar' with one disturbance scores every call by its one rollout, "
+            "as the mean does: give K >= 2 disturbances (--disturbances) for a tail",
+            TuningWarning,
+            stacklevel=3,
+        )
 
 
 @dc.dataclass
@@ -381,9 +398,12 @@ def _journal(run: _Run, record: dict) -> None:
     if record["fell"]:
         k = len(run.disturbances)
         fell = " (fell)" if k == 1 else f" ({record['falls']}/{k} fell)"
+    score = f"J={record['cost']:.4g}"
+    if run.config.aggregate == "cvar":
+        score = f"CVaR J={record['cost']:.4g} (mean {record['cost_mean']:.4g})"
     run.say(
         f"[{done:>{len(str(calls))}}/{calls}] call {number}  {shown}  "
-        f"J={record['cost']:.4g}{fell}  best={run.best:.4g}  "
+        f"{score}{fell}  best={run.best:.4g}  "
         f"elapsed {_format_time(elapsed)}  left ~{_format_time(left)}"
     )
 
@@ -396,7 +416,8 @@ def _format_time(seconds: float) -> str:
 
 
 def _tell(run: _Run, asked: _Batch) -> None:
-    """Tells the optimiser the batch's costs, in submission order."""
+    """Tells the optimiser the batch's costs (each call's score by the run's aggregate),
+    in submission order."""
     run.optimizer.tell(
         [asked.points[n] for n in asked.calls],
         [float(run.history[n]["cost"]) for n in asked.calls],

@@ -17,6 +17,12 @@ extrapolates; only weights that were simulated are. If every call fell, the
 recommendation is the call of lowest surrogate mean among all, and its
 ``fell`` says so.
 
+A call's J is its score by the run's aggregate (``aggregate``,
+:mod:`~rwalk_drake.tuning.aggregates`): the mean of its K rollouts, or their
+CVaR. The surrogate is fitted on that score, so under "cvar" the
+recommendation is the walking call of lowest surrogate CVaR: the same rule
+on the objective the run chose.
+
 The rule is not always the better one: the surrogate's mean can also favour
 a call beside one that fell. Which of the two holds up is what the
 confirmation measures (:mod:`~rwalk_drake.tuning.confirmation`); the results

@@ -11,7 +11,10 @@ confirmed), ``surrogate_recommended_call`` and
 ``surrogate_recommended_weights`` (the surrogate rule's choice, confirmed or
 not), ``confirmation`` (None, or the candidates' calls, the trials and the
 chosen call; the scores are in ``confirmation.json``), ``calls``,
-``calls_to_settle``, ``falls`` and the run's settings; ``convergence.png`` is
+``calls_to_settle``, ``falls`` and the run's settings (among them
+``aggregate`` and ``cvar_fraction``, None for the mean: every J here, ``best_cost``
+and ``recommended_cost`` too, is a call's score by that aggregate,
+:mod:`~rwalk_drake.tuning.aggregates`); ``convergence.png`` is
 the paper's Fig. 3 and ``surrogate.png`` the surrogate's mean over the weights.
 With a replay writer, ``best_replay.html`` records the rollout of the lowest J
 seen and ``recommended_replay.html`` that of the recommendation (a copy of the
@@ -202,6 +205,9 @@ def _summary(config: TuningConfig, result: TuningResult) -> dict:
             "disturbances": int(config.disturbances),
             # How the K disturbances were drawn (None: the one nominal disturbance).
             "disturbance_draws": config.disturbance_draws if config.disturbances > 1 else None,
+            # What a call's J is: the mean of its K rollouts, or their CVaR at this fraction.
+            "aggregate": config.aggregate,
+            "cvar_fraction": float(config.cvar_fraction) if config.aggregate == "cvar" else None,
             "search_space": config.search_space,
             "cost_transform": config.cost_transform,
             "evaluation_wall_time_s": float(np.nansum([r["wall_time_s"] for r in records])),

@@ -8,6 +8,8 @@ The public names of the tuning in one place; the work is split by role:
 - :mod:`rwalk_drake.tuning.service`: the evaluation service (the executor's life
   cycle), a call's weights and the requests of a run,
 - :mod:`rwalk_drake.tuning.disturbances`: the K disturbances of every call,
+- :mod:`rwalk_drake.tuning.aggregates`: a call's score from its K rollouts
+  (the mean, or the CVaR),
 - :mod:`rwalk_drake.tuning.seeds`: the disturbance seeds of tuning and trials,
 - :mod:`rwalk_drake.tuning.optimizer`: the scikit-optimize adapter,
 - :mod:`rwalk_drake.tuning.loop`: :func:`tune`,
@@ -18,6 +20,7 @@ The public names of the tuning in one place; the work is split by role:
 """
 
 from rwalk_drake.experiment.evaluation import EvaluationRequest, Evaluator
+from rwalk_drake.tuning.aggregates import AGGREGATES, aggregate_costs, cvar, record_score
 from rwalk_drake.tuning.config import (
     ACQ_FUNCS,
     ACQ_OPTIMIZERS,
@@ -53,6 +56,7 @@ from rwalk_drake.tuning.service import EvaluationService, RequestTemplate, Weigh
 __all__ = [
     "ACQ_FUNCS",
     "ACQ_OPTIMIZERS",
+    "AGGREGATES",
     "CONFIRMATION_NAME",
     "CONVERGENCE_NAME",
     "COST_TRANSFORMS",
@@ -81,14 +85,17 @@ __all__ = [
     "TuningWarning",
     "WeightDimension",
     "WeightSetting",
+    "aggregate_costs",
     "calls_to_settle",
     "confirm",
+    "cvar",
     "default_evaluator",
     "dimensions_for",
     "disturbance_plan",
     "load_tuning_config",
     "read_log",
     "recommend",
+    "record_score",
     "run_evaluation",
     "tune",
 ]
