@@ -164,7 +164,8 @@ def _add_disturbance_arguments(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="K",
         help="score every weight setting on K disturbances drawn from the scenario's "
-        "ranges, the same K for the whole run, J their mean (default: "
+        "ranges, the same K for the whole run, J their mean or (--aggregate cvar) their "
+        "CVaR (default: "
         f"{DEFAULTS.disturbances}; 1 is the nominal disturbance: the paper's setting)",
     )
     parser.add_argument(

@@ -106,6 +106,12 @@ def test_walk_yaml_with_unknown_key_is_named(tmp_path):
         (["tune", "--workers", "0"], "workers"),
         (["tune", "--confirm", "-1"], "confirm_candidates must be an integer >= 0"),
         (["tune", "--confirm", "2", "--confirm-trials", "0"], "confirm_trials must be"),
+        (["tune", "--aggregate", "cvar", "--cvar-fraction", "1.5"],
+         r"cvar_fraction must be in \(0, 1\]; got 1.5"),
+        (["tune", "--aggregate", "cvar", "--cvar-fraction", "0", "--disturbances", "4"],
+         r"cvar_fraction must be in \(0, 1\]; got 0.0"),
+        (["tune", "--aggregate", "median"], r"argument --aggregate: invalid choice: 'median'"),
+        (["tune", "--cvar-fraction", "0.5"], r"cvar_fraction is used only with aggregate 'cvar'"),
         (["tune", "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9",
           "--scheduler-timeout", "1"], "scheduler"),
         (["tune", "--executor", "dask", "--scheduler", "notanaddress"],
@@ -355,11 +361,25 @@ def test_bad_tuning_config_file_is_one_line(tmp_path, capsys, no_simulation):
     )
 
 
+def test_an_unknown_aggregate_in_a_tuning_config_file_is_one_line(tmp_path, capsys, no_simulation):
+    path = tmp_path / "tuning.yaml"
+    path.write_text("aggregate: median\n")
+    line = _main_fails_fast(["tune", "--tuning-config", str(path), "--out", str(tmp_path)], capsys)
+    assert line.startswith("rwalk tune: error: aggregate 'median' not known. Valid names are"), line
+
+
 def test_help_reads_its_defaults_from_the_config_classes(monkeypatch, capsys):
     from rwalk_drake.cli import tuning as cli_tuning
 
     changed = dataclasses.replace(
-        cli_tuning.DEFAULTS, calls=17, workers=3, duration=2.5, disturbances=4, confirm_trials=6
+        cli_tuning.DEFAULTS,
+        calls=17,
+        workers=3,
+        duration=2.5,
+        disturbances=4,
+        confirm_trials=6,
+        aggregate="cvar",
+        cvar_fraction=0.4,
     )
     monkeypatch.setattr(cli_tuning, "DEFAULTS", changed)
     with pytest.raises(SystemExit):
@@ -369,8 +389,10 @@ def test_help_reads_its_defaults_from_the_config_classes(monkeypatch, capsys):
         "number of evaluations (default: 17)",
         "evaluations at once (default: 3)",
         "simulated time per rollout, s (default: 2.5)",
-        "J their mean (default: 4;",
+        "J their mean or (--aggregate cvar) their CVaR (default: 4;",
         "one rollout each (default: 6)",
+        "the worst rollouts; F below) (default: cvar)",
+        "1 the mean (default: 0.4)",
     ):
         assert expected in text
 

@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -154,8 +155,8 @@ def test_a_mean_runs_journal_recomputes_both_aggregates(tmp_path):
 class RecordingOptimizer(WeightOptimizer):
     """The run's optimiser, keeping every cost it is told (in units of J)."""
 
-    told: list[float] = []
-    instances: list[WeightOptimizer] = []
+    told: ClassVar[list[float]] = []
+    instances: ClassVar[list[WeightOptimizer]] = []
 
     def __init__(self, config, n_initial_points=None) -> None:
         super().__init__(config, n_initial_points)
