@@ -228,6 +228,8 @@ def _plot(
     title = plots_tuning.tuning_title(
         config.scenario, int(config.seed), config.duration, int(config.disturbances)
     )
+    if config.aggregate == "cvar":  # J is the CVaR of the K rollouts, not their mean
+        title += f", J = CVaR {config.cvar_fraction:g}"
     plots_tuning.plot_convergence(
         costs,
         fell,
