@@ -358,16 +358,16 @@ def run_tune_command(args: argparse.Namespace) -> int:
     with options.output_folder(args.out) as out:
         names = ", ".join(config.names)
         scored = (
-            "the nominal disturbance"
+            "the nominal disturbance each"
             if config.disturbances == 1
-            else f"{config.disturbances} disturbances"
+            else f"{config.disturbances} disturbances each"
         )
         if config.aggregate == "cvar":
             worst = tail_count(config.disturbances, config.cvar_fraction)
-            scored += f", scored by the mean J of the worst {worst} (CVaR {config.cvar_fraction:g})"
+            scored += f", J the mean of the worst {worst} (CVaR {config.cvar_fraction:g})"
         print(
             f"rwalk tune: {config.calls} calls over ({names}) on scenario '{config.scenario}' "
-            f"({scored} each), {config.workers} at once ({config.executor}), seed "
+            f"({scored}), {config.workers} at once ({config.executor}), seed "
             f"{config.seed}, into {out}"
         )
         with _warnings_as_lines("tune"):

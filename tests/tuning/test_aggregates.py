@@ -297,7 +297,7 @@ def test_tune_command_with_cvar(tmp_path, monkeypatch, capsys):
     argv += ["--cvar-fraction", "0.3", "--out", str(tmp_path), "--no-replay"]
     assert cli_tuning.run_tune_command(_tune_parser().parse_args(argv)) == 0
     out = capsys.readouterr().out
-    assert "8 disturbances, scored by the mean J of the worst 3 (CVaR 0.3)" in out
+    assert "(8 disturbances each, J the mean of the worst 3 (CVaR 0.3))" in out
     assert "CVaR J=" in out
     run_json = json.loads((tmp_path / RUN_NAME).read_text())
     assert run_json["fingerprint"]["aggregate"] == "cvar"
