@@ -1,7 +1,7 @@
 """Benchmarks the tuner against its peers on the walking cost J: best J after 10, 20, 30 calls.
 
 For each case (by default push and friction: 5 s walks under the scenario's
-nominal disturbance, as in ``docs/scenario_maps.jsonl``, whose 25-point grid
+nominal disturbance, as in ``docs/scenario_maps/scenario_maps.jsonl``, whose 25-point grid
 over {0, 10, 100, 400, 1000}^2 is the grid baseline) it runs, over
 ``--seeds`` seeds, every method on (beta, gamma) in [0, 1000]^2:
 
@@ -12,7 +12,7 @@ over {0, 10, 100, 400, 1000}^2 is the grid baseline) it runs, over
 - ``random``: uniform random points in [0, 1000]^2;
 - ``optuna``: Optuna's default sampler (TPE, seeded), if Optuna is installed
   (``pip install "rwalk-drake[bench]"``);
-- ``grid``: the best of the 25-point map, read from ``docs/scenario_maps.jsonl``.
+- ``grid``: the best of the 25-point map, read from ``docs/scenario_maps/scenario_maps.jsonl``.
 
 ``--methods`` also takes the tuner's other variants (``tuner_log_raw``,
 ``tuner_log_capped``, ``tuner_linear_log``), which separate the effect of the
@@ -23,7 +23,7 @@ process pool. A rollout is deterministic (the same request gives the same J
 to the last bit), so the pool answers a request it has already run from
 memory instead of simulating it again: the tuners' common first point
 (1000, 1000), a point a tuner proposes twice, and every grid point of
-``docs/scenario_maps.jsonl`` (the same request as the map's). Such a record
+``docs/scenario_maps/scenario_maps.jsonl`` (the same request as the map's). Such a record
 carries ``"memo": true`` and a wall time of 0; it still counts as a call of
 its method. Each finished evaluation is appended to a journal under
 ``--work DIR`` (default ``out/tuner_benchmark``; the tuner's own
@@ -74,7 +74,7 @@ TUNER_VARIANTS = {
 }
 CHECKPOINTS = (10, 20, 30)
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-MAPS = ROOT / "docs" / "scenario_maps.jsonl"
+MAPS = ROOT / "docs" / "scenario_maps" / "scenario_maps.jsonl"
 BOUNDS = (0.0, 1000.0)
 NAMES = ("beta", "gamma")
 
@@ -259,12 +259,12 @@ def _run_optuna(case, seed, args, pool, evaluator) -> list[float] | None:
     return [float(r["cost"]) for r in _read_journal(journal)][: args.calls]
 
 
-#: The 25-point grid of docs/scenario_maps.jsonl, per weight.
+#: The 25-point grid of docs/scenario_maps/scenario_maps.jsonl, per weight.
 GRID = (0.0, 10.0, 100.0, 400.0, 1000.0)
 
 
 def _grid(case: str, duration: float, analytic: bool) -> tuple[int, float] | None:
-    """(points, best J) of the case's map at ``duration`` in docs/scenario_maps.jsonl
+    """(points, best J) of the case's map at ``duration`` in docs/scenario_maps/scenario_maps.jsonl
     (the analytic stand-in: evaluated on the same grid here)."""
     if analytic:
         costs = [
@@ -276,7 +276,9 @@ def _grid(case: str, duration: float, analytic: bool) -> tuple[int, float] | Non
     costs = [
         r["cost"]
         for r in _read_journal(MAPS)
-        if r["scenario"] == case and r["duration"] == duration
+        if r["scenario"] == case
+        and r["duration"] == duration
+        and r.get("backend", "drake") == "drake"
     ]
     return (len(costs), float(min(costs))) if costs else None
 
