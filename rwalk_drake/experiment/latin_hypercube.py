@@ -160,3 +160,29 @@ class LatinHypercubeDraws:
         else:
             fraction = (band + self._rng.random()) / count
         return float(low + (high - low) * fraction)
+
+
+def uniform_draw(
+    rng: np.random.Generator | LatinHypercubeDraws,
+    low: float,
+    high: float,
+    worst: str | None = None,
+    periodic: bool = False,
+) -> float:
+    """The next uniform draw in [low, high] of a disturbance quantity.
+
+    Args:
+        rng: an independent generator, or one draw of a Latin hypercube design.
+        low, high: the range.
+        worst: the range's harder end, "low" or "high", if it has one: a
+            stronger push and a lower friction coefficient are the harder
+            disturbances, and a design with ``worst_corner`` gives that end to
+            its draw 0 (this module).
+        periodic: the range's two ends are the same point (an angle over a
+            whole turn), so a lattice design must not place a value at both.
+
+    An independent draw ignores ``worst`` and ``periodic``.
+    """
+    if isinstance(rng, LatinHypercubeDraws):
+        return rng.uniform(low, high, worst=worst, periodic=periodic)
+    return float(rng.uniform(low, high))

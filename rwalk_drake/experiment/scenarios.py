@@ -9,7 +9,12 @@ cases,
 * ``friction``: the ground's friction coefficient drops to ``low_friction``;
   the pattern generator and the controller keep assuming the nominal one
   (that is what "unknown" means);
-* ``push_friction``: both.
+* ``push_friction``: both;
+* ``model_error``: the simulated robot is not the model the planner and the
+  controller use (:mod:`~rwalk_drake.experiment.model_error_schedule`): a
+  payload, mass and inertia errors, joint friction, a torque delay and noise,
+  a noisy and biased measured state. Not one of the paper's cases
+  (:data:`PAPER_SCENARIOS`).
 
 A new scenario is a new YAML entry, in that file or under ``scenarios:`` in an
 experiment file. :func:`load_experiment` layers, as Drake's
@@ -18,8 +23,8 @@ then any number of ``--set`` YAML snippets, each with ``yaml_load_typed(...,
 defaults=...)``. :func:`make_walk_config` turns a scenario, weights and a seed
 into the :class:`WalkConfig` of one rollout; with ``randomised=True`` the
 pushes' times, directions and magnitudes and the low friction coefficient are
-drawn from the scenario's ranges with ``numpy.random.default_rng(seed)``: the
-same seed gives the same disturbance.
+drawn from the scenario's ranges with ``numpy.random.default_rng(seed)``, then
+the model errors: the same seed gives the same disturbance.
 """
 
 # No `from __future__ import annotations`: these dataclasses load from YAML.
@@ -37,39 +42,15 @@ import numpy as np
 from rwalk_drake.common.checks import finite, integer_at_least, interval, non_negative, positive
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.weights import WEIGHTS
-from rwalk_drake.experiment.latin_hypercube import LatinHypercubeDraws, Stratum
+from rwalk_drake.experiment.latin_hypercube import LatinHypercubeDraws, Stratum, uniform_draw
+from rwalk_drake.experiment.model_error_schedule import ModelErrorSchedule
 from rwalk_drake.experiment.yaml_loading import load_typed
+from rwalk_drake.robot.model_errors import ModelErrors
 from rwalk_drake.sim.diagram import WalkConfig
 from rwalk_drake.sim.push_disturbance import Push
 
 #: The packaged scenarios file.
 SCENARIOS_FILE = "scenarios.yaml"
-
-
-def uniform_draw(
-    rng: np.random.Generator | LatinHypercubeDraws,
-    low: float,
-    high: float,
-    worst: str | None = None,
-    periodic: bool = False,
-) -> float:
-    """The next uniform draw in [low, high] of a disturbance quantity.
-
-    Args:
-        rng: an independent generator, or one draw of a Latin hypercube design.
-        low, high: the range.
-        worst: the range's harder end, "low" or "high", if it has one: a
-            stronger push and a lower friction coefficient are the harder
-            disturbances, and a design with ``worst_corner`` gives that end to
-            its draw 0 (:mod:`~rwalk_drake.experiment.latin_hypercube`).
-        periodic: the range's two ends are the same point (an angle over a
-            whole turn), so a lattice design must not place a value at both.
-
-    An independent draw ignores ``worst`` and ``periodic``.
-    """
-    if isinstance(rng, LatinHypercubeDraws):
-        return rng.uniform(low, high, worst=worst, periodic=periodic)
-    return float(rng.uniform(low, high))
 
 
 #: How close to 2 pi, rad, the width of an angle range must be to count as a
@@ -174,6 +155,11 @@ class ScenarioConfig:
         friction_drop: Whether this scenario lowers the friction.
         friction_range: Randomised: the low coefficient is drawn uniformly in
             [low, high].
+        model_error: Whether the simulated robot differs from the model the
+            planner and the controller use (``model_errors``).
+        model_errors: The plant-side errors: payload, mass and inertia scales,
+            torso CoM offset, joint damping and friction, actuation delay and
+            noise, measurement noise and bias (docs/scenarios.md).
     """
 
     description: str = ""
@@ -182,13 +168,15 @@ class ScenarioConfig:
     friction_drop: bool = False
     low_friction: float = 0.1
     friction_range: list[float] = dataclasses.field(default_factory=lambda: [0.08, 0.15])
+    model_error: bool = False
+    model_errors: ModelErrorSchedule = dataclasses.field(default_factory=ModelErrorSchedule)
 
     def disturbs(self) -> bool:
-        """Whether the scenario pushes or lowers the friction.
+        """Whether the scenario pushes, lowers the friction or changes the plant.
 
         If not, every rollout of a weight setting is the same, randomised or not.
         """
-        return bool(self.push or self.friction_drop)
+        return bool(self.push or self.friction_drop or self.model_error)
 
     def has_periodic_draws(self) -> bool:
         """Whether a randomised disturbance draws a whole-turn angle (a push direction).
@@ -198,11 +186,17 @@ class ScenarioConfig:
         """
         return self.push and is_whole_turn(*self.pushes.direction_range)
 
-    def validate(self) -> None:
-        """Raise :class:`ConfigError` if a field is out of range."""
+    def validate(self, time_step: float | None = None) -> None:
+        """Raise :class:`ConfigError` if a field is out of range.
+
+        Args:
+            time_step: The plant step, s: if given, the actuation delays must be
+                multiples of it.
+        """
         self.pushes.validate()
         non_negative("low_friction", self.low_friction)
         interval("friction_range", self.friction_range, 0.0)
+        self.model_errors.validate(time_step)
 
 
 @dataclasses.dataclass
@@ -230,6 +224,9 @@ def packaged_scenarios() -> dict[str, ScenarioConfig]:
 
 #: Names of the packaged scenarios; an experiment file may add more.
 SCENARIOS: tuple[str, ...] = tuple(_packaged_scenarios())
+
+#: The paper's four cases (a)-(d), the default of the scripts that reproduce it.
+PAPER_SCENARIOS: tuple[str, ...] = ("none", "push", "friction", "push_friction")
 
 
 def check_scenario(name: str, scenarios: Mapping[str, ScenarioConfig] | None = None) -> str:
@@ -267,7 +264,7 @@ class ExperimentConfig:
             raise ConfigError("scenarios must hold at least one scenario")
         for name, case in self.scenarios.items():
             try:
-                case.validate()
+                case.validate(self.walk.plant.time_step)
             except ConfigError as err:
                 raise ConfigError(f"scenario '{name}': {err}") from None
 
@@ -413,4 +410,10 @@ def walk_config(
         )
     config.plant = dataclasses.replace(config.plant, friction=friction)
     config.pushes = case.pushes.pushes(rng) if case.push else []
+    # Drawn last, so that the friction's and the pushes' draws stay what they were.
+    config.model_errors = (
+        case.model_errors.realise(rng, config.plant.time_step)
+        if case.model_error
+        else ModelErrors()
+    )
     return config

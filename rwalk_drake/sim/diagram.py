@@ -7,6 +7,14 @@
     ComKinematics --com_state--> PatternGenerator --walking_plan--> IlqgController
                                                   --walking_plan--> PlanSampler (log)
 
+With model errors (``WalkConfig.model_errors``), a ``StateMeasurement``
+between the plant's state and its two readers adds noise and a bias, an
+``ActuationError`` between the controller and the plant delays the torques and
+adds noise, and a ``JointFriction`` feeds the plant's
+``applied_generalized_force``; the inertial and damping errors are the plant
+Context's parameters (:func:`set_model_error_parameters`). Each is present
+only if its error is not zero.
+
 :func:`build_walking_diagram` assembles it from a :class:`WalkConfig`, with
 loggers for the state, the plan and the torques, and optionally a Meshcat
 visualizer; the controller's solver statistics are logged at the control
@@ -20,7 +28,7 @@ friction coefficient (``WalkConfig.nominal_friction``) whatever the plant's is.
 import dataclasses
 
 from pydrake.geometry import Meshcat
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from rwalk_drake.common.checks import integer_at_least, positive
@@ -30,11 +38,20 @@ from rwalk_drake.control.internal_model import WholeBodyModel
 from rwalk_drake.planning.config import PatternGeneratorConfig
 from rwalk_drake.planning.pattern_generator import PatternGenerator
 from rwalk_drake.robot.humanoid import Humanoid, HumanoidPlant, PlantConfig, add_humanoid_plant
+from rwalk_drake.robot.model_errors import (
+    ModelErrors,
+    actuated_joints,
+    apply_model_errors,
+    delay_steps,
+)
+from rwalk_drake.sim.actuation_error import ActuationError
 from rwalk_drake.sim.com_kinematics import ComKinematics
+from rwalk_drake.sim.joint_friction import JointFriction
 from rwalk_drake.sim.objective import FallConfig, ObjectiveConfig
 from rwalk_drake.sim.plan_sampler import PLAN_SAMPLE_FIELDS, PlanSampler
 from rwalk_drake.sim.push_disturbance import Push, PushDisturbance
 from rwalk_drake.sim.replay import ReplayRecorder
+from rwalk_drake.sim.state_measurement import StateMeasurement
 
 #: Step length (m, forward and back) the walking planner may use; the pattern
 #: generator's own default (0.25 m) leaves this robot no margin at 0.3 m/s.
@@ -79,8 +96,11 @@ class WalkConfig:
         fall: What counts as a fall (the rollout then stops).
         objective: The objective J.
         scenario: Name of the disturbance scenario this rollout belongs to
-            (a label; the disturbances themselves are ``pushes`` and
-            ``plant.friction``).
+            (a label; the disturbances themselves are ``pushes``,
+            ``plant.friction`` and ``model_errors``).
+        model_errors: How the simulated robot differs from the model of the
+            pattern generator and the controller (none by default; then the
+            diagram holds none of the systems that realise them).
     """
 
     scenario: str = "none"
@@ -96,6 +116,7 @@ class WalkConfig:
     log_period: float = 0.01
     fall: FallConfig = dataclasses.field(default_factory=FallConfig)
     objective: ObjectiveConfig = dataclasses.field(default_factory=ObjectiveConfig)
+    model_errors: ModelErrors = dataclasses.field(default_factory=ModelErrors)
 
     def validate(self) -> None:
         """Raise :class:`ConfigError` (or PlannerError) if a field is out of range."""
@@ -110,6 +131,7 @@ class WalkConfig:
             push.validate()
         self.fall.validate()
         self.objective.validate()
+        self.model_errors.validate(self.plant.time_step)
 
 
 @dataclasses.dataclass
@@ -129,6 +151,9 @@ class WalkingDiagram:
     torque_log: VectorLogSink
     recorder: ReplayRecorder | None
     solver_log: VectorLogSink | None = None
+    actuation_error: ActuationError | None = None
+    state_measurement: StateMeasurement | None = None
+    joint_friction: JointFriction | None = None
 
 
 def resolved_pattern_generator_config(
@@ -180,7 +205,8 @@ def build_walking_diagram(
     com_kinematics = builder.AddNamedSystem("com_kinematics", ComKinematics(plant))
     sampler = builder.AddNamedSystem("plan_sampler", PlanSampler())
 
-    builder.Connect(plant.get_state_output_port(), com_kinematics.get_state_input_port())
+    errors = _add_model_errors(builder, config, parts, controller)
+    builder.Connect(errors["measured_state"], com_kinematics.get_state_input_port())
     builder.Connect(
         com_kinematics.get_com_state_output_port(), pattern_generator.get_com_state_input_port()
     )
@@ -191,8 +217,7 @@ def build_walking_diagram(
     builder.Connect(
         pattern_generator.get_walking_plan_output_port(), sampler.get_walking_plan_input_port()
     )
-    builder.Connect(plant.get_state_output_port(), controller.get_state_input_port())
-    builder.Connect(controller.get_actuation_output_port(), plant.get_actuation_input_port())
+    builder.Connect(errors.pop("measured_state"), controller.get_state_input_port())
 
     push = None
     if config.pushes:
@@ -222,7 +247,99 @@ def build_walking_diagram(
         push=push,
         recorder=recorder,
         **logs,
+        **errors,
     )
+
+
+def set_model_error_parameters(walking: WalkingDiagram, root: Context) -> None:
+    """Give the simulated plant in ``root`` its inertial and damping errors.
+
+    The plant's default parameters stay the model's (the controller builds
+    its own plant; the CoM kinematics, the standing pose and the pattern
+    generator use default contexts). Does nothing without such errors.
+
+    Args:
+        walking: The built diagram.
+        root: The diagram's context in the simulation, before it starts.
+    """
+    errors = walking.config.model_errors
+    if errors.changes_parameters():
+        context = walking.plant.GetMyMutableContextFromRoot(root)
+        apply_model_errors(
+            walking.plant, context, walking.humanoid.model_instance, errors, walking.config.seed
+        )
+
+
+def _add_model_errors(
+    builder: DiagramBuilder, config: WalkConfig, parts: HumanoidPlant, controller: IlqgController
+) -> dict:
+    """The systems between the plant and the controller that realise ``config.model_errors``.
+
+    Connects the controller's torques to the plant (through an
+    :class:`ActuationError` if they are late or noisy) and, with Coulomb
+    friction, a :class:`JointFriction` to the plant's generalized force. A
+    system is added only if its error is not zero.
+
+    Returns:
+        ``measured_state``: the port the controller and the CoM kinematics read
+        (the plant's state, or a :class:`StateMeasurement`'s), and the added
+        systems by their :class:`WalkingDiagram` field.
+    """
+    errors, plant, humanoid = config.model_errors, parts.plant, parts.humanoid
+    dt = config.plant.time_step
+    added: dict = {"measured_state": plant.get_state_output_port()}
+    if errors.measures():
+        n = len(humanoid.actuated_joints)
+        measurement = builder.AddNamedSystem(
+            "state_measurement",
+            StateMeasurement(
+                plant.num_positions(),
+                plant.num_velocities(),
+                dt,
+                errors.angle_noise,
+                errors.velocity_noise,
+                errors.linear_velocity_noise,
+                errors.angle_bias(config.seed, n + 3),
+                config.seed,
+            ),
+        )
+        builder.Connect(plant.get_state_output_port(), measurement.get_state_input_port())
+        added["measured_state"] = measurement.get_estimated_state_output_port()
+        added["state_measurement"] = measurement
+    actuation = controller.get_actuation_output_port()
+    if errors.acts():
+        error = builder.AddNamedSystem(
+            "actuation_error",
+            ActuationError(
+                plant.num_actuators(),
+                dt,
+                delay_steps("model_errors.actuation_delay", errors.actuation_delay, dt),
+                errors.torque_noise,
+                config.seed,
+            ),
+        )
+        builder.Connect(actuation, error.get_actuation_input_port())
+        actuation = error.get_actuation_output_port()
+        added["actuation_error"] = error
+    builder.Connect(actuation, plant.get_actuation_input_port())
+    if errors.coulomb_friction > 0.0:
+        joints = actuated_joints(plant, humanoid.model_instance)
+        friction = builder.AddNamedSystem(
+            "joint_friction",
+            JointFriction(
+                plant,
+                [j.velocity_start() for j in joints],
+                errors.coulomb_friction,
+                errors.coulomb_velocity,
+            ),
+        )
+        builder.Connect(plant.get_state_output_port(), friction.get_state_input_port())
+        builder.Connect(
+            friction.get_generalized_force_output_port(),
+            plant.get_applied_generalized_force_input_port(),
+        )
+        added["joint_friction"] = friction
+    return added
 
 
 def _controller(config: WalkConfig, controller_model: WholeBodyModel | None) -> IlqgController:

@@ -25,7 +25,12 @@ from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe
 from rwalk_drake.control.ilqg_controller import solve_time_statistics
 from rwalk_drake.robot.humanoid import SIDES
-from rwalk_drake.sim.diagram import WalkConfig, WalkingDiagram, build_walking_diagram
+from rwalk_drake.sim.diagram import (
+    WalkConfig,
+    WalkingDiagram,
+    build_walking_diagram,
+    set_model_error_parameters,
+)
 from rwalk_drake.sim.objective import objective, samples_in
 from rwalk_drake.sim.plan_sampler import PLAN_SAMPLE_FIELDS
 from rwalk_drake.sim.touchdowns import find_touchdowns
@@ -198,6 +203,7 @@ def run_rollout(
     plant.SetPositions(
         plant.GetMyMutableContextFromRoot(root), walking.humanoid.standing_positions()
     )
+    set_model_error_parameters(walking, root)
     monitor = _FallMonitor(walking, terminate=stop_on_fall)
     simulator.set_monitor(monitor)
     if walking.recorder is not None:
@@ -206,6 +212,7 @@ def run_rollout(
     fell, reason = False, ""
     try:
         simulator.Initialize()
+        _fill_actuation_history(walking, root)
         t = 0.0
         while t < config.duration - 1e-9:
             t = min(t + progress_period, config.duration)
@@ -232,6 +239,16 @@ def run_rollout(
             rollout.html = walking.recorder.save(html)
         walking.recorder.publish()
     return rollout
+
+
+def _fill_actuation_history(walking: WalkingDiagram, root) -> None:
+    """A delayed actuation starts from the controller's first command, not from zero torque."""
+    error = walking.actuation_error
+    if error is not None and error.delay_steps > 0:
+        command = walking.controller.get_actuation_output_port().Eval(
+            walking.controller.GetMyContextFromRoot(root)
+        )
+        error.set_history(error.GetMyMutableContextFromRoot(root), command)
 
 
 def _draw_pushes(walking: WalkingDiagram, root) -> None:
@@ -307,7 +324,7 @@ def _score(
     """The rollout's arrays and metrics from its logs."""
     config = walking.config
     logs = _logs(walking, root)
-    com, com_velocity = _com_trajectory(walking, logs)
+    com, com_velocity = _com_trajectory(walking, root, logs)
     # Velocity samples of J up to the stop (or the fall time if the monitor
     # did not stop the run).
     end_time = monitor.time if fell and math.isfinite(monitor.time) else root.get_time()
@@ -353,10 +370,17 @@ def _score(
     return Rollout(arrays=arrays, metrics=metrics, fell=bool(fell), fall_reason=reason)
 
 
-def _com_trajectory(walking: WalkingDiagram, logs: _Logs) -> tuple[np.ndarray, np.ndarray]:
-    """CoM position and velocity (n, 3) of the logged states; NaN from a non-finite state on."""
+def _com_trajectory(walking: WalkingDiagram, root, logs: _Logs) -> tuple[np.ndarray, np.ndarray]:
+    """CoM position and velocity (n, 3) of the logged states; NaN from a non-finite state on.
+
+    The simulated robot's CoM: with inertial model errors, that of the plant's
+    parameters in ``root``, not the model's.
+    """
     plant = walking.plant
-    context = plant.CreateDefaultContext()
+    if walking.config.model_errors.changes_inertia():
+        context = plant.GetMyContextFromRoot(root).Clone()
+    else:
+        context = plant.CreateDefaultContext()
     com = np.zeros((logs.n, 3))
     com_velocity = np.zeros((logs.n, 3))
     for i in range(logs.n):
