@@ -28,7 +28,7 @@ scenarios:
     # The robot is not the model the planner and the controller use; each
     # field is one real effect (docs/scenarios.md). Not one of the paper's cases.
     description: >-
-      the robot is not its model (3 kg payload, 5 % heavier, joint friction, 4 ms torque
+      the robot is not its model (3 kg payload, masses 5 percent high, joint friction, 4 ms torque
       delay, sensor noise and bias), unknown to the planner and the controller
     model_error: true
     model_errors:
