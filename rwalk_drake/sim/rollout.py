@@ -377,10 +377,9 @@ def _com_trajectory(walking: WalkingDiagram, root, logs: _Logs) -> tuple[np.ndar
     parameters in ``root``, not the model's.
     """
     plant = walking.plant
+    context = plant.CreateDefaultContext()
     if walking.config.model_errors.changes_inertia():
-        context = plant.GetMyContextFromRoot(root).Clone()
-    else:
-        context = plant.CreateDefaultContext()
+        context.SetTimeStateAndParametersFrom(plant.GetMyContextFromRoot(root))
     com = np.zeros((logs.n, 3))
     com_velocity = np.zeros((logs.n, 3))
     for i in range(logs.n):

@@ -8,6 +8,7 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from rwalk_drake.common.errors import ConfigError, ModelError
 from rwalk_drake.experiment.scenarios import (
+    PAPER_SCENARIOS,
     SCENARIOS,
     ExperimentConfig,
     load_experiment,
@@ -19,7 +20,8 @@ from rwalk_drake.sim.push_disturbance import Push
 
 
 def test_the_four_cases():
-    assert SCENARIOS == ("none", "push", "friction", "push_friction")
+    assert SCENARIOS == ("none", "push", "friction", "push_friction", "model_error")
+    assert PAPER_SCENARIOS == SCENARIOS[:4]
     none = make_walk_config("none", 1.0, 1.0)
     assert none.pushes == [] and none.plant.friction == none.nominal_friction
     push = make_walk_config("push", 1.0, 1.0)
@@ -33,7 +35,13 @@ def test_the_four_cases():
 
 def test_which_scenarios_disturb():
     disturbs = {name: case.disturbs() for name, case in packaged_scenarios().items()}
-    assert disturbs == {"none": False, "push": True, "friction": True, "push_friction": True}
+    assert disturbs == {
+        "none": False,
+        "push": True,
+        "friction": True,
+        "push_friction": True,
+        "model_error": True,
+    }
 
 
 def test_planner_and_controller_keep_assuming_the_nominal_friction():
