@@ -65,7 +65,7 @@ import os
 import pathlib
 import time
 
-from rwalk_drake.experiment.scenarios import SCENARIOS, packaged_scenarios
+from rwalk_drake.experiment.scenarios import PAPER_SCENARIOS, SCENARIOS, packaged_scenarios
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import (
     CONFIRMATION_NAME,
@@ -831,7 +831,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
+    parser.add_argument("--scenarios", default=",".join(PAPER_SCENARIOS), help="comma-separated")
     parser.add_argument("--calls", type=int, default=30, help="tuning calls per scenario")
     parser.add_argument(
         "--trials", type=int, default=DEFAULT_TRIALS, help="validation trials per setting"

@@ -17,7 +17,7 @@ import pathlib
 import time
 
 from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
-from rwalk_drake.experiment.scenarios import SCENARIOS, load_experiment
+from rwalk_drake.experiment.scenarios import PAPER_SCENARIOS, SCENARIOS, load_experiment
 from rwalk_drake.plotting.scenario_maps import plot_scenario_maps, push_direction_words
 from rwalk_drake.tuning.executors import make_executor, stop_executor
 
@@ -59,7 +59,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--scenarios", default=",".join(SCENARIOS), help="comma-separated")
+    parser.add_argument("--scenarios", default=",".join(PAPER_SCENARIOS), help="comma-separated")
     parser.add_argument("--grid", default=DEFAULT_GRID, help="weights for beta and gamma")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
     parser.add_argument("--workers", type=int, default=2)

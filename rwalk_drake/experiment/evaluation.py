@@ -141,7 +141,8 @@ def evaluate(
 
     Returns:
         The metrics of :data:`RECORDED_METRICS` and ``disturbance`` (the
-        friction coefficient and the pushes the rollout met).
+        friction coefficient and the pushes the rollout met, and its model
+        errors if it had any).
     """
     request.validate()
     experiment = request.experiment
@@ -163,6 +164,8 @@ def evaluate(
             {"start": p.start, "duration": p.duration, "force": p.force} for p in config.pushes
         ],
     }
+    if config.model_errors.any():  # Absent without errors: the records of before stay the same.
+        record["disturbance"]["model_errors"] = dc.asdict(config.model_errors)
     return json_safe(record)
 
 

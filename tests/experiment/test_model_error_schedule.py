@@ -53,10 +53,8 @@ def test_draws_are_seeded_and_within_their_ranges():
 
 
 def test_model_errors_are_drawn_after_the_pushes_and_the_friction():
-    with_errors = load_experiment(
-        overrides=["scenarios: {push_friction: {model_error: true, model_errors: "
-                   "{payload_mass_range: [1, 2]}}}"]  # fmt: skip
-    )
+    override = "{model_error: true, model_errors: {payload_mass_range: [1, 2]}}"
+    with_errors = load_experiment(overrides=[f"scenarios: {{push_friction: {override}}}"])
     for seed in (0, 5):
         plain = make_walk_config("push_friction", 1, 1, seed=seed, randomised=True)
         mixed = make_walk_config(
@@ -82,10 +80,10 @@ def test_a_lattice_design_covers_each_errors_range():
     ("override", "message"),
     [
         ("{payload_mass: -1.0}", r"model_errors\.payload_mass must be a finite number >= 0 kg"),
-        ("{inertia_scale_range: [-1.0, 0.1]}", r"model_errors\.inertia_scale_range must stay above"),
+        ("{inertia_scale_range: [-1.0, 0.1]}", r"inertia_scale_range must stay above"),
         ("{inertia_scale: -1.0}", r"model_errors\.inertia_scale must stay above -1"),
         ("{mass_scale_range: [-2.0, 0.1]}", r"model_errors\.mass_scale_range"),
-        ("{actuation_delay: 0.003}", r"model_errors\.actuation_delay must be a multiple of the plant"),
+        ("{actuation_delay: 0.003}", r"actuation_delay must be a multiple of the plant"),
         ("{actuation_delay_range: [0.002, 0.005]}", r"model_errors\.actuation_delay_range\[1\]"),
         ("{torque_noise_range: [-1.0, 1.0]}", r"model_errors\.torque_noise_range"),
     ],

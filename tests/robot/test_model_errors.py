@@ -92,6 +92,7 @@ def test_perturbed_inertia_adds_the_payload_about_the_combined_centre():
     body_com = np.array([0.02, 0.0, 0.2])
     assert result.get_mass() == pytest.approx(15.0 * 1.1 + 3.0)
     np.testing.assert_allclose(result.get_com(), (16.5 * body_com + 3.0 * p) / 19.5)
+
     # About the body origin: the scaled central inertia shifted, plus the point mass.
     def about_origin(m, c, I_c):
         return I_c + m * (c @ c * np.eye(3) - np.outer(c, c))

@@ -1,4 +1,4 @@
-"""The systems that make the simulated robot differ from its model, and where the diagram puts them."""
+"""The systems that make the simulated robot differ from its model, and where they sit."""
 
 from __future__ import annotations
 
@@ -36,7 +36,8 @@ def test_a_delay_gives_the_plant_the_command_of_d_steps_before():
     np.testing.assert_array_equal(received[:2], 0.0)
     np.testing.assert_array_equal(received[2:], commands[:-2])
     # No delay and no noise: the command itself, exactly.
-    np.testing.assert_array_equal(_run_actuation(ActuationError(3, DT, 0, 0.0, 0), commands), commands)
+    exact = _run_actuation(ActuationError(3, DT, 0, 0.0, 0), commands)
+    np.testing.assert_array_equal(exact, commands)
 
 
 def test_the_delay_line_starts_from_a_given_history():
