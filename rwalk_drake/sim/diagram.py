@@ -219,16 +219,7 @@ def build_walking_diagram(
     )
     builder.Connect(errors.pop("measured_state"), controller.get_state_input_port())
 
-    push = None
-    if config.pushes:
-        push = builder.AddNamedSystem(
-            "push_disturbance",
-            PushDisturbance(plant, config.pushes, humanoid.model_instance, _checked=True),
-        )
-        builder.Connect(
-            push.get_applied_spatial_force_output_port(),
-            plant.get_applied_spatial_force_input_port(),
-        )
+    push = _add_push(builder, config, parts)
     logs = _add_logs(builder, config, plant, sampler, controller)
 
     recorder = None
@@ -249,6 +240,23 @@ def build_walking_diagram(
         **logs,
         **errors,
     )
+
+
+def _add_push(
+    builder: DiagramBuilder, config: WalkConfig, parts: HumanoidPlant
+) -> PushDisturbance | None:
+    """The pushes of ``config`` on the plant, if it has any."""
+    if not config.pushes:
+        return None
+    plant = parts.plant
+    push = builder.AddNamedSystem(
+        "push_disturbance",
+        PushDisturbance(plant, config.pushes, parts.humanoid.model_instance, _checked=True),
+    )
+    builder.Connect(
+        push.get_applied_spatial_force_output_port(), plant.get_applied_spatial_force_input_port()
+    )
+    return push
 
 
 def set_model_error_parameters(walking: WalkingDiagram, root: Context) -> None:
