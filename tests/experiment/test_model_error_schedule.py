@@ -111,3 +111,19 @@ def test_the_command_line_refuses_a_negative_payload_with_exit_2(tmp_path):
     assert result.returncode == 2, result.stderr
     lines = [line for line in result.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "model_errors.payload_mass" in lines[0], result.stderr
+
+
+def test_an_evaluation_draws_and_records_the_model_errors():
+    from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
+
+    experiment = load_experiment()
+    request = EvaluationRequest(
+        {"beta": 1.0, "gamma": 1.0}, "model_error", 0.05, seed=4, randomised=True,
+        experiment=experiment,
+    )  # fmt: skip
+    record = evaluate(request)
+    drawn = make_walk_config("model_error", 1, 1, seed=4, randomised=True).model_errors
+    assert record["disturbance"]["model_errors"]["payload_mass"] == drawn.payload_mass
+    assert not record["fell"], record["fall_reason"]
+    plain = evaluate(EvaluationRequest({"beta": 1.0, "gamma": 1.0}, "none", 0.05, seed=4))
+    assert "model_errors" not in plain["disturbance"]
