@@ -1,7 +1,9 @@
 """Stratified disturbance draws: K draws that form a Latin hypercube over a scenario's ranges.
 
 A scenario's randomised disturbance is a sequence of uniform draws (the low
-friction coefficient, then each push's start jitter, magnitude and direction;
+friction coefficient, then each push's start jitter, magnitude and direction,
+then the model errors of
+:meth:`rwalk_drake.experiment.model_error_schedule.ModelErrorSchedule.realise`;
 see :func:`rwalk_drake.experiment.scenarios.make_walk_config`). K independent
 draws can all miss an end of a range: with K = 4 and friction in [0.08, 0.15],
 the chance that none falls below 0.095 is (1 - 0.214)^4 = 0.38. A Latin

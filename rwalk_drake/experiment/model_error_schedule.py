@@ -21,7 +21,7 @@ import numpy as np
 
 from rwalk_drake.common.checks import finite, finite_vector, interval, non_negative, positive
 from rwalk_drake.experiment.latin_hypercube import LatinHypercubeDraws, uniform_draw
-from rwalk_drake.robot.model_errors import ModelErrors, delay_steps, scale_range
+from rwalk_drake.robot.model_errors import ModelErrors, delay_steps, scale, scale_range
 
 #: The scalar errors: (field, unit, worst end of its range). Each has a nominal
 #: value and a ``<field>_range``.
@@ -134,7 +134,7 @@ class ModelErrorSchedule:
             finite_vector(p + name, getattr(self, name), 3, "m")
             non_negative(p + name + "_jitter", getattr(self, name + "_jitter"), "m")
         for name in ("mass_scale", "inertia_scale"):
-            scale_range(p + name, [getattr(self, name)] * 2)
+            scale(p + name, getattr(self, name))
             scale_range(p + name + "_range", getattr(self, name + "_range"))
         positive(p + "coulomb_velocity", self.coulomb_velocity, "rad/s")
         finite("model_errors.angle_bias", self.angle_bias, "rad")

@@ -24,7 +24,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, RigidBody, RotationalInertia, SpatialInertia
 from pydrake.systems.framework import Context
 
-from rwalk_drake.common.checks import finite_vector, interval, non_negative, positive
+from rwalk_drake.common.checks import finite, finite_vector, interval, non_negative, positive
 from rwalk_drake.common.errors import ConfigError
 
 #: Sub-seeds of the draws made from a rollout's seed, one stream each
@@ -54,6 +54,16 @@ def delay_steps(name: str, delay: float, time_step: float) -> int:
             f"({steps:.4g} steps)."
         )
     return round(steps)
+
+
+def scale(name: str, value: float) -> float:
+    """A fractional scale error: a finite number above -1 (a scale above -100 %)."""
+    if not (finite(name, value) > -1.0):
+        raise ConfigError(
+            f"{name} must stay above -1 (a scale error at or below -100 % leaves no mass or "
+            f"inertia); got {value!r}."
+        )
+    return float(value)
 
 
 def scale_range(name: str, value: list[float]) -> tuple[float, float]:

@@ -100,7 +100,8 @@ class WalkConfig:
             ``plant.friction`` and ``model_errors``).
         model_errors: How the simulated robot differs from the model of the
             pattern generator and the controller (none by default; then the
-            diagram holds none of the systems that realise them).
+            diagram holds none of the systems that realise them). Like
+            ``pushes``, set from the scenario by ``make_walk_config``.
     """
 
     scenario: str = "none"
