@@ -1,7 +1,9 @@
 """Stratified disturbance draws: K draws that form a Latin hypercube over a scenario's ranges.
 
 A scenario's randomised disturbance is a sequence of uniform draws (the low
-friction coefficient, then each push's start jitter, magnitude and direction;
+friction coefficient, then each push's start jitter, magnitude and direction,
+then the model errors of
+:meth:`rwalk_drake.experiment.model_error_schedule.ModelErrorSchedule.realise`;
 see :func:`rwalk_drake.experiment.scenarios.make_walk_config`). K independent
 draws can all miss an end of a range: with K = 4 and friction in [0.08, 0.15],
 the chance that none falls below 0.095 is (1 - 0.214)^4 = 0.38. A Latin
@@ -160,3 +162,29 @@ class LatinHypercubeDraws:
         else:
             fraction = (band + self._rng.random()) / count
         return float(low + (high - low) * fraction)
+
+
+def uniform_draw(
+    rng: np.random.Generator | LatinHypercubeDraws,
+    low: float,
+    high: float,
+    worst: str | None = None,
+    periodic: bool = False,
+) -> float:
+    """The next uniform draw in [low, high] of a disturbance quantity.
+
+    Args:
+        rng: an independent generator, or one draw of a Latin hypercube design.
+        low, high: the range.
+        worst: the range's harder end, "low" or "high", if it has one: a
+            stronger push and a lower friction coefficient are the harder
+            disturbances, and a design with ``worst_corner`` gives that end to
+            its draw 0 (this module).
+        periodic: the range's two ends are the same point (an angle over a
+            whole turn), so a lattice design must not place a value at both.
+
+    An independent draw ignores ``worst`` and ``periodic``.
+    """
+    if isinstance(rng, LatinHypercubeDraws):
+        return rng.uniform(low, high, worst=worst, periodic=periodic)
+    return float(rng.uniform(low, high))
