@@ -45,7 +45,9 @@ run, behind docs/results.md):
 
 and beside each step a wall_time.json, the wall time of the run that did its
 evaluations. Every step resumes what is there: a rerun on a finished folder
-simulates nothing. At the end it writes the page (``--page``; default
+simulates nothing, as long as the experiment configuration is the one the
+folder was made with (a tuning refuses another, naming the two SHA-256).
+At the end it writes the page (``--page``; default
 docs/results.md for OUT = docs/reproduction, else OUT/results.md): the tables
 beside the paper's numbers, links to the figures in OUT, and the wall times.
 The page's text from the line ``HAND_WRITTEN`` on is written by hand and kept.
@@ -711,8 +713,9 @@ def _write_results(args, rows, validation_rows, timings, split=None) -> None:
         f"The run behind this page: `{command}` on this project's 2-core machine. Its "
         f"journals, confirmations, validations and figures are in `{out}/`; the same "
         "command with `--report-only` writes this page again from them without a "
-        "simulation (without it, the command resumes them and finds every step "
-        "finished). The steps' wall times are at the end.",
+        "simulation (without it, the command resumes them while the experiment "
+        "configuration is the one they were made with, whose SHA-256 each `run.json` "
+        "holds). The steps' wall times are at the end.",
         "",
         f"Each tuning call is the mean over {args.disturbances} full-body rollout(s) of a "
         f"{args.duration:g} s walk at 0.3 m/s under "
