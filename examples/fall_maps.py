@@ -98,10 +98,12 @@ def _parser() -> argparse.ArgumentParser:
     add("--scheduler", default="", help="the Dask scheduler's address (with --executor dask)")
     add("--config", default=None, metavar="FILE.yaml", help="experiment configuration")
     add("--set", dest="overrides", action="append", default=[], metavar="YAML",
-        help="YAML layered over --config, e.g. 'walk: {controller: {model: {backend: mujoco}}}'")  # fmt: skip
+        help="YAML over --config (repeatable), e.g. "
+        "'walk: {controller: {model: {backend: mujoco}}}'")  # fmt: skip
     add("--tuned", default="", metavar="CASE=BETA,GAMMA;...", help="tuned points to mark")
     add("--tuned-from", default="", metavar="DIR/<case>/result.json",
-        help="a tuning's result.json per case (<case> replaced); marks its recommended weights")  # fmt: skip
+        help="a tuning's result.json per case (<case> replaced): marks its "
+        "recommended weights")  # fmt: skip
     add("--out", type=pathlib.Path, default=pathlib.Path("docs/fall_maps"))
     return parser
 
@@ -290,7 +292,9 @@ def table(cells: Sequence[dict], grid: Sequence[float]) -> list[str]:
         entries = []
         for b in grid:
             c = cell.get((b, g))
-            entries.append("" if c is None else f"{c['falls']}/{c['draws']}, J {c['cost_mean']:.3g}")
+            entries.append(
+                "" if c is None else f"{c['falls']}/{c['draws']}, J {c['cost_mean']:.3g}"
+            )
         lines.append(f"| {g:g} | " + " | ".join(entries) + " |")
     return lines
 

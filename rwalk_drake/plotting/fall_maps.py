@@ -104,9 +104,7 @@ def fall_map_figure(
     image = _panel(left, rate, FALL_CMAP, Normalize(vmin=0.0, vmax=1.0), rate_labels)
     fig.colorbar(image, ax=left, label="fall rate of the held-out draws")
     norm = cost_norm(cost[np.isfinite(cost)])
-    cost_labels = np.vectorize(lambda c: f"{c:.1f}" if c < 100 else f"{c:.0f}")(
-        np.nan_to_num(cost)
-    )
+    cost_labels = np.vectorize(lambda c: f"{c:.1f}" if c < 100 else f"{c:.0f}")(np.nan_to_num(cost))
     image = _panel(right, cost, CMAP, norm, cost_labels)
     bar = fig.colorbar(image, ax=right, label="mean J (log scale; falls carry their penalty)")
     bar.set_ticks(cost_ticks(norm.vmin, norm.vmax), labels=None)

@@ -1,0 +1,155 @@
+"""examples/fall_maps.py with a fake walk: resume, common draws, stronger cases, page, bad input."""
+
+import importlib.util
+import json
+
+import pytest
+
+from rwalk_drake.tuning.seeds import held_out_seeds
+from rwalk_drake.tuning.statistics import wilson_ci95
+from tests.support.paths import ROOT
+
+#: Every request the fake walk received, in order.
+CALLS: list[dict] = []
+
+
+def fake_walk(request):
+    """Falls at beta = gamma = 0 on the push cases (every draw); J grows with the weights."""
+    case = request.experiment.scenarios[request.scenario]
+    beta, gamma = request.weights["beta"], request.weights["gamma"]
+    CALLS.append(
+        {
+            "scenario": request.scenario,
+            "beta": beta,
+            "gamma": gamma,
+            "seed": request.seed,
+            "randomised": request.randomised,
+            "magnitude_range": list(case.pushes.magnitude_range),
+            "friction_range": list(case.friction_range),
+            "duration": request.duration,
+        }
+    )
+    fell = case.push and beta == 0.0 and gamma == 0.0
+    cost = 5.0 + beta / 100.0 + gamma / 100.0 + (request.seed % 7) + (500.0 if fell else 0.0)
+    return {"cost": cost, "fell": fell, "fall_reason": "pushed over" if fell else ""}
+
+
+def _module():
+    path = ROOT / "examples" / "fall_maps.py"
+    spec = importlib.util.spec_from_file_location("fall_maps_under_test", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+ARGS = ["--cases", "push,friction", "--strengths", "1,stronger", "--grid", "0,1000"]
+ARGS += ["--draws", "3", "--duration", "1", "--workers", "1"]
+
+
+def _run(module, out, *extra):
+    CALLS.clear()
+    assert module.main([*ARGS, "--out", str(out), *extra], evaluator=fake_walk) == 0
+    return list(CALLS)
+
+
+def test_a_rerun_evaluates_only_the_missing_and_the_cut_cells(tmp_path):
+    module = _module()
+    out = tmp_path / "maps"
+    assert len(_run(module, out)) == 2 * 2 * 4 * 3
+    log = out / "fall_maps.jsonl"
+    lines = log.read_text().splitlines()
+    assert len(lines) == 48
+    kept, dropped, cut = lines[:-6], lines[-5:], lines[-6]
+    log.write_text("\n".join(kept) + "\n" + cut[: len(cut) // 2])  # interrupted mid-line
+    again = _run(module, out)
+    wanted = [json.loads(line) for line in [cut, *dropped]]
+    assert sorted((c["beta"], c["gamma"], c["seed"]) for c in again) == sorted(
+        (r["beta"], r["gamma"], r["seed"]) for r in wanted
+    )
+    assert _run(module, out) == []  # all there
+    records = [json.loads(line) for line in log.read_text().splitlines() if line.endswith("}")]
+    keys = {(r["case"], r["strength"], r["beta"], r["gamma"], r["draw"]) for r in records}
+    assert len(keys) == 48
+    # Another duration is another walk: nothing of the log is reused.
+    assert len(_run(module, out, "--cases", "push", "--strengths", "1", "--duration", "2")) == 12
+
+
+def test_every_setting_meets_the_same_held_out_draws(tmp_path):
+    module = _module()
+    calls = _run(module, tmp_path)
+    seeds = held_out_seeds(module.DEFAULT_SEED, 3)
+    assert all(c["randomised"] and c["duration"] == 1.0 for c in calls)
+    by_setting: dict[tuple, set] = {}
+    for c in calls:
+        by_setting.setdefault((c["scenario"], c["beta"], c["gamma"]), set()).add(c["seed"])
+    assert len(by_setting) == 2 * 2 * 4
+    assert all(s == set(seeds) for s in by_setting.values())
+    records = [json.loads(line) for line in (tmp_path / "fall_maps.jsonl").read_text().splitlines()]
+    assert all(r["seed"] == seeds[r["draw"]] for r in records)
+
+
+def test_the_stronger_strength_walks_the_stronger_case(tmp_path):
+    calls = _run(_module(), tmp_path)
+    push = {tuple(c["magnitude_range"]) for c in calls if c["scenario"] == "push"}
+    strong = {tuple(c["magnitude_range"]) for c in calls if c["scenario"] == "push_stronger"}
+    assert push == {(60.0, 100.0)}
+    (strong_range,) = strong
+    assert strong_range == pytest.approx((84.0, 140.0))
+    friction = {tuple(c["friction_range"]) for c in calls if c["scenario"] == "friction_stronger"}
+    (friction_range,) = friction
+    assert friction_range == pytest.approx((0.056, 0.105))
+
+
+def test_the_summary_the_page_and_the_figures(tmp_path):
+    module = _module()
+    result = tmp_path / "tuning" / "friction" / "result.json"
+    result.parent.mkdir(parents=True)
+    result.write_text(json.dumps({"recommended_weights": {"alpha": 1, "beta": 10, "gamma": 400}}))
+    pattern = str(tmp_path / "tuning" / "<case>" / "result.json")
+    _run(module, tmp_path, "--tuned", "push=3,0.5", "--tuned-from", pattern)
+    summary = json.loads((tmp_path / "fall_maps.json").read_text())
+    assert summary["tuned"] == {"push": {"beta": 3.0, "gamma": 0.5},
+                                "friction": {"beta": 10.0, "gamma": 400.0}}  # fmt: skip
+    cells = summary["maps"]["push"]["1"]["cells"]
+    corner = next(c for c in cells if c["beta"] == 0.0 and c["gamma"] == 0.0)
+    assert (corner["falls"], corner["draws"], corner["fall_rate"]) == (3, 3, 1.0)
+    assert corner["fall_rate_ci95"] == pytest.approx(list(wilson_ci95(3, 3)))
+    seeds = held_out_seeds(module.DEFAULT_SEED, 3)
+    assert corner["cost_mean"] == pytest.approx(505.0 + sum(s % 7 for s in seeds) / 3)
+    assert summary["maps"]["push"]["1"]["calibration"]["calibrated"] is True
+    assert summary["maps"]["friction"]["stronger"]["calibration"]["calibrated"] is False
+    page = (tmp_path / "fall_maps.md").read_text().splitlines()
+    (push_line,) = [line for line in page if line.startswith("- **push**")]
+    assert "strength 1: **yes** (lowest 0 % at (1000, 0), highest 100 % at (0, 0))" in push_line
+    (friction_line,) = [line for line in page if line.startswith("- **friction**")]
+    assert friction_line.count("**no**") == 2
+    assert "| 0 | 3/3, J " in "\n".join(page)  # the gamma = 0 row of push's table
+    for name in ("push_1", "push_stronger", "friction_1", "friction_stronger"):
+        assert (tmp_path / f"fall_map_{name}.png").stat().st_size > 1000
+        assert f"](fall_map_{name}.png)" in "\n".join(page)
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--cases", "push,walk"], "unknown or undisturbed case 'walk'"),
+        (["--cases", "none"], "unknown or undisturbed case 'none'"),
+        (["--grid", "0,1001"], "--grid values must be distinct and in [0, 1000]"),
+        (["--grid=-1,10"], "--grid values must be distinct and in [0, 1000]"),
+        (["--draws", "0"], "--draws must be >= 1"),
+        (["--draws", "x"], "invalid int value"),
+        (["--strengths", "2"], "unknown strength '2'"),
+        (["--tuned", "push=1"], "--tuned must be CASE=BETA,GAMMA"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, extra, message):
+    module = _module()
+    CALLS.clear()
+    try:
+        code = module.main([*ARGS, "--out", str(tmp_path), *extra], evaluator=fake_walk)
+    except SystemExit as exit_info:
+        code = exit_info.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err
+    assert not CALLS and not (tmp_path / "fall_maps.jsonl").exists()
