@@ -185,8 +185,9 @@ def read_log(path: pathlib.Path, expected: Callable[[tuple], dict]) -> dict[tupl
 def _estimate(walks: int, args: argparse.Namespace) -> str:
     parallel = args.workers if args.executor == "local" else 1
     hours = walks * args.duration * WALL_PER_SIMULATED_SECOND / parallel / 3600.0
+    span = f"{hours:.1f} h" if hours >= 1.0 else f"{60.0 * hours:.0f} min"
     line = (
-        f"{walks} walks of {args.duration:g} s to run: about {hours:.1f} h with {parallel} "
+        f"{walks} walks of {args.duration:g} s to run: about {span} with {parallel} "
         f"{'worker' if parallel == 1 else 'workers'} at {WALL_PER_SIMULATED_SECOND:g} s of wall "
         "time per simulated second per core"
         + (" (a Dask cluster: divide by its cores)" if args.executor == "dask" else "")
@@ -217,11 +218,18 @@ def _evaluate(
     service = EvaluationService(
         evaluator, kind=args.executor, workers=args.workers, scheduler=args.scheduler
     )
+    # One worker in this process runs a batch before it yields: submit one walk at a
+    # time there, so that each is logged as it finishes.
+    inline = args.executor == "local" and args.workers == 1
+    batches = [[i] for i in range(len(todo))] if inline else [list(range(len(todo)))]
+    finished_walks = (
+        (batch[f.index], f) for batch in batches for f in service.run([requests[i] for i in batch])
+    )
     with service, log.open("a") as out:
-        for k, finished in enumerate(service.run(requests), 1):
+        for k, (index, finished) in enumerate(finished_walks, 1):
             if finished.error is not None:
                 raise finished.error
-            key = todo[finished.index]
+            key = todo[index]
             cost, fell = cost_and_fall(finished.result, RwalkError)
             record = dict(zip(("case", "strength", "beta", "gamma", "draw"), key, strict=True))
             record.update(plan["expected"](key))
@@ -231,7 +239,7 @@ def _evaluate(
             done[key] = record
             elapsed = time.perf_counter() - start
             print(
-                f"[{k}/{len(todo)}] {key[0]} x{key[1]} beta {key[2]:g} gamma {key[3]:g} "
+                f"[{k}/{len(todo)}] {key[0]} (strength {key[1]}) beta {key[2]:g} gamma {key[3]:g} "
                 f"draw {key[4]}  J = {cost:.4g}"
                 f"{'  FELL ' + str(record.get('fall_reason', '')) if fell else ''}"
                 f"   elapsed {elapsed:.0f} s, about {elapsed / k * (len(todo) - k):.0f} s left",
@@ -360,6 +368,21 @@ def _summaries(args: argparse.Namespace, done: dict[tuple, dict]) -> dict:
     return maps
 
 
+def randomised_ranges(scenario: ScenarioConfig) -> str:
+    """The ranges a randomised draw of ``scenario`` comes from, in words."""
+    parts = []
+    if scenario.push:
+        low, high = scenario.pushes.magnitude_range
+        parts.append(f"push magnitudes {low:.3g}-{high:.3g} N")
+    if scenario.friction_drop:
+        low, high = scenario.friction_range
+        parts.append(f"friction {low:.3g}-{high:.3g}")
+    if scenario.model_error:
+        low, high = scenario.model_errors.payload_mass_range
+        parts.append(f"model errors (payload {low:.3g}-{high:.3g} kg, ...)")
+    return "randomised: " + ", ".join(parts)
+
+
 def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> None:
     """OUT/fall_maps.json, OUT/fall_maps.md and the heat maps."""
     factors = {"push": STRONGER.push, "friction": STRONGER.friction}
@@ -398,7 +421,7 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
                 args.grid,
                 args.out / name,
                 title=f"{case}, strength {strength}: {args.draws} held-out draws per cell",
-                description=scenario.description,
+                description=f"{scenario.description}; {randomised_ranges(scenario)}",
                 tuned=tuned.get(case),
             )
             page += ["", f"## {case}, strength {strength}", "", *table(m["cells"], args.grid)]

@@ -74,6 +74,21 @@ def test_a_rerun_evaluates_only_the_missing_and_the_cut_cells(tmp_path):
     assert len(_run(module, out, "--cases", "push", "--strengths", "1", "--duration", "2")) == 12
 
 
+def test_each_walk_is_logged_before_the_next_one_starts(tmp_path):
+    """In this process (one worker) too: an interruption loses at most the walk under way."""
+    module = _module()
+    log = tmp_path / "fall_maps.jsonl"
+    logged_before = []
+
+    def logged_walk(request):
+        logged_before.append(len(log.read_text().splitlines()) if log.is_file() else 0)
+        return fake_walk(request)
+
+    argv = [*ARGS, "--cases", "push", "--strengths", "1", "--out", str(tmp_path)]
+    assert module.main(argv, evaluator=logged_walk) == 0
+    assert logged_before == list(range(12))
+
+
 def test_every_setting_meets_the_same_held_out_draws(tmp_path):
     module = _module()
     calls = _run(module, tmp_path)
