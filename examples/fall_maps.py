@@ -462,7 +462,11 @@ def main(argv: Sequence[str] | None = None, evaluator: Evaluator | None = None) 
     print(f"{total - len(todo)} of {total} walks logged in {log}", flush=True)
     if todo:
         print(_estimate(len(todo), args), flush=True)
-        done.update(_evaluate(todo, plan, args, evaluator or evaluate, log))
+        try:
+            done.update(_evaluate(todo, plan, args, evaluator or evaluate, log))
+        except ConfigError as err:  # An executor that cannot be built (a silent scheduler).
+            print(f"{PROG}: error: {err}", file=sys.stderr)
+            return 2
     maps = _summaries(args, done)
     _write(args, plan, maps, tuned)
     print(f"wrote {args.out / SUMMARY_NAME}, {args.out / PAGE_NAME} and the fall_map_*.png")

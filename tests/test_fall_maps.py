@@ -27,6 +27,7 @@ def fake_walk(request):
             "magnitude_range": list(case.pushes.magnitude_range),
             "friction_range": list(case.friction_range),
             "duration": request.duration,
+            "backend": request.experiment.walk.controller.model.backend,
         }
     )
     fell = case.push and beta == 0.0 and gamma == 0.0
@@ -87,6 +88,18 @@ def test_each_walk_is_logged_before_the_next_one_starts(tmp_path):
     argv = [*ARGS, "--cases", "push", "--strengths", "1", "--out", str(tmp_path)]
     assert module.main(argv, evaluator=logged_walk) == 0
     assert logged_before == list(range(12))
+
+
+def test_the_walk_config_comes_from_config_and_set_layers_and_a_changed_one_walks_again(
+    tmp_path,
+):
+    module = _module()
+    slice_ = ["--cases", "friction", "--strengths", "1"]
+    assert {c["backend"] for c in _run(module, tmp_path, *slice_)} == {"drake"}
+    mujoco = ["--set", "walk: {controller: {model: {backend: mujoco}}}"]
+    calls = _run(module, tmp_path, *slice_, *mujoco)
+    assert len(calls) == 12 and {c["backend"] for c in calls} == {"mujoco"}
+    assert _run(module, tmp_path, *slice_, *mujoco) == []
 
 
 def test_every_setting_meets_the_same_held_out_draws(tmp_path):
