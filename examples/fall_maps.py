@@ -383,6 +383,10 @@ def randomised_ranges(scenario: ScenarioConfig) -> str:
     return "randomised: " + ", ".join(parts)
 
 
+def _draws(n: int) -> str:
+    return f"{n} held-out draw{'' if n == 1 else 's'}"
+
+
 def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> None:
     """OUT/fall_maps.json, OUT/fall_maps.md and the heat maps."""
     factors = {"push": STRONGER.push, "friction": STRONGER.friction}
@@ -398,7 +402,7 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
     page = [
         "# Fall-rate maps",
         "",
-        f"Each cell: falls of {args.draws} held-out randomised draws (seeds of the held-out "
+        f"Each cell: falls of {_draws(args.draws)} (randomised; seeds of the held-out "
         f"stream of {args.seed}, the same for every cell) and their mean J, {args.duration:g} s "
         f"walks. Strength `stronger`: pushes x{STRONGER.push:g}, friction x{STRONGER.friction:g}, "
         f"model errors x{STRONGER.model_error:g}.",
@@ -420,7 +424,7 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
                 m["cells"],
                 args.grid,
                 args.out / name,
-                title=f"{case}, strength {strength}: {args.draws} held-out draws per cell",
+                title=f"{case}, strength {strength}: {_draws(args.draws)} per cell",
                 description=f"{scenario.description}; {randomised_ranges(scenario)}",
                 tuned=tuned.get(case),
             )
