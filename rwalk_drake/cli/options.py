@@ -92,6 +92,7 @@ def add_scenario_option(parser: argparse.ArgumentParser, default: str | None) ->
     """``--scenario NAME``: checked against the loaded experiment's scenarios."""
     cases = packaged_scenarios()
     listing = "; ".join(f"{name}: {cases[name].description}" for name in SCENARIOS)
+    listing = listing.replace("%", "%%")  # argparse formats help texts with %.
     parser.add_argument(
         "--scenario",
         default=default,

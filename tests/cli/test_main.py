@@ -437,3 +437,17 @@ def test_tune_records_its_replays_without_drakes_line_on_the_meshcat_server(
     assert main(argv) == 0
     assert recorded and recorded[0] == "best_replay.html"
     assert not [r for r in caplog.records if "Meshcat listening" in r.getMessage()]
+
+
+def test_a_scenario_description_with_a_percent_sign_keeps_help_working(monkeypatch, capsys):
+    from rwalk_drake.cli import options
+
+    cases = dict(options.packaged_scenarios())
+    cases["model_error"] = dataclasses.replace(
+        cases["model_error"], description="every body 5 % heavier"
+    )
+    monkeypatch.setattr(options, "packaged_scenarios", lambda: cases)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["walk", "--help"])
+    assert exit_info.value.code == 0
+    assert "every body 5 % heavier" in " ".join(capsys.readouterr().out.split())
