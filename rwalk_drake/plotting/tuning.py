@@ -35,6 +35,7 @@ WEIGHT_LABELS: dict[str, str] = {
     "alpha": "alpha (weight of the CoM velocity error)",
     "beta": "beta (weight of the ZMP error)",
     "gamma": "gamma (weight of the RCoF)",
+    "delta": "delta (weight of a footstep's distance from its reach centre)",
 }
 
 #: Fraction of each weight's range added on both sides of the surrogate's axes,

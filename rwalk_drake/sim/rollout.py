@@ -367,6 +367,8 @@ def _score(
     metrics["seed"] = int(config.seed)
     metrics["beta"] = float(config.pattern_generator.beta)
     metrics["gamma"] = float(config.pattern_generator.gamma)
+    if config.pattern_generator.delta is not None:  # Absent when unset: older metrics stay.
+        metrics["delta"] = float(config.pattern_generator.delta)
     return Rollout(arrays=arrays, metrics=metrics, fell=bool(fell), fall_reason=reason)
 
 

@@ -1,6 +1,7 @@
 """The walking diagram: its structure, a short closed-loop walk, and its metrics."""
 
 import collections
+import dataclasses
 import json
 
 import numpy as np
@@ -154,3 +155,11 @@ def test_stopping_at_a_fall_gives_the_same_j_as_simulating_on():
     assert stopped.fall_reason == went_on.fall_reason
     assert stopped.cost == pytest.approx(went_on.cost, rel=1e-9)
     assert stopped.metrics["cost_penalty"] == pytest.approx(1000.0 * (0.78 - 0.1), rel=1e-3)
+
+
+def test_metrics_name_delta_only_when_it_is_set():
+    unset = run_rollout(WalkConfig(duration=0.02))
+    assert "delta" not in unset.metrics
+    config = WalkConfig(duration=0.02)
+    config.pattern_generator = dataclasses.replace(config.pattern_generator, delta=5.0)
+    assert run_rollout(config).metrics["delta"] == 5.0
