@@ -1,1 +1,0 @@
-"""Helpers shared by the tests: reference solvers, small problems, fake evaluators."""
