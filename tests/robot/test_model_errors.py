@@ -14,6 +14,7 @@ from rwalk_drake.robot.model_errors import (
     actuated_joints,
     apply_model_errors,
     body_scales,
+    delay_steps,
     perturbed_inertia,
     scaled_bodies,
 )
@@ -121,6 +122,7 @@ def test_bad_errors_are_refused_naming_the_field(errors, field):
     assert "\n" not in str(info.value)
 
 
-def test_a_delay_of_whole_steps_is_accepted():
-    ModelErrors(actuation_delay=0.004).validate(time_step=0.002)
-    ModelErrors(actuation_delay=0.006).validate(time_step=0.002)
+@pytest.mark.parametrize("delay, steps", [(0.0, 0), (0.004, 2), (0.006, 3), (0.1, 50)])
+def test_a_delay_of_whole_steps_is_accepted_as_its_step_count(delay, steps):
+    ModelErrors(actuation_delay=delay).validate(time_step=0.002)  # raises if refused
+    assert delay_steps("model_errors.actuation_delay", delay, 0.002) == steps
