@@ -14,6 +14,7 @@ import logging
 import sys
 
 from rwalk_drake.common.runtime import DRAKE_LOGGER
+from rwalk_drake.sim.replay import DropMeshcatListening
 
 MESHCAT_HELP = (
     "serve Drake's Meshcat on localhost (port 7000 or the next free one, URL printed) "
@@ -48,13 +49,6 @@ def keep_viewer(args: argparse.Namespace, meshcat) -> None:
             input(f"rwalk {args.command}: press Enter to stop the viewer ")
         except (EOFError, KeyboardInterrupt):
             pass
-
-
-class DropMeshcatListening(logging.Filter):
-    """Drops Drake's "Meshcat listening for connections at ..." line."""
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        return not record.getMessage().startswith("Meshcat listening for connections")
 
 
 def quiet_meshcat_servers() -> None:

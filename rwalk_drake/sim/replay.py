@@ -102,7 +102,7 @@ _FOLLOW_SCRIPT = """
 """
 
 
-class _DropListeningMessage(logging.Filter):
+class DropMeshcatListening(logging.Filter):
     """Drops Drake's "Meshcat listening for connections at ..." line."""
 
     def filter(self, record: logging.LogRecord) -> bool:
@@ -120,7 +120,7 @@ def create_meshcat(*, announce: bool = True) -> Meshcat:
     if announce:
         return Meshcat(MeshcatParams(host="localhost"))
     logger = logging.getLogger(DRAKE_LOGGER)
-    quiet = _DropListeningMessage()
+    quiet = DropMeshcatListening()
     logger.addFilter(quiet)
     try:
         return Meshcat(MeshcatParams(host="localhost"))
