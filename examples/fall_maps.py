@@ -20,10 +20,14 @@ case and strength, and a line per case: is there a setting falling at most
 10 % of the time and one falling at least 50 %) and the heat maps
 OUT/fall_map_<case>_<strength>.png (fall rate; mean J on a log scale), with
 the tuned point marked if ``--tuned`` or ``--tuned-from`` gives it. The
-summaries cover the cases and strengths asked for.
+summaries cover the cases and strengths asked for; each map counts the first
+n <= ``--draws`` draws that every one of its cells has logged (so a map still
+being extended shows its complete draws), and a map with none is left out.
+``--report-only`` walks nothing: it writes the summaries from the log.
 
     python examples/fall_maps.py --out docs/fall_maps --workers 2        # 1,600 walks of 5 s
     python examples/fall_maps.py --cases push --strengths 1 --draws 4    # a slice: 100 walks
+    python examples/fall_maps.py --report-only                           # the pages from the log
     python examples/fall_maps.py --cases push --strengths 1 --draws 1 --grid 0,1000 \\
         --duration 1 --workers 1 --out /tmp/fall_maps                    # 4 walks of 1 s
 """
@@ -105,6 +109,8 @@ def _parser() -> argparse.ArgumentParser:
         help="a tuning's result.json per case (<case> replaced): marks its "
         "recommended weights")  # fmt: skip
     add("--out", type=pathlib.Path, default=pathlib.Path("docs/fall_maps"))
+    add("--report-only", action="store_true",
+        help="walk nothing: write the summaries from OUT's log")  # fmt: skip
     return parser
 
 
@@ -351,17 +357,29 @@ def _plan(args: argparse.Namespace, experiment: ExperimentConfig) -> dict:
     return {"seeds": seeds, "experiments": experiments, "expected": expected}
 
 
+def complete_draws(done: dict[tuple, dict], case: str, strength: str, grid, draws: int) -> int:
+    """The largest n <= ``draws`` such that every cell of the map has draws 0..n-1 logged."""
+    n = 0
+    while n < draws and all((case, strength, b, g, n) in done for g in grid for b in grid):
+        n += 1
+    return n
+
+
 def _summaries(args: argparse.Namespace, done: dict[tuple, dict]) -> dict:
-    """Per case and strength: its cells' summaries and its calibration."""
+    """Per case and strength: its cells' summaries over its complete draws, and its calibration."""
     maps: dict = {}
     for case in args.cases:
         for strength in args.strengths:
+            n = complete_draws(done, case, strength, args.grid, args.draws)
+            if n == 0:
+                continue
             cells = []
             for g in args.grid:
                 for b in args.grid:
-                    records = [done[(case, strength, b, g, d)] for d in range(args.draws)]
+                    records = [done[(case, strength, b, g, d)] for d in range(n)]
                     cells.append({"beta": b, "gamma": g, **cell_summary(records)})
             maps.setdefault(case, {})[strength] = {
+                "draws": n,
                 "cells": cells,
                 "calibration": calibration(cells),
             }
@@ -402,8 +420,9 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
     page = [
         "# Fall-rate maps",
         "",
-        f"Each cell: falls of {_draws(args.draws)} (randomised; seeds of the held-out "
-        f"stream of {args.seed}, the same for every cell) and their mean J, {args.duration:g} s "
+        "Each cell: its falls among the map's held-out draws (randomised; the first seeds of "
+        f"the held-out stream of {args.seed}, the same for every cell) and their mean J, "
+        f"{args.duration:g} s "
         f"walks. Strength `stronger`: pushes x{STRONGER.push:g}, friction x{STRONGER.friction:g}, "
         f"model errors x{STRONGER.model_error:g}.",
         "",
@@ -424,11 +443,12 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
                 m["cells"],
                 args.grid,
                 args.out / name,
-                title=f"{case}, strength {strength}: {_draws(args.draws)} per cell",
+                title=f"{case}, strength {strength}: {_draws(m['draws'])} per cell",
                 description=f"{scenario.description}; {randomised_ranges(scenario)}",
                 tuned=tuned.get(case),
             )
-            page += ["", f"## {case}, strength {strength}", "", *table(m["cells"], args.grid)]
+            heading = f"## {case}, strength {strength} ({_draws(m['draws'])} per cell)"
+            page += ["", heading, "", *table(m["cells"], args.grid)]
             page += ["", f"![{case}, strength {strength}]({name})"]
     (args.out / PAGE_NAME).write_text("\n".join(page) + "\n")
 
@@ -464,7 +484,7 @@ def main(argv: Sequence[str] | None = None, evaluator: Evaluator | None = None) 
     ]
     total = len(args.cases) * len(args.strengths) * len(args.grid) ** 2 * args.draws
     print(f"{total - len(todo)} of {total} walks logged in {log}", flush=True)
-    if todo:
+    if todo and not args.report_only:
         print(_estimate(len(todo), args), flush=True)
         try:
             done.update(_evaluate(todo, plan, args, evaluator or evaluate, log))
@@ -472,6 +492,10 @@ def main(argv: Sequence[str] | None = None, evaluator: Evaluator | None = None) 
             print(f"{PROG}: error: {err}", file=sys.stderr)
             return 2
     maps = _summaries(args, done)
+    if not maps:
+        print(f"{PROG}: error: no map of the cases asked has a draw in every cell of {log}",
+              file=sys.stderr)  # fmt: skip
+        return 1
     _write(args, plan, maps, tuned)
     print(f"wrote {args.out / SUMMARY_NAME}, {args.out / PAGE_NAME} and the fall_map_*.png")
     return 0

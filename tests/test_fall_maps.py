@@ -181,3 +181,35 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, extra, message):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and message in err
     assert not CALLS and not (tmp_path / "fall_maps.jsonl").exists()
+
+
+def test_report_only_walks_nothing_and_each_map_counts_its_complete_draws(tmp_path):
+    module = _module()
+    _run(module, tmp_path)  # 3 draws in every cell
+    assert _run(module, tmp_path, "--report-only", "--draws", "5") == []
+    summary = json.loads((tmp_path / "fall_maps.json").read_text())
+    assert summary["maps"]["push"]["1"]["draws"] == 3
+    # Extend push at strength 1 to 5 draws, then cut one cell's fifth draw.
+    _run(module, tmp_path, "--cases", "push", "--strengths", "1", "--draws", "5")
+    log = tmp_path / "fall_maps.jsonl"
+    lines = log.read_text().splitlines()
+    cut = next(i for i, line in enumerate(lines) if '"draw": 4' in line)
+    log.write_text("\n".join(lines[:cut] + lines[cut + 1 :]) + "\n")
+    assert _run(module, tmp_path, "--report-only", "--draws", "5") == []
+    summary = json.loads((tmp_path / "fall_maps.json").read_text())
+    assert summary["maps"]["push"]["1"]["draws"] == 4
+    assert summary["maps"]["push"]["stronger"]["draws"] == 3
+    corner = next(c for c in summary["maps"]["push"]["1"]["cells"] if c["beta"] == c["gamma"] == 0)
+    assert (corner["falls"], corner["draws"]) == (4, 4)
+    page = (tmp_path / "fall_maps.md").read_text()
+    assert "## push, strength 1 (4 held-out draws per cell)" in page
+    assert "## friction, strength stronger (3 held-out draws per cell)" in page
+
+
+def test_report_only_without_a_complete_map_fails_with_one_line(tmp_path, capsys):
+    module = _module()
+    CALLS.clear()
+    assert module.main([*ARGS, "--out", str(tmp_path), "--report-only"], evaluator=fake_walk) == 1
+    assert CALLS == [] or not any(CALLS)
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no map of the cases asked has a draw in every cell" in err[0]
