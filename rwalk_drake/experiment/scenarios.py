@@ -272,6 +272,16 @@ class ExperimentConfig:
         """The scenario ``name``; :class:`ConfigError` listing the valid ones otherwise."""
         return self.scenarios[check_scenario(name, self.scenarios)]
 
+    def of_scenario(self, name: str) -> "ExperimentConfig":
+        """What the walks of scenario ``name`` depend on: the walk and that scenario alone.
+
+        A tuning, a confirmation and a validation send and fingerprint this
+        experiment, so a scenario added to (or changed in) the rest of the
+        configuration leaves their journals resumable. :class:`ConfigError` for
+        an unknown ``name``.
+        """
+        return ExperimentConfig(walk=self.walk, scenarios={name: self.scenario(name)})
+
 
 def load_experiment(
     path: str | pathlib.Path | None = None,

@@ -29,7 +29,10 @@ from typing import Any
 
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.json_safe import json_safe, write_json
+from rwalk_drake.experiment.evaluation import experiment_fingerprint
 from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION
+from rwalk_drake.experiment.scenarios import ExperimentConfig
+from rwalk_drake.experiment.yaml_loading import load_typed
 from rwalk_drake.tuning.aggregates import aggregate_costs
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.dispatch import cost_and_fall
@@ -53,8 +56,13 @@ def run_fingerprint(
     Args:
         config: the run's settings.
         evaluator: the evaluator's ``module:qualname``.
-        experiment_sha256: the fingerprint of the experiment configuration
-            (:func:`rwalk_drake.experiment.evaluation.experiment_fingerprint`).
+        experiment_sha256: the fingerprint
+            (:func:`rwalk_drake.experiment.evaluation.experiment_fingerprint`) of
+            what the run's walks depend on: the walk and the run's scenario
+            (:meth:`~rwalk_drake.experiment.scenarios.ExperimentConfig.of_scenario`).
+            A run.json written before held the whole experiment's; its
+            ``experiment_yaml`` is narrowed the same way when it is checked
+            (:func:`earlier_fingerprint`).
         periodic_draws: the scenario draws a whole-turn angle
             (:meth:`~rwalk_drake.experiment.scenarios.ScenarioConfig.has_periodic_draws`);
             only then do the ``ends`` and ``corner`` designs depend on the
@@ -200,7 +208,7 @@ def check_folder(out: Path, fingerprint: dict, config: TuningConfig, resume: boo
             f"{out} holds {LOG_NAME} without a readable {RUN_NAME}: it cannot be "
             "matched to this run; choose another --out."
         )
-    differences = fingerprint_differences(earlier["fingerprint"], fingerprint)
+    differences = fingerprint_differences(earlier_fingerprint(earlier), fingerprint)
     if differences:
         raise ConfigError(
             f"{out} holds another run's evaluations ({'; '.join(differences)}); "
@@ -212,6 +220,34 @@ def check_folder(out: Path, fingerprint: dict, config: TuningConfig, resume: boo
             "it, or choose another --out."
         )
     _check_unedited(run, earlier, config)
+
+
+def earlier_fingerprint(earlier: dict) -> dict:
+    """An earlier run.json's fingerprint, its ``experiment_sha256`` that of the walk and
+    the run's scenario.
+
+    A run.json of a run made when the whole experiment (every scenario) was
+    fingerprinted holds that experiment as ``experiment_yaml``: its walk and
+    its run's scenario are fingerprinted again here, so that such a run still
+    resumes after a scenario it did not walk was added. A YAML that no longer
+    loads, or one of the run's scenario alone, leaves the fingerprint as it is.
+    """
+    fingerprint = dict(earlier["fingerprint"])
+    text, scenario = earlier.get("experiment_yaml"), fingerprint.get("scenario")
+    if not isinstance(text, str) or not text.strip() or not isinstance(scenario, str):
+        return fingerprint
+    try:
+        experiment = load_typed(
+            ExperimentConfig,
+            source="run.json's experiment_yaml",
+            data=text,
+            defaults=ExperimentConfig(scenarios={}),
+        )
+    except ConfigError:
+        return fingerprint
+    if len(experiment.scenarios) > 1 and scenario in experiment.scenarios:
+        fingerprint["experiment_sha256"] = experiment_fingerprint(experiment.of_scenario(scenario))
+    return fingerprint
 
 
 def _config_block(config: TuningConfig) -> dict:

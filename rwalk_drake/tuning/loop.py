@@ -131,8 +131,10 @@ def tune(
             docstring); the request's ``weights`` hold ``alpha`` and the
             searched weights. Default: ``rwalk_drake.experiment.evaluation.evaluate``.
         experiment: the loaded experiment configuration sent with every request
-            (default: the defaults of :class:`ExperimentConfig`); its
-            fingerprint is part of the run's.
+            (default: the defaults of :class:`ExperimentConfig`); the
+            fingerprint of its walk and the run's scenario
+            (:meth:`ExperimentConfig.of_scenario`) is part of the run's, so
+            other scenarios may be added or changed and the run still resumes.
         resume: continue the run logged in DIR/evaluations.jsonl.
         executor: where to evaluate the calls and the confirmation's trials
             (not shut down here); default: built from ``config.executor``,
@@ -163,7 +165,7 @@ def tune(
     with run_folder(Path(out_dir)) as out:
         run = _resume(config, out, evaluator, experiment, resume, progress)
         with EvaluationService.for_tuning(config, evaluator, executor) as service:
-            write_run(out, run.fingerprint, config, experiment_yaml(experiment))
+            write_run(out, run.fingerprint, config, experiment_yaml(run.template.experiment))
             records = _optimize(run, service)
             confirmation = _confirm_or_finish(run, records, service, plots)
     result = finish(config, out, records, replay, plots, confirmation)
@@ -250,7 +252,8 @@ def _resume(
     fingerprint = run_fingerprint(
         config,
         evaluator_name(evaluator),
-        experiment_fingerprint(experiment),
+        # What the walks depend on: the walk and this scenario (not the others).
+        experiment_fingerprint(experiment.of_scenario(config.scenario)),
         periodic_draws=scenario.has_periodic_draws(),
     )
     check_folder(out, fingerprint, config, resume)

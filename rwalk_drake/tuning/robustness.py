@@ -191,7 +191,7 @@ def measure_robustness(
     ) as service:
         return measure_with(
             service,
-            RequestTemplate(scenario, duration, experiment),
+            RequestTemplate(scenario, duration, experiment.of_scenario(scenario)),
             weights,
             seeds,
             seed=seed,

@@ -84,7 +84,9 @@ class RequestTemplate:
     Args:
         scenario: the disturbance case, a name among ``experiment.scenarios``.
         duration: simulated time of each rollout, s; None: the configuration's own.
-        experiment: the loaded experiment configuration sent with every request.
+        experiment: the loaded experiment configuration sent with every request
+            (and fingerprinted by a journal): :meth:`ExperimentConfig.of_scenario`
+            of ``scenario`` where a tuning or a validation builds it.
     """
 
     scenario: str
@@ -93,9 +95,10 @@ class RequestTemplate:
 
     @classmethod
     def of_tuning(cls, config: TuningConfig, experiment: ExperimentConfig) -> RequestTemplate:
-        """The template of a tuning run's requests (its scenario and duration)."""
+        """The template of a tuning run's requests: its scenario and duration, and the
+        experiment of that scenario alone (:meth:`ExperimentConfig.of_scenario`)."""
         duration = None if config.duration is None else float(config.duration)
-        return cls(config.scenario, duration, experiment)
+        return cls(config.scenario, duration, experiment.of_scenario(config.scenario))
 
     def request(
         self, weights: WeightSetting | Mapping[str, float], disturbance: Disturbance

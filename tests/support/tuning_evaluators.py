@@ -146,7 +146,7 @@ def where_and_what(request):
         pid=os.getpid(),
         cwd=os.getcwd(),
         walk_duration=request.experiment.walk.duration,
-        low_friction=request.experiment.scenarios["friction"].low_friction,
+        low_friction=request.experiment.scenarios[request.scenario].low_friction,
         experiment_sha256=experiment_fingerprint(request.experiment),
     )
     return result

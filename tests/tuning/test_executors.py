@@ -161,8 +161,8 @@ def test_dask_workers_in_another_folder_get_the_loaded_configuration(tmp_path, m
             "walk: {duration: 3.5}\nscenarios: {friction: {low_friction: 0.2}}\n"
         )
         experiment = load_experiment("experiment.yaml")  # a relative path, only here
-        config = dataclasses.replace(
-            CONFIG, executor="dask", scheduler=address, scheduler_timeout=60.0
+        config = dataclasses.replace(  # the scenario whose friction the file sets
+            CONFIG, scenario="friction", executor="dask", scheduler=address, scheduler_timeout=60.0
         )
         result = tune(
             config,
@@ -179,8 +179,9 @@ def test_dask_workers_in_another_folder_get_the_loaded_configuration(tmp_path, m
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
-    fingerprint = experiment_fingerprint(experiment)
-    assert fingerprint != experiment_fingerprint(ExperimentConfig())
+    # The walk and the run's scenario: what its walks depend on.
+    fingerprint = experiment_fingerprint(experiment.of_scenario("friction"))
+    assert fingerprint != experiment_fingerprint(ExperimentConfig().of_scenario("friction"))
     assert len(result.history) == CONFIG.calls
     for record in result.history:
         assert Path(record["cwd"]).resolve() == cluster_dir.resolve()

@@ -20,8 +20,13 @@ from pydrake.common.yaml import yaml_load_typed
 import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
-from rwalk_drake.experiment.evaluation import EvaluationRequest
+from rwalk_drake.experiment.evaluation import (
+    EvaluationRequest,
+    experiment_fingerprint,
+    experiment_yaml,
+)
 from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION, Stratum
+from rwalk_drake.experiment.scenarios import ExperimentConfig, load_experiment
 from rwalk_drake.tuning import loop
 from rwalk_drake.tuning import tuner as tuning
 from rwalk_drake.tuning.executors import InlineExecutor
@@ -297,6 +302,81 @@ def test_a_folder_with_a_log_needs_resume_and_the_same_run(tmp_path):
     (tmp_path / "run.json").unlink()
     with pytest.raises(ConfigError, match=r"without a readable run.json"):
         tune(config, tmp_path, evaluators.bowl, resume=True, progress=None)
+
+
+def _with(experiment, **scenarios):
+    """``experiment`` with ``scenarios`` added or replaced (the walk kept)."""
+    return ExperimentConfig(walk=experiment.walk, scenarios={**experiment.scenarios, **scenarios})
+
+
+def test_a_run_resumes_after_an_unrelated_scenario_is_added_not_after_its_own_changes(
+    tmp_path,
+):
+    """The journal is tied to the walk and the run's scenario, not to the other scenarios."""
+    experiment = load_experiment(None)
+    config = fast_config(calls=2, scenario="push", disturbances=2)
+    kwargs = {"executor": InlineExecutor(), "plots": False, "progress": None}
+    tune(config, tmp_path, evaluators.disturbed_bowl, experiment=experiment, **kwargs)
+    run = json.loads((tmp_path / RUN_NAME).read_text())
+    own = experiment_fingerprint(experiment.of_scenario("push"))
+    assert run["fingerprint"]["experiment_sha256"] == own
+    recorded = yaml_load_typed(
+        schema=ExperimentConfig,
+        data=run["experiment_yaml"],
+        defaults=ExperimentConfig(scenarios={}),
+    )
+    assert set(recorded.scenarios) == {"push"}
+    grown = _with(
+        experiment, gusty=dataclasses.replace(experiment.scenario("push"), friction_drop=True)
+    )
+    longer = dataclasses.replace(config, calls=3)
+    result = tune(
+        longer, tmp_path, evaluators.disturbed_bowl, experiment=grown, resume=True, **kwargs
+    )
+    assert [r["call"] for r in result.history] == [1, 2, 3]
+    assert json.loads((tmp_path / RUN_NAME).read_text())["fingerprint"]["experiment_sha256"] == own
+    pushes = dataclasses.replace(experiment.scenario("push").pushes, duration=0.2)
+    own_changed = dataclasses.replace(experiment.scenario("push"), pushes=pushes)
+    changed = {
+        "its scenario": _with(grown, push=own_changed),
+        "the walk": ExperimentConfig(
+            walk=dataclasses.replace(experiment.walk, duration=3.0), scenarios=grown.scenarios
+        ),
+    }
+    for what, other in changed.items():
+        theirs = experiment_fingerprint(other.of_scenario("push"))
+        assert theirs != own, what
+        with pytest.raises(
+            ConfigError, match=rf"experiment_sha256='{own}' \(this run: '{theirs}'\)"
+        ):
+            tune(
+                longer, tmp_path, evaluators.disturbed_bowl, experiment=other, resume=True, **kwargs
+            )
+
+
+def test_a_run_json_of_the_whole_experiment_resumes_on_its_walk_and_scenario(tmp_path):
+    """A run.json written when every scenario was fingerprinted: its YAML is narrowed again."""
+    experiment = load_experiment(None)
+    config = fast_config(calls=2)
+    tune(config, tmp_path, evaluators.bowl, experiment=experiment, plots=False, progress=None)
+    run = json.loads((tmp_path / RUN_NAME).read_text())
+    # The whole experiment of the time: one scenario fewer than now.
+    fewer = {k: v for k, v in experiment.scenarios.items() if k != "push"}
+    smaller = ExperimentConfig(walk=experiment.walk, scenarios=fewer)
+    run["fingerprint"]["experiment_sha256"] = experiment_fingerprint(smaller)
+    run["experiment_yaml"] = experiment_yaml(smaller)
+    (tmp_path / RUN_NAME).write_text(json.dumps(run))
+    longer = dataclasses.replace(config, calls=3)
+    result = tune(
+        longer, tmp_path, evaluators.bowl, experiment=experiment, resume=True, progress=None
+    )
+    assert len(result.history) == 3
+    # Its own scenario was another then.
+    other_none = dataclasses.replace(experiment.scenario("push"), friction_drop=False)
+    run["experiment_yaml"] = experiment_yaml(_with(smaller, none=other_none))
+    (tmp_path / RUN_NAME).write_text(json.dumps(run))
+    with pytest.raises(ConfigError, match=r"another run's evaluations \(experiment_sha256="):
+        tune(longer, tmp_path, evaluators.bowl, experiment=experiment, resume=True, progress=None)
 
 
 def test_a_corrupt_line_inside_the_log_is_an_error(tmp_path):
