@@ -6,6 +6,11 @@ and the mean J of those draws (log colour range over the map's cells, falls
 included: J carries their penalty). A tuned point, if given, is marked on
 both panels; its weights need not lie on the grid: its place between two grid
 weights is linear in log10(1 + w), the spacing of the grid's ticks.
+
+:func:`tradeoff_figure` draws the trade-off the weights make, one panel per
+case: the held-out fall rate against the mean J (log scale) of every map cell,
+and of the validated settings (the two corners and the tuned weights) with
+their Wilson 95 % intervals as error bars.
 """
 
 from __future__ import annotations
@@ -146,6 +151,93 @@ def plot_fall_map(
     path = pathlib.Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig = fall_map_figure(cells, grid, **kwargs)  # type: ignore[arg-type]
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+#: Marker and colour of a validated setting by label, in the order they are drawn.
+POINT_STYLE = {
+    "initial": ("s", "tab:blue"),
+    "zero": ("D", "tab:orange"),
+    "tuned": ("*", "tab:green"),
+}
+#: Style of any other validated label.
+OTHER_POINT_STYLE = ("o", "tab:purple")
+
+
+def _tradeoff_panel(ax, panel: Mapping) -> None:
+    """One case: its map cells (grey, labelled beta,gamma) and its validated points."""
+    cells, points = panel.get("cells") or [], panel.get("points") or []
+    for c in cells:
+        ax.plot(c["cost_mean"], c["fall_rate"], "o", color="0.6", markersize=4, zorder=1)
+        ax.annotate(
+            f"{c['beta']:g},{c['gamma']:g}", (c["cost_mean"], c["fall_rate"]),
+            xytext=(2, 2), textcoords="offset points", fontsize=5, color="0.4",
+        )  # fmt: skip
+    if cells:
+        ax.plot([], [], "o", color="0.6", markersize=4, label=f"map cells ({panel['map_note']})")
+    for p in points:
+        marker, colour = POINT_STYLE.get(p["label"], OTHER_POINT_STYLE)
+        rate = float(p["fall_rate"])
+        low, high = (float(v) for v in p["fall_rate_ci95"])
+        ax.errorbar(
+            p["cost_mean"], rate, yerr=[[rate - low], [high - rate]], fmt=marker, color=colour,
+            markersize=11 if marker == "*" else 7, markeredgecolor="black", capsize=3, zorder=3,
+            label=f"{p['label']} ({p['beta']:.3g}, {p['gamma']:.3g}): "
+            f"{p['falls']}/{p['trials']} fell",
+        )  # fmt: skip
+    if not cells:
+        note = panel.get("map_note") or "no fall-rate map of this case yet"
+        ax.text(0.5, 0.96, f"{note}: validated points only", transform=ax.transAxes,
+                ha="center", va="top", fontsize=8, color="0.3")  # fmt: skip
+    if not cells and not points:
+        ax.text(0.5, 0.5, "not run yet", transform=ax.transAxes, ha="center", fontsize=10)
+    else:
+        ax.set_xscale("log")
+        ax.legend(loc="center left", fontsize=7, frameon=False)
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_xlabel("mean J of the held-out draws (log scale; falls carry their penalty)")
+    ax.set_ylabel("held-out fall rate")
+    ax.set_title(panel.get("title", ""), fontsize=9)
+    ax.grid(True, which="major", alpha=0.3)
+
+
+def tradeoff_figure(panels: Sequence[Mapping], title: str = "") -> Figure:
+    """The fall rate against the mean J, one panel per case (two columns).
+
+    Args:
+        panels: One dict per case: ``title``; ``cells``, the map's cells
+            (``beta``, ``gamma``, ``fall_rate``, ``cost_mean``; empty or None:
+            no map); ``map_note``, what the cells are (e.g. "4 draws each"), or
+            without cells why there are none; and ``points``, the validated
+            settings (``label``, ``beta``, ``gamma``, ``falls``, ``trials``,
+            ``fall_rate``, ``fall_rate_ci95`` as [low, high], ``cost_mean``, J).
+        title: The figure's title.
+    """
+    if not panels:
+        raise ValueError("tradeoff_figure needs at least one panel")
+    columns = min(2, len(panels))
+    rows = -(-len(panels) // columns)
+    fig, axes = plt.subplots(
+        rows, columns, figsize=(6.4 * columns, 4.6 * rows), layout="constrained", squeeze=False
+    )
+    for ax, panel in zip(axes.flat, panels, strict=False):
+        _tradeoff_panel(ax, panel)
+    for ax in list(axes.flat)[len(panels) :]:
+        ax.set_visible(False)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_tradeoff(
+    panels: Sequence[Mapping], path: str | pathlib.Path, title: str = ""
+) -> pathlib.Path:
+    """Write :func:`tradeoff_figure` of ``panels`` to ``path`` (PNG); returns the path."""
+    path = pathlib.Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = tradeoff_figure(panels, title)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path

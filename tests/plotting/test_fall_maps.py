@@ -5,7 +5,13 @@ import numpy as np
 import pytest
 from matplotlib.colors import LogNorm
 
-from rwalk_drake.plotting.fall_maps import fall_map_figure, grid_position, plot_fall_map
+from rwalk_drake.plotting.fall_maps import (
+    fall_map_figure,
+    grid_position,
+    plot_fall_map,
+    plot_tradeoff,
+    tradeoff_figure,
+)
 
 GRID = [0.0, 100.0, 1000.0]
 
@@ -69,3 +75,47 @@ def test_plot_fall_map_writes_a_png(tmp_path):
     path = plot_fall_map(_cells(), GRID, tmp_path / "fall_map_push_1.png", title="push")
     image = plt.imread(path)
     assert image.shape[1] > image.shape[0] > 300  # two panels side by side
+
+
+def _point(label, beta, gamma, falls, cost):
+    return {"label": label, "beta": beta, "gamma": gamma, "falls": falls, "trials": 20,
+            "fall_rate": falls / 20, "fall_rate_ci95": [max(0.0, falls / 20 - 0.1),
+            min(1.0, falls / 20 + 0.2)], "cost_mean": cost}  # fmt: skip
+
+
+def test_the_trade_off_puts_cells_and_validated_points_at_mean_j_and_fall_rate():
+    points = [_point("initial", 1000, 1000, 0, 56.0), _point("zero", 0, 0, 6, 150.0),
+              _point("tuned", 3.1, 0.4, 1, 9.0)]  # fmt: skip
+    panels = [
+        {"title": "(b) push", "cells": _cells(), "map_note": "8 draws each", "points": points},
+        {"title": "(c) friction", "cells": [], "map_note": "", "points": points[:1]},
+        {"title": "(e) model_error", "cells": None, "points": []},
+    ]
+    fig = tradeoff_figure(panels)
+    push, friction, model_error, spare = fig.axes
+    assert push.get_xscale() == "log" and not spare.get_visible()
+    grey = [line for line in push.get_lines() if line.get_marker() == "o"]
+    assert len([g for g in grey if len(g.get_xdata())]) == 9  # one per cell
+    cell = next(g for g in grey if len(g.get_xdata()) and g.get_xdata()[0] == 5.0 * 10.0**1.5)
+    assert cell.get_ydata()[0] == pytest.approx(4 / 8)  # gamma 100, beta 1000: 2 * 1 + 2 falls
+    assert "1000,100" in [t.get_text() for t in push.texts]
+    tuned = next(c for c in push.containers if "tuned" in c.get_label())
+    line, _, (bars,) = tuned
+    assert (line.get_xdata()[0], line.get_ydata()[0]) == (9.0, 0.05)
+    (segment,) = bars.get_segments()
+    assert segment[:, 1] == pytest.approx([0.0, 0.25])  # the interval as error bars
+    labels = [t.get_text() for t in push.get_legend().get_texts()]
+    assert "zero (0, 0): 6/20 fell" in labels and "map cells (8 draws each)" in labels
+    assert len(friction.containers) == 1
+    assert not [line for line in friction.get_lines() if line.get_color() == "0.6"]  # no cells
+    assert any("no fall-rate map of this case yet" in t.get_text() for t in friction.texts)
+    assert "not run yet" in [t.get_text() for t in model_error.texts]
+    plt.close(fig)
+
+
+def test_plot_tradeoff_writes_a_png_and_needs_a_panel(tmp_path):
+    panel = {"title": "push", "cells": _cells(), "map_note": "8 draws", "points": []}
+    path = plot_tradeoff([panel], tmp_path / "sub" / "tradeoff.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    with pytest.raises(ValueError, match="at least one panel"):
+        tradeoff_figure([])
