@@ -1,13 +1,15 @@
-"""Reproduces the paper's four cases: tune (beta, gamma) per scenario, confirm, validate.
+"""Reproduces the paper's four cases and a model error: tune (beta, gamma), confirm, validate.
 
-For each scenario (none, push, friction, push_friction) this runs the Bayesian
-optimisation (``rwalk_drake.tuning.tuner.tune``: 30 calls from (1000, 1000), 5 s
-walks, seed 0, each call scored on K = ``--disturbances`` disturbances drawn from
-the scenario's ranges; K = 1 is the paper's nominal disturbance), then measures
-the initial weights (1000, 1000) and the tuned ones on the same held-out
-randomised disturbances of the scenario
-(``rwalk_drake.tuning.robustness.measure_robustness``: seeds of the held-out
-stream of 1000, disjoint from the tuning's).
+For each scenario (none, push, friction, push_friction and model_error) this
+runs the Bayesian optimisation (``rwalk_drake.tuning.tuner.tune``: 30 calls
+from (1000, 1000), 5 s walks, seed 0, each call scored on K =
+``--disturbances`` (6) disturbances drawn from the scenario's ranges; K = 1 is
+the paper's nominal disturbance), then validates three settings on the same
+held-out randomised disturbances of the scenario
+(``rwalk_drake.tuning.robustness.measure_robustness``: ``--trials`` (20) seeds
+of the held-out stream of 1000, disjoint from the tuning's): the two corners
+(1000, 1000) (``initial``, the paper's start) and (0, 0) (``zero``), and the
+tuned weights (``tuned``).
 
 The tuned weights are confirmed (``--confirm``, default 3): the 3 walking calls
 of lowest surrogate mean and the walking call of lowest J are re-scored on
@@ -16,19 +18,29 @@ their own (never a tuning draw; independent of the held-out stream of the
 validation's seed), and the one with the fewest falls, then the lowest mean J,
 is validated as ``<scenario>-tuned`` (``rwalk_drake.tuning.confirmation``, run
 as ``rwalk tune --resume --confirm`` does; the tuning's result.json then
-recommends the confirmed call). The surrogate rule's choice (the walking call
-of lowest surrogate mean) and the lowest J seen are validated beside it where
-they are other calls (``<scenario>-recommended``, ``<scenario>-best-observed``).
-``--confirm 0`` validates the recommendation as the tuned weights. A validation
-already done for the same weights, scenario, seed, duration and trials in
-another folder of OUT/validation is reused.
+recommends the confirmed call). ``--confirm 0`` validates the recommendation
+as the tuned weights. ``--validate-others`` also validates the surrogate
+rule's choice (the walking call of lowest surrogate mean) and the lowest J
+seen where they are other calls (``<scenario>-recommended``,
+``<scenario>-best-observed``: 20 walks each); the page shows any such
+validation it finds. A validation already done for the same weights,
+scenario, seed, duration and trials in another folder of OUT/validation is
+reused.
+
+The goal, in every disturbed case: the tuned weights fall no more often than
+the better of the two corners and strictly less often than the worse one, with
+a mean J below (1000, 1000)'s. The page computes it from the validations
+("met" or "not met", with the numbers) and draws the trade-off: the held-out
+fall rate against the mean J of the 25 settings of the case's fall-rate map at
+strength 1 (``--fall-maps``, written by examples/fall_maps.py: its draws are
+the first of the same held-out stream), the two corners and the tuned weights.
 
 With K >= 2 the K disturbances are by default a Latin hypercube over the
 scenario's ranges whose K values of each quantity are evenly spaced from one
 end of its range to the other, with draw 0 at the joint worst corner (lowest
 friction, strongest pushes: ``--draws corner``; docs/tuning.md; the tuner's
 own default, ``stratified``, stops up to one band short of the ends).
-``--split-case`` (default push_friction) also tunes that case's four split
+``--split-case`` (default none: '') also tunes that case's four split
 weights (beta_x, beta_y, gamma_x, gamma_y: the paper's future work) and
 validates them on the same held-out disturbances as its 2-D tuning.
 
@@ -40,22 +52,27 @@ run, behind docs/results.md):
                                   confirmed, confirmation.json and confirmation/call-N/
     OUT/tuning/<case>-4d/         the four-weight tuning of --split-case
     OUT/validation/<scenario>-<label>/   validation.json of each setting validated
-                                  (label: initial, tuned, recommended, best-observed;
-                                  <case>-tuned4d, ... for the four weights)
+                                  (label: initial, zero, tuned; recommended,
+                                  best-observed; <case>-tuned4d, ... for four weights)
+    OUT/tradeoff.png              the trade-off, one panel per disturbed case
 
 and beside each step a wall_time.json, the wall time of the run that did its
 evaluations. Every step resumes what is there: a rerun on a finished folder
-simulates nothing, as long as the experiment configuration is the one the
-folder was made with (a tuning refuses another, naming the two SHA-256).
-At the end it writes the page (``--page``; default
-docs/results.md for OUT = docs/reproduction, else OUT/results.md): the tables
-beside the paper's numbers, links to the figures in OUT, and the wall times.
-The page's text from the line ``HAND_WRITTEN`` on is written by hand and kept.
-``--report-only`` writes the page alone, from the data in OUT, and fails
-naming the first step that is missing or ran with other settings.
+simulates nothing, as long as the walk and the step's scenario are the ones the
+folder was made with (a tuning refuses others, naming the two SHA-256; other
+scenarios of the experiment may change). Before it simulates, it prints an
+estimate of the walks to run and their wall time. At the end it writes the
+page (``--page``; default docs/results.md for OUT = docs/reproduction, else
+OUT/results.md): the tables beside the paper's numbers, the goal, links to the
+figures in OUT, and the wall times; a step that has not run (or ran with other
+settings) is shown as "not run yet". The page's text from the line
+``HAND_WRITTEN`` on is written by hand and kept. ``--report-only`` writes the
+page (and OUT/tradeoff.png) alone, from the data in OUT. An error (a refused
+resume, a failed rollout) is one line on stderr and exit status 1.
 
     python examples/reproduce_paper.py                  # the repository's run, resumed
-    python examples/reproduce_paper.py --report-only    # docs/results.md from docs/reproduction
+    python examples/reproduce_paper.py --report-only --disturbances 4 \
+        --split-case push_friction                      # docs/results.md as committed
     python examples/reproduce_paper.py --calls 3 --trials 1 --disturbances 1 --duration 1 \
         --out /tmp/r  # tiny
 """
@@ -63,11 +80,15 @@ naming the first step that is missing or ran with other settings.
 import argparse
 import dataclasses
 import json
+import math
 import os
 import pathlib
+import sys
 import time
 
-from rwalk_drake.experiment.scenarios import PAPER_SCENARIOS, SCENARIOS, packaged_scenarios
+from rwalk_drake.common.errors import RwalkError
+from rwalk_drake.experiment.scenarios import PAPER_SCENARIOS, packaged_scenarios
+from rwalk_drake.plotting.fall_maps import plot_tradeoff
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import (
     CONFIRMATION_NAME,
@@ -75,6 +96,7 @@ from rwalk_drake.tuning.tuner import (
     DISTURBANCE_DRAWS,
     LOG_NAME,
     RESULT_NAME,
+    RUN_NAME,
     SPLIT_DIMENSIONS,
     SURROGATE_NAME,
     TuningConfig,
@@ -82,6 +104,7 @@ from rwalk_drake.tuning.tuner import (
     tune,
 )
 
+PROG = "reproduce_paper.py"
 #: The paper's reported optima and calls to settle (shared/paper/formulation.md).
 PAPER = {
     "none": {"beta": 0.0, "gamma": 0.0, "settle": "about 25"},
@@ -89,14 +112,33 @@ PAPER = {
     "friction": {"beta": 27.09, "gamma": 51.64, "settle": "about 15"},
     "push_friction": {"beta": 778.5, "gamma": 188.0, "settle": "about 15"},
 }
-CASE = {"none": "(a)", "push": "(b)", "friction": "(c)", "push_friction": "(d)"}
+CASE = {
+    "none": "(a)",
+    "push": "(b)",
+    "friction": "(c)",
+    "push_friction": "(d)",
+    "model_error": "(e)",
+}
+#: The cases run by default: the paper's four and the plant the controller does not know.
+DEFAULT_SCENARIOS = (*PAPER_SCENARIOS, "model_error")
 VALIDATION_SEED = 1000
 PAIR = ("beta", "gamma")
+#: The two corners validated in every case, by label: every weight at this value.
+CORNERS = {"initial": 1000.0, "zero": 0.0}
+#: Validated with --validate-others, where they are other calls than the tuned one.
+OTHER_LABELS = ("recommended", "best-observed")
+#: How the page shows a step that has not run (or ran with other settings).
+NOT_RUN = "not run yet"
+#: Wall time per simulated second of one walk on one core, s: about 11 s of wall
+#: time per 5 s walk with 2 workers on the default Drake controller.
+WALL_PER_SIMULATED_SECOND = 4.4
+TRADEOFF_NAME = "tradeoff.png"
 
-#: The repository, and its reproduction and page.
+#: The repository, and its reproduction, page and fall-rate maps.
 REPOSITORY = pathlib.Path(__file__).resolve().parents[1]
 REPOSITORY_OUT = REPOSITORY / "docs" / "reproduction"
 REPOSITORY_PAGE = REPOSITORY / "docs" / "results.md"
+REPOSITORY_FALL_MAPS = REPOSITORY / "docs" / "fall_maps" / "fall_maps.json"
 
 #: The line from which the page is written by hand (kept when the page is rewritten).
 HAND_WRITTEN = (
@@ -120,6 +162,14 @@ SURROGATE_CAPTION = [
     "scale; white dots walked, red crosses fell, the star is the lowest J seen and",
     "the diamond the recommended weights: the confirmed call, validated as the tuned",
     "weights, where the case was confirmed (else the call of lowest surrogate mean).",
+]
+TRADEOFF_CAPTION = [
+    "Held-out fall rate against mean J (log scale; a fall's J carries its penalty), one",
+    "panel per disturbed case: grey dots are the 25 settings (beta, gamma) of the case's",
+    "fall-rate map at its own ranges (docs/fall_maps/, labelled beta,gamma; their draws are",
+    "the first of the validation's held-out stream), the square (1000, 1000), the diamond",
+    "(0, 0) and the star the tuned weights, each on the validation's trials with its Wilson",
+    "95% interval as error bars. Robust and tracking well is the lower left.",
 ]
 
 
@@ -149,6 +199,24 @@ def _recorded_time(folder: pathlib.Path) -> float:
     return json.loads(path.read_text())["wall_time_s"] if path.is_file() else float("nan")
 
 
+def _describe_model_errors(errors) -> str:
+    """The model_error ranges in words (docs/scenarios.md has every field)."""
+
+    def span(values, scale=1.0, unit=""):
+        return f"{values[0] * scale:g}-{values[1] * scale:g}{unit}"
+
+    return (
+        f"a torso payload of {span(errors.payload_mass_range, unit=' kg')}, body masses "
+        f"{span(errors.mass_scale_range, 100, ' %')} and inertias "
+        f"{span(errors.inertia_scale_range, 100, ' %')} off, joint damping "
+        f"{span(errors.joint_damping_range, unit=' N m s/rad')} and friction "
+        f"{span(errors.coulomb_friction_range, unit=' N m')}, a torque delay of "
+        f"{span(errors.actuation_delay_range, 1000, ' ms')}, torque noise "
+        f"{span(errors.torque_noise_range, unit=' N m')}, measurement noise and bias "
+        "(docs/scenarios.md), all unknown to the planner and the controller"
+    )
+
+
 def _describe(scenario: str) -> str:
     case = packaged_scenarios()[scenario]
     parts = []
@@ -161,11 +229,13 @@ def _describe(scenario: str) -> str:
         )
     if case.friction_drop:
         parts.append(f"friction {case.friction_range[0]:g}-{case.friction_range[1]:g}")
+    if case.model_error:
+        parts.append(_describe_model_errors(case.model_errors))
     return "; ".join(parts) or "nothing to randomise"
 
 
 def _has_disturbance(scenario: str) -> bool:
-    """Whether the scenario pushes or lowers the friction (else every rollout is the same)."""
+    """Whether the scenario randomises anything (else every rollout is the same)."""
     return packaged_scenarios()[scenario].disturbs()
 
 
@@ -179,7 +249,28 @@ def _trials(args, scenario: str) -> int:
     return args.trials if _has_disturbance(scenario) else 1
 
 
+def _disturbances(args, scenario: str) -> int:
+    """K of the scenario's tuning: one where nothing is randomised (K identical rollouts
+    would only cost time)."""
+    return args.disturbances if _has_disturbance(scenario) else 1
+
+
 # -- the run: tunings, confirmations and validations, each resuming what is in OUT
+
+
+def _tuning_config(args, scenario: str, dimensions=None) -> TuningConfig:
+    config = TuningConfig(
+        scenario=scenario,
+        calls=args.calls,
+        seed=args.seed,
+        workers=args.workers,
+        duration=args.duration,
+        disturbances=_disturbances(args, scenario),
+        disturbance_draws=args.draws,
+    )
+    if dimensions is not None:
+        config.dimensions = dimensions
+    return config
 
 
 def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None) -> None:
@@ -188,18 +279,7 @@ def _tune(args, scenario: str, folder: pathlib.Path, dimensions=None) -> None:
     Keeps the wall time of the run that did the evaluations, of the tuning and
     of the confirmation apart.
     """
-    config = TuningConfig(
-        scenario=scenario,
-        calls=args.calls,
-        seed=args.seed,
-        workers=args.workers,
-        duration=args.duration,
-        # K identical rollouts would only cost time where nothing is randomised.
-        disturbances=args.disturbances if _has_disturbance(scenario) else 1,
-        disturbance_draws=args.draws,
-    )
-    if dimensions is not None:
-        config.dimensions = dimensions
+    config = _tuning_config(args, scenario, dimensions)
     log = folder / LOG_NAME
     before = len(log.read_text().splitlines()) if log.is_file() else 0
     t0 = time.perf_counter()
@@ -279,6 +359,14 @@ def _validated(weights, scenario, args, out: pathlib.Path) -> dict | None:
     return summary if same else None
 
 
+def _known(weights, scenario, args) -> tuple[dict, dict[str, str]] | None:
+    """The same weights validated under another label, from :data:`_KNOWN_VALIDATIONS`."""
+    key = _validation_key(
+        scenario, VALIDATION_SEED, args.duration, _trials(args, scenario), {"alpha": 1.0, **weights}
+    )
+    return _KNOWN_VALIDATIONS.get(key)
+
+
 def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     """Validates ``weights`` into ``out``, or reads the validation already there.
 
@@ -288,11 +376,7 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     summary = _validated(weights, scenario, args, out)
     if summary is not None:
         return summary
-    trials = _trials(args, scenario)
-    key = _validation_key(
-        scenario, VALIDATION_SEED, args.duration, trials, {"alpha": 1.0, **weights}
-    )
-    known = _KNOWN_VALIDATIONS.get(key)
+    known = _known(weights, scenario, args)
     if known is not None:
         # The same weights validated under another label: the same trials, reused.
         summary, files = known
@@ -306,25 +390,56 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     summary = measure_robustness(
         {"alpha": 1.0, **weights},
         scenario,
-        trials,
+        _trials(args, scenario),
         seed=VALIDATION_SEED,
         workers=args.workers,
         duration=args.duration,
         out_dir=out,
     )
     _record_time(out, start, did_work=True)
+    _KNOWN_VALIDATIONS.setdefault(
+        _validation_key(
+            scenario, VALIDATION_SEED, args.duration, summary["trials"], summary["weights"]
+        ),
+        (summary, {n: (out / n).read_text() for n in _VALIDATION_FILES if (out / n).is_file()}),
+    )
     return summary
+
+
+def _corners(names=PAIR) -> list[tuple[str, dict]]:
+    """The two corners, by label: every weight at 1000 (``initial``), every one at 0 (``zero``)."""
+    return [(label, dict.fromkeys(names, value)) for label, value in CORNERS.items()]
+
+
+def _tuned_settings(tuning: dict, others: bool) -> list[tuple[str, dict]]:
+    """The tuned weights, and with ``others`` the recommendation (the surrogate rule's
+    call) and the lowest J seen where they are other calls than those before them."""
+    settings = [("tuned", tuning["weights"](tuning["tuned"]))]
+    if others:
+        seen = {tuning["tuned"]}
+        for label in OTHER_LABELS:
+            call = _call_of(tuning, label)
+            if call not in seen:
+                settings.append((label, tuning["weights"](call)))
+            seen.add(call)
+    return settings
 
 
 def _run(args, scenarios: list[str]) -> None:
     """Every step of the reproduction into ``args.out``, resuming what is there."""
     _remember_validations(args.out / "validation")
+    print(_estimate(args, scenarios), flush=True)
     for scenario in scenarios:
+        name = f"{CASE[scenario]} {scenario}"
+        for label, weights in _corners():
+            print(f"== {name}: validating the {label} weights {_values(weights)}", flush=True)
+            _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}")
         folder = args.out / "tuning" / scenario
-        print(f"== {CASE[scenario]} {scenario}: tuning, {args.calls} calls", flush=True)
+        print(f"== {name}: tuning, {args.calls} calls", flush=True)
         _tune(args, scenario, folder)
-        for label, weights in _settings(args, scenario, _tuning(args, scenario, folder, PAIR)):
-            print(f"== {CASE[scenario]} {scenario}: validating the {label} weights", flush=True)
+        tuning = _tuning(args, scenario, folder, PAIR)
+        for label, weights in _tuned_settings(tuning, args.validate_others):
+            print(f"== {name}: validating the {label} weights {_values(weights)}", flush=True)
             _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}")
     if args.split_case:
         scenario = args.split_case
@@ -332,9 +447,83 @@ def _run(args, scenarios: list[str]) -> None:
         print(f"== {CASE[scenario]} {scenario}: tuning the four split weights", flush=True)
         _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
         tuning = _tuning(args, scenario, folder, SPLIT_DIMENSIONS)
-        for label, weights in _settings(args, scenario, tuning)[1:]:
+        for label, weights in _tuned_settings(tuning, args.validate_others):
             print(f"== {CASE[scenario]} {scenario}: validating the four {label} weights")
             _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}4d")
+
+
+def _values(weights: dict) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in weights.values()) + ")"
+
+
+# -- the estimate: the walks a run would do, and their wall time
+
+
+def _logged_calls(args, scenario: str, folder: pathlib.Path) -> int:
+    """Calls in ``folder``'s journal that this run would resume (0: none, or another K)."""
+    log, run = folder / LOG_NAME, folder / RUN_NAME
+    if not log.is_file() or not run.is_file():
+        return 0
+    try:
+        fingerprint = json.loads(run.read_text())["fingerprint"]
+    except (ValueError, KeyError):
+        return 0
+    if fingerprint.get("disturbances") != _disturbances(args, scenario):
+        return 0
+    return sum(1 for line in log.read_text().splitlines() if line.strip())
+
+
+def _tuning_walks(args, scenario: str, folder: pathlib.Path, names) -> tuple[int, dict | None]:
+    """The walks left of a tuning and its confirmation (at most), and the finished tuning."""
+    try:
+        return 0, _tuning(args, scenario, folder, names)
+    except Unfinished:
+        pass
+    calls = max(0, args.calls - _logged_calls(args, scenario, folder))
+    confirming = (args.confirm + 1) * args.confirm_trials if _confirmed(args, scenario) else 0
+    return calls * _disturbances(args, scenario) + confirming, None
+
+
+def _validation_walks(args, scenario: str, settings, suffix: str = "") -> int:
+    walks = 0
+    for label, weights in settings:
+        out = args.out / "validation" / f"{scenario}-{label}{suffix}"
+        done = _validated(weights, scenario, args, out) or _known(weights, scenario, args)
+        walks += 0 if done else _trials(args, scenario)
+    return walks
+
+
+def _walks_to_run(args, scenarios: list[str]) -> int:
+    """At most how many walks the run still has to do (each step's files read)."""
+    others = len(OTHER_LABELS) if args.validate_others else 0
+    cases = [(s, "", PAIR, _corners()) for s in scenarios]
+    if args.split_case:
+        cases.append((args.split_case, "4d", SPLIT_DIMENSIONS, []))
+    walks = 0
+    for scenario, suffix, names, corners in cases:
+        folder = args.out / "tuning" / (f"{scenario}-{suffix}" if suffix else scenario)
+        tuning_walks, tuning = _tuning_walks(args, scenario, folder, names)
+        walks += tuning_walks + _validation_walks(args, scenario, corners)
+        if tuning is None:
+            walks += (1 + others) * _trials(args, scenario)
+        else:
+            settings = _tuned_settings(tuning, args.validate_others)
+            walks += _validation_walks(args, scenario, settings, suffix)
+    return walks
+
+
+def _estimate(args, scenarios: list[str]) -> str:
+    """One line: the walks to run and about how long they take on ``args.workers``."""
+    walks = _walks_to_run(args, scenarios)
+    hours = walks * args.duration * WALL_PER_SIMULATED_SECOND / args.workers / 3600.0
+    span = f"{hours:.1f} h" if hours >= 1.0 else f"{60.0 * hours:.0f} min"
+    per_walk = args.duration * WALL_PER_SIMULATED_SECOND / args.workers
+    return (
+        f"{walks} walks of {args.duration:g} s to run (at most): about {span} of wall time "
+        f"with {args.workers} worker{'' if args.workers == 1 else 's'}, at about "
+        f"{per_walk:.0f} s per walk (2 workers on the default Drake controller: 11 s per 5 s "
+        "walk)"
+    )
 
 
 # -- the report: what the files in OUT hold
@@ -344,9 +533,9 @@ def _read_json(path: pathlib.Path, what: str):
     try:
         return json.loads(path.read_text())
     except FileNotFoundError:
-        raise Unfinished(f"{path} is missing: {what} has not run") from None
+        raise Unfinished(f"{_shown(path)} is missing: {what} has not run") from None
     except ValueError as error:
-        raise Unfinished(f"{path} is not JSON ({error}): {what} was cut short") from None
+        raise Unfinished(f"{_shown(path)} is not JSON ({error}): {what} was cut short") from None
 
 
 def _tuning(args, scenario: str, folder: pathlib.Path, names) -> dict:
@@ -359,9 +548,9 @@ def _tuning(args, scenario: str, folder: pathlib.Path, names) -> dict:
     not run to its last call, was not confirmed as ``args`` asks, or ran with
     other settings.
     """
-    what = f"the tuning of {scenario} in {folder}"
+    what = f"the tuning of {scenario} in {_shown(folder)}"
     result = _read_json(folder / RESULT_NAME, what)
-    disturbances = args.disturbances if _has_disturbance(scenario) else 1
+    disturbances = _disturbances(args, scenario)
     expected = {
         "calls": args.calls,
         "seed": args.seed,
@@ -399,26 +588,6 @@ def _tuning(args, scenario: str, folder: pathlib.Path, names) -> dict:
     }
 
 
-def _settings(args, scenario: str, tuning: dict) -> list[tuple[str, dict]]:
-    """The settings to validate, by label: the initial, tuned, recommended and best-observed.
-
-    The recommendation (the surrogate rule's call) and the lowest J seen are
-    validated where they are other calls than the tuned one.
-    """
-    recommended = tuning["result"]["surrogate_recommended_call"]
-    best = tuning["result"]["best_call"]
-    names = list(tuning["weights"](tuning["tuned"]))
-    settings = [
-        ("initial", dict.fromkeys(names, 1000.0)),
-        ("tuned", tuning["weights"](tuning["tuned"])),
-    ]
-    if recommended != tuning["tuned"]:
-        settings.append(("recommended", tuning["weights"](recommended)))
-    if best not in (tuning["tuned"], recommended):
-        settings.append(("best-observed", tuning["weights"](best)))
-    return settings
-
-
 def _call_of(tuning: dict, label: str) -> int:
     result = tuning["result"]
     return {
@@ -432,19 +601,24 @@ def _validation(args, scenario: str, weights: dict, out: pathlib.Path) -> dict:
     summary = _validated(weights, scenario, args, out)
     if summary is None:
         raise Unfinished(
-            f"{out / 'validation.json'} is missing or not of the weights {weights}: "
+            f"{_shown(out / 'validation.json')} is missing or not of the weights {weights}: "
             "the validation has not run"
         )
     return summary
 
 
-def _case(args, scenario: str, timings: dict) -> tuple[dict, list]:
-    """One case's row of the tables, its validations, and its steps' wall times."""
-    folder = args.out / "tuning" / scenario
-    tuning = _tuning(args, scenario, folder, PAIR)
-    result, first = tuning["result"], tuning["history"][0]
-    tuned = tuning["tuned"]
-    row = {
+def _entry(args, scenario: str, label: str, weights: dict | None, suffix: str = "") -> dict:
+    """One setting of a case: its label, weights and validation (None: not run yet)."""
+    out = args.out / "validation" / f"{scenario}-{label}{suffix}"
+    summary = None if weights is None else _validated(weights, scenario, args, out)
+    seconds = _recorded_time(out) if summary is not None else float("nan")
+    return {"label": label, "weights": weights, "summary": summary, "seconds": seconds}
+
+
+def _row(scenario: str, tuning: dict) -> dict:
+    """The case's row of the table of tuned weights."""
+    result, first, tuned = tuning["result"], tuning["history"][0], tuning["tuned"]
+    return {
         "scenario": scenario,
         "best_cost": result["best_cost"],
         "best_call": result["best_call"],
@@ -457,41 +631,66 @@ def _case(args, scenario: str, timings: dict) -> tuple[dict, list]:
         "initial_fell": first["fell"],
         "falls": sum(1 for r in tuning["history"] if r["fell"]),
     }
+
+
+def _time_validations(timings: dict, scenario: str, entries: list[dict]) -> None:
+    """The wall times of the case's validations: the corners' and the tuned weights', the
+    others' (``_others``)."""
+    done = [e for e in entries if e["summary"] is not None]
+    main = [e["seconds"] for e in done if e["label"] in (*CORNERS, "tuned")]
+    others = [e["seconds"] for e in done if e["label"] not in (*CORNERS, "tuned")]
+    if main:
+        timings[f"validate_{scenario}"] = sum(main)
+    if others:
+        timings[f"validate_{scenario}_others"] = sum(others)
+
+
+def _case(args, scenario: str, timings: dict) -> dict:
+    """One case: its row of the tables (None: its tuning has not run, ``missing`` says
+    why), its settings and their validations, and its steps' wall times."""
+    entries = [_entry(args, scenario, label, weights) for label, weights in _corners()]
+    case = {"scenario": scenario, "row": None, "missing": None, "validations": entries}
+    folder = args.out / "tuning" / scenario
+    try:
+        tuning = _tuning(args, scenario, folder, PAIR)
+    except Unfinished as error:
+        entries.append(_entry(args, scenario, "tuned", None))
+        case["missing"] = str(error)
+        _time_validations(timings, scenario, entries)
+        return case
     timings[f"tune_{scenario}"] = _recorded_time(folder)
     if tuning["confirmation"] is not None:
         timings[f"confirm_{scenario}"] = _recorded_time(folder / "confirmation")
-    validation_rows, seconds = [], {}
-    for label, weights in _settings(args, scenario, tuning):
-        out = args.out / "validation" / f"{scenario}-{label}"
-        validation_rows.append(
-            (scenario, label, weights, _validation(args, scenario, weights, out))
-        )
-        seconds[label] = _recorded_time(out)
-    timings[f"validate_{scenario}"] = seconds["initial"] + seconds["tuned"]
-    if len(seconds) > 2:  # the recommendation's and the lowest J's, where other calls
-        timings[f"validate_{scenario}_others"] = (
-            sum(seconds.values()) - timings[f"validate_{scenario}"]
-        )
-    return row, validation_rows
+    for label, weights in _tuned_settings(tuning, others=True):
+        entry = _entry(args, scenario, label, weights)
+        # The others are shown where they were validated (or asked for).
+        if label == "tuned" or entry["summary"] is not None or args.validate_others:
+            entries.append(entry)
+    _time_validations(timings, scenario, entries)
+    case["row"] = _row(scenario, tuning)
+    return case
 
 
 def _split_case(args, timings: dict) -> dict:
-    """The split case's four-weight tuning and validations, as results.md shows them."""
+    """The split case's four-weight tuning and validations, as results.md shows them;
+    raises :class:`Unfinished` where a step of it has not run."""
     scenario = args.split_case
     folder = args.out / "tuning" / f"{scenario}-4d"
     tuning = _tuning(args, scenario, folder, SPLIT_DIMENSIONS)
-    timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
-    if tuning["confirmation"] is not None:
-        timings[f"confirm_{scenario}-4d"] = _recorded_time(folder / "confirmation")
-    timings[f"validate_{scenario}-4d"] = 0.0
-    validated = {}
-    for label, weights in _settings(args, scenario, tuning)[1:]:
-        out = args.out / "validation" / f"{scenario}-{label}4d"
-        validated[label] = (weights, _validation(args, scenario, weights, out))
-        timings[f"validate_{scenario}-4d"] += _recorded_time(out)
     validation = args.out / "validation"
     two_d = _read_json(validation / f"{scenario}-tuned" / "validation.json", "a validation")
     initial = _read_json(validation / f"{scenario}-initial" / "validation.json", "a validation")
+    validated = {}
+    for label, weights in _tuned_settings(tuning, others=True):
+        out = validation / f"{scenario}-{label}4d"
+        if label == "tuned" or _validated(weights, scenario, args, out) or args.validate_others:
+            validated[label] = (weights, _validation(args, scenario, weights, out))
+    timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
+    if tuning["confirmation"] is not None:
+        timings[f"confirm_{scenario}-4d"] = _recorded_time(folder / "confirmation")
+    timings[f"validate_{scenario}-4d"] = sum(
+        _recorded_time(validation / f"{scenario}-{label}4d") for label in validated
+    )
     weights, summary = validated["tuned"]
     others = [
         {
@@ -517,26 +716,151 @@ def _split_case(args, timings: dict) -> dict:
         "paired": paired_difference(summary["records"], two_d["records"], VALIDATION_SEED),
         "others": others,
         "confirmation": tuning["confirmation"],
+        "missing": None,
     }
 
 
 def _report(args, scenarios: list[str]) -> None:
-    """Writes the page from the data in ``args.out``; raises :class:`Unfinished`."""
-    rows, validation_rows, timings = [], [], {}
-    for scenario in scenarios:
-        row, validations = _case(args, scenario, timings)
-        rows.append(row)
-        validation_rows += validations
-    split = _split_case(args, timings) if args.split_case else None
-    _write_results(args, rows, validation_rows, timings, split)
+    """Writes the page (and the trade-off figure) from the data in ``args.out``."""
+    timings: dict[str, float] = {}
+    cases = [_case(args, scenario, timings) for scenario in scenarios]
+    split = None
+    if args.split_case:
+        try:
+            split = _split_case(args, timings)
+        except Unfinished as error:
+            split = {"scenario": args.split_case, "missing": str(error)}
+    tradeoff = _tradeoff_lines(args, cases)
+    _write_results(args, cases, timings, split, tradeoff)
+    missing = [c["scenario"] for c in cases if c["row"] is None]
+    missing += [
+        f"{c['scenario']}-{e['label']}"
+        for c in cases
+        for e in c["validations"]
+        if e["summary"] is None
+    ]
+    if split is not None and split["missing"]:
+        missing.append(f"{split['scenario']}-4d")
+    if missing:
+        print(f"{NOT_RUN}: {', '.join(missing)}", flush=True)
 
 
-# -- the page
+# -- the goal and the trade-off
+
+
+def goal_verdict(initial: dict, zero: dict, tuned: dict) -> tuple[bool, list[str]]:
+    """Whether the tuned weights buy the robustness the corners span, and what they miss.
+
+    The goal: ``tuned`` falls no more often than the better of the two corners
+    (``initial``, (1000, 1000), and ``zero``, (0, 0)), strictly less often than
+    the worse one, with a mean J below ``initial``'s. Each argument is a
+    validation summary (``falls``, ``trials``, ``cost_mean``) on the same
+    held-out draws.
+
+    Returns:
+        Whether it is met, and the conditions missed, in words.
+    """
+    rate = {k: s["falls"] / s["trials"] for k, s in (("i", initial), ("z", zero), ("t", tuned))}
+    better, worse = min(rate["i"], rate["z"]), max(rate["i"], rate["z"])
+    checks = [
+        (rate["t"] <= better, f"a fall rate of at most the better corner's, {better:.2f}"),
+        (rate["t"] < worse, f"a fall rate below the worse corner's, {worse:.2f}"),
+        (
+            tuned["cost_mean"] < initial["cost_mean"],
+            f"a mean J below (1000, 1000)'s, {initial['cost_mean']:.2f}",
+        ),
+    ]
+    missed = [text for ok, text in checks if not ok]
+    return not missed, missed
+
+
+def _falls(summary: dict) -> str:
+    return (
+        f"{summary['falls']} / {summary['trials']} fell ({summary['fall_rate']:.2f} "
+        f"[{summary['fall_rate_ci95'][0]:.2f}, {summary['fall_rate_ci95'][1]:.2f}]), "
+        f"mean J {summary['cost_mean']:.2f}"
+    )
+
+
+def _goal_line(case: dict) -> str:
+    """The case's verdict, computed from its validations, with the numbers."""
+    scenario = case["scenario"]
+    by = {e["label"]: e for e in case["validations"] if e["summary"] is not None}
+    name = f"- {CASE[scenario]} {scenario}:"
+    missing = [label for label in (*CORNERS, "tuned") if label not in by]
+    if missing:
+        return f"{name} {NOT_RUN} (no validation of {', '.join(missing)})."
+    s = {label: by[label]["summary"] for label in (*CORNERS, "tuned")}
+    met, missed = goal_verdict(s["initial"], s["zero"], s["tuned"])
+    line = (
+        f"{name} **{'met' if met else 'not met'}**. Tuned {_values(by['tuned']['weights'])}: "
+        f"{_falls(s['tuned'])}; (1000, 1000): {_falls(s['initial'])}; (0, 0): "
+        f"{_falls(s['zero'])}."
+    )
+    return line + (f" Missed: {'; '.join(missed)}." if missed else "")
+
+
+def _read_fall_maps(args) -> tuple[dict | None, str]:
+    """The fall-rate maps of ``--fall-maps`` if they are of the validation's draws, and
+    else why not."""
+    shown = _shown(args.fall_maps)
+    try:
+        maps = json.loads(args.fall_maps.read_text())
+    except (OSError, ValueError):
+        return None, f"no fall-rate maps ({shown} missing or unreadable)"
+    if maps.get("seed") != VALIDATION_SEED or maps.get("duration") != args.duration:
+        return None, f"the fall-rate maps in {shown} are of other draws or another duration"
+    if maps.get("config") is not None or maps.get("overrides"):
+        return None, f"the fall-rate maps in {shown} ran on another configuration"
+    return maps, ""
+
+
+def _map_cells(maps: dict | None, why: str, scenario: str) -> tuple[list[dict], str]:
+    """The cells of ``scenario``'s map at strength 1, and what they are (or why there are none)."""
+    if maps is None:
+        return [], why
+    cells = (((maps.get("maps") or {}).get(scenario) or {}).get("1") or {}).get("cells") or []
+    if not cells:
+        return [], "no fall-rate map of this case yet"
+    return cells, f"{maps['draws']} held-out draws each"
+
+
+def _tradeoff_lines(args, cases: list[dict]) -> list[str]:
+    """Writes OUT/tradeoff.png (one panel per disturbed case); the page's lines on it."""
+    disturbed = [c for c in cases if _has_disturbance(c["scenario"])]
+    if not disturbed:
+        return []
+    maps, why = _read_fall_maps(args)
+    panels, lines = [], []
+    for case in disturbed:
+        scenario = case["scenario"]
+        cells, note = _map_cells(maps, why, scenario)
+        points = [
+            {"label": e["label"], **e["weights"], **e["summary"]}
+            for e in case["validations"]
+            if e["summary"] is not None and e["label"] in (*CORNERS, "tuned")
+        ]
+        panels.append(
+            {"title": f"{CASE[scenario]} {scenario}", "cells": cells, "map_note": note}
+            | {"points": points}
+        )
+        order = [*CORNERS, "tuned"]
+        shown = [label for label in order if label in {p["label"] for p in points}]
+        absent = [label for label in order if label not in shown]
+        parts = [f"the map's {len(cells)} settings at {note}" if cells else note]
+        parts += [f"validated: {', '.join(shown)}"] if shown else []
+        parts += [f"{NOT_RUN}: {', '.join(absent)}"] if absent else []
+        lines.append(f"- {CASE[scenario]} {scenario}: {'; '.join(parts)}.")
+    plot_tradeoff(panels, args.out / TRADEOFF_NAME, title="Held-out fall rate against mean J")
+    return [*lines, "", f"![trade-off]({_link(args, args.out / TRADEOFF_NAME)})"]
 
 
 def _split_lines(args, rows, split: dict) -> list[str]:
     """The section of results.md on the four-weight tuning of the split case."""
     scenario = split["scenario"]
+    if split["missing"]:
+        head = ["", "## Four weights: the paper's future work", ""]
+        return [*head, f"Case {CASE[scenario]} {scenario}: {NOT_RUN} ({split['missing']})."]
     two_d = next(r for r in rows if r["scenario"] == scenario)
     w = split["weights"]
     paired = split["paired"]
@@ -607,8 +931,8 @@ def _split_lines(args, rows, split: dict) -> list[str]:
     return lines
 
 
-def _paired_lines(validation_rows) -> list[str]:
-    """Each case's tuned (and best-observed) weights against (1000, 1000), paired by trial."""
+def _paired_lines(cases: list[dict]) -> list[str]:
+    """Each case's settings against (1000, 1000), paired by trial."""
     lines = [
         "",
         "Paired on the same held-out disturbances, against (1000, 1000) "
@@ -618,25 +942,29 @@ def _paired_lines(validation_rows) -> list[str]:
         "only (1000, 1000) fell | both fell |",
         "|---|---|---|---|---|---|",
     ]
-    initial = {scenario: s for scenario, label, _, s in validation_rows if label == "initial"}
-    for scenario, label, _, s in validation_rows:
-        if label == "initial" or s["trials"] < 2:
+    for case in cases:
+        scenario = case["scenario"]
+        done = {e["label"]: e["summary"] for e in case["validations"] if e["summary"] is not None}
+        if "initial" not in done:
             continue
-        paired = paired_difference(s["records"], initial[scenario]["records"], VALIDATION_SEED)
-        low, high = paired["cost_difference_ci95"]
-        lines.append(
-            f"| {CASE[scenario]} {scenario} | {label} | "
-            f"{paired['cost_difference_mean']:.2f} [{low:.2f}, {high:.2f}] | "
-            f"{paired['falls_only_these']} | {paired['falls_only_other']} | "
-            f"{paired['falls_both']} |"
-        )
+        for label, s in done.items():
+            if label == "initial" or s["trials"] < 2:
+                continue
+            paired = paired_difference(s["records"], done["initial"]["records"], VALIDATION_SEED)
+            low, high = paired["cost_difference_ci95"]
+            lines.append(
+                f"| {CASE[scenario]} {scenario} | {label} | "
+                f"{paired['cost_difference_mean']:.2f} [{low:.2f}, {high:.2f}] | "
+                f"{paired['falls_only_these']} | {paired['falls_only_other']} | "
+                f"{paired['falls_both']} |"
+            )
     return lines
 
 
 def _confirmation_lines(args, rows, split) -> list[str]:
     """The candidates of every confirmed tuning and their scores on the fresh disturbances."""
     tables = [(r["scenario"], "", r["confirmation"]) for r in rows if r["confirmation"]]
-    if split is not None and split["confirmation"]:
+    if split is not None and not split["missing"] and split["confirmation"]:
         tables.append((split["scenario"], " 4-D", split["confirmation"]))
     if not tables:
         return []
@@ -669,6 +997,9 @@ def _confirmation_lines(args, rows, split) -> list[str]:
     return lines
 
 
+# -- the page
+
+
 def _shown(path: pathlib.Path) -> str:
     """``path`` as the page names it: from the repository's root where it is inside."""
     resolved = path.resolve()
@@ -684,9 +1015,14 @@ def _page(args) -> pathlib.Path:
     return REPOSITORY_PAGE if args.out.resolve() == REPOSITORY_OUT else args.out / "results.md"
 
 
+def _link(args, path: pathlib.Path) -> str:
+    """The link from the page to a file in OUT."""
+    return os.path.relpath(path, _page(args).resolve().parent)
+
+
 def _figure(args, folder: str, name: str) -> str:
     """The link from the page to a tuning's figure in OUT."""
-    return os.path.relpath(args.out / "tuning" / folder / name, _page(args).resolve().parent)
+    return _link(args, args.out / "tuning" / folder / name)
 
 
 def _hand_written(page: pathlib.Path) -> list[str]:
@@ -698,24 +1034,30 @@ def _hand_written(page: pathlib.Path) -> list[str]:
     return [] if start < 0 else ["", text[start:].rstrip()]
 
 
-def _write_results(args, rows, validation_rows, timings, split=None) -> None:
-    out = _shown(args.out)
-    command = (
+def _command(args) -> str:
+    return (
         "python examples/reproduce_paper.py "
+        f"--scenarios {','.join(args.scenarios)} "
         f"--calls {args.calls} --trials {args.trials} --disturbances {args.disturbances} "
         f"--draws {args.draws} --confirm {args.confirm} --confirm-trials {args.confirm_trials} "
-        f"--split-case '{args.split_case}' --duration {args.duration:g} "
-        f"--workers {args.workers} --seed {args.seed} --out {out}"
+        + ("--validate-others " if args.validate_others else "")
+        + f"--split-case '{args.split_case}' --duration {args.duration:g} "
+        f"--workers {args.workers} --seed {args.seed} --out {_shown(args.out)}"
     )
-    lines = [
-        "# The paper's four cases, reproduced",
+
+
+def _intro_lines(args) -> list[str]:
+    out = _shown(args.out)
+    return [
+        "# The paper's four cases and a model error, reproduced",
         "",
-        f"The run behind this page: `{command}` on this project's 2-core machine. Its "
+        f"The run behind this page: `{_command(args)}` on this project's 2-core machine. Its "
         f"journals, confirmations, validations and figures are in `{out}/`; the same "
         "command with `--report-only` writes this page again from them without a "
-        "simulation (without it, the command resumes them while the experiment "
-        "configuration is the one they were made with, whose SHA-256 each `run.json` "
-        "holds). The steps' wall times are at the end.",
+        "simulation (without it, the command resumes them while the walk and each step's "
+        "scenario are the ones they were made with, whose SHA-256 each `run.json` holds). "
+        f'A step that has not run is shown as "{NOT_RUN}". The steps\' wall times are at '
+        "the end.",
         "",
         f"Each tuning call is the mean over {args.disturbances} full-body rollout(s) of a "
         f"{args.duration:g} s walk at 0.3 m/s under "
@@ -731,6 +1073,12 @@ def _write_results(args, rows, validation_rows, timings, split=None) -> None:
         "(sum of squared CoM velocity errors every 0.01 s, plus 1000 times the height "
         "penalty; a fall charges every remaining sample the error of standing still and "
         "the largest penalty).",
+    ]
+
+
+def _tuned_lines(args, cases: list[dict]) -> list[str]:
+    """The table of the tuned weights beside the paper's."""
+    lines = [
         "",
         "## Tuned weights beside the paper's",
         "",
@@ -741,13 +1089,11 @@ def _write_results(args, rows, validation_rows, timings, split=None) -> None:
             "confirmation section below; case (a), which randomises nothing, takes the "
             "tuner's recommendation). The tuner's recommendation (the walking call of lowest "
             "surrogate mean, docs/tuning.md) and the lowest J seen (the paper's running "
-            "minimum) are validated as well where they are other calls (`recommended`, "
-            "`best-observed`)."
+            "minimum) are shown as well where they were validated and are other calls "
+            "(`recommended`, `best-observed`)."
             if args.confirm
             else "The tuned weights are the tuner's recommendation: of the calls without a "
-            "fall, the one where the surrogate's mean J is lowest (docs/tuning.md). The "
-            "lowest J seen is the paper's running minimum; where it came from another call, "
-            "that call's weights are validated as well (`best-observed`)."
+            "fall, the one where the surrogate's mean J is lowest (docs/tuning.md)."
         ),
         "",
         "| case | paper beta, gamma | tuned beta, gamma | paper: calls to settle | "
@@ -755,49 +1101,105 @@ def _write_results(args, rows, validation_rows, timings, split=None) -> None:
         "(call) | falls among the calls |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
-    for r in rows:
-        p = PAPER[r["scenario"]]
+    for case in cases:
+        s, r = case["scenario"], case["row"]
+        p = PAPER.get(s, {"beta": None, "gamma": None, "settle": "-"})
+        paper = "-" if p["beta"] is None else f"{p['beta']:g}, {p['gamma']:g}"
+        if r is None:
+            lines.append(
+                f"| {CASE[s]} {s} | {paper} | {NOT_RUN} | {p['settle']} | - | - | - | - | - |"
+            )
+            continue
         t = r["tuned"]
         lines.append(
-            f"| {CASE[r['scenario']]} {r['scenario']} | {p['beta']:g}, {p['gamma']:g} | "
-            f"{t['beta']:.1f}, {t['gamma']:.1f} | {p['settle']} | {r['settle']} | "
-            f"{r['initial_cost']:.2f}{' (fell)' if r['initial_fell'] else ''} | "
+            f"| {CASE[s]} {s} | {paper} | {t['beta']:.1f}, {t['gamma']:.1f} | {p['settle']} | "
+            f"{r['settle']} | {r['initial_cost']:.2f}{' (fell)' if r['initial_fell'] else ''} | "
             f"{r['tuned_cost']:.2f} ({r['tuned_call']}) | "
             f"{r['best_cost']:.2f} ({r['best_call']}) | {r['falls']} of {args.calls} |"
         )
-    lines += [
+    missing = [c for c in cases if c["row"] is None]
+    if missing:
+        lines += ["", *[f"{CASE[c['scenario']]} {c['scenario']}: {c['missing']}." for c in missing]]
+    return lines
+
+
+def _validation_lines(args, cases: list[dict]) -> list[str]:
+    """The table of every validated setting on the held-out disturbances."""
+    lines = [
         "",
         "## Validation on held-out randomised disturbances",
         "",
-        f"{args.trials} trials per setting, the same disturbances for both settings, drawn "
-        f"with seeds of the held-out stream of {VALIDATION_SEED} (disjoint from the "
-        "tuning's disturbance seeds). Ranges:",
+        f"{args.trials} trials per setting, the same disturbances for every setting of a case, "
+        f"drawn with seeds of the held-out stream of {VALIDATION_SEED} (disjoint from the "
+        "tuning's disturbance seeds): the corners (1000, 1000) (`initial`, the paper's start) "
+        "and (0, 0) (`zero`), and the tuned weights. Ranges:",
         "",
-        *[f"- {CASE[s]} {s}: {_describe(s)}" for s in dict.fromkeys(r[0] for r in validation_rows)],
+        *[f"- {CASE[c['scenario']]} {c['scenario']}: {_describe(c['scenario'])}" for c in cases],
         "",
         "| case | weights | beta, gamma | falls / trials | fall rate (95%) | mean J (95%) "
         "| std J |",
         "|---|---|---|---|---|---|---|",
     ]
-    for scenario, label, w, s in validation_rows:
-        lines.append(
-            f"| {CASE[scenario]} {scenario} | {label} | {w['beta']:.1f}, {w['gamma']:.1f} | "
-            f"{s['falls']} / {s['trials']} | {s['fall_rate']:.2f} "
-            f"[{s['fall_rate_ci95'][0]:.2f}, {s['fall_rate_ci95'][1]:.2f}] | "
-            f"{s['cost_mean']:.2f} [{s['cost_mean_ci95'][0]:.2f}, "
-            f"{s['cost_mean_ci95'][1]:.2f}] | {s['cost_std']:.2f} |"
-        )
-    lines += _paired_lines(validation_rows)
-    lines += _confirmation_lines(args, rows, split)
-    if split is not None:
-        lines += _split_lines(args, rows, split)
-    lines += ["", "## Convergence", "", *CONVERGENCE_CAPTION, ""]
-    for r in rows:
-        lines.append(f"![{r['scenario']}]({_figure(args, r['scenario'], CONVERGENCE_NAME)})")
-    lines += ["", "## Surrogates", "", *SURROGATE_CAPTION, ""]
-    for r in rows:
-        lines.append(f"![{r['scenario']}]({_figure(args, r['scenario'], SURROGATE_NAME)})")
-    lines += [
+    for case in cases:
+        name = f"{CASE[case['scenario']]} {case['scenario']}"
+        for e in case["validations"]:
+            w, s = e["weights"], e["summary"]
+            values = "-" if w is None else f"{w['beta']:.1f}, {w['gamma']:.1f}"
+            if s is None:
+                lines.append(f"| {name} | {e['label']} | {values} | {NOT_RUN} | - | - | - |")
+                continue
+            lines.append(
+                f"| {name} | {e['label']} | {values} | {s['falls']} / {s['trials']} | "
+                f"{s['fall_rate']:.2f} [{s['fall_rate_ci95'][0]:.2f}, "
+                f"{s['fall_rate_ci95'][1]:.2f}] | {s['cost_mean']:.2f} "
+                f"[{s['cost_mean_ci95'][0]:.2f}, {s['cost_mean_ci95'][1]:.2f}] | "
+                f"{s['cost_std']:.2f} |"
+            )
+    return lines
+
+
+def _goal_lines(cases: list[dict], tradeoff: list[str]) -> list[str]:
+    """The goal's verdict per disturbed case, and the trade-off figure."""
+    disturbed = [c for c in cases if _has_disturbance(c["scenario"])]
+    if not disturbed:
+        return []
+    return [
+        "",
+        "## The goal: the tuned weights buy the robustness the corners span",
+        "",
+        "In every disturbed case, on the same held-out draws, the tuned weights fall no more "
+        "often than the better of the two corners (1000, 1000) and (0, 0), strictly less "
+        "often than the worse one, with a mean J below (1000, 1000)'s. Computed from the "
+        "validations above:",
+        "",
+        *[_goal_line(c) for c in disturbed],
+        "",
+        "## The trade-off",
+        "",
+        *TRADEOFF_CAPTION,
+        "",
+        *tradeoff,
+    ]
+
+
+def _tuning_figure_lines(args, cases: list[dict]) -> list[str]:
+    lines = []
+    for heading, caption, name in (
+        ("Convergence", CONVERGENCE_CAPTION, CONVERGENCE_NAME),
+        ("Surrogates", SURROGATE_CAPTION, SURROGATE_NAME),
+    ):
+        lines += ["", f"## {heading}", "", *caption, ""]
+        for case in cases:
+            s = case["scenario"]
+            if case["row"] is None:
+                lines.append(f"{CASE[s]} {s}: {NOT_RUN}.")
+            else:
+                lines.append(f"![{s}]({_figure(args, s, name)})")
+    return lines
+
+
+def _wall_time_lines(timings: dict, split) -> list[str]:
+    lines = [
         "",
         "## Wall time",
         "",
@@ -807,42 +1209,58 @@ def _write_results(args, rows, validation_rows, timings, split=None) -> None:
         "|---|---|",
     ]
     lines += [f"| {name} | {seconds / 60:.1f} |" for name, seconds in timings.items()]
-    four = sum(v for k, v in timings.items() if not k.endswith("-4d"))
-    others = sum(v for k, v in timings.items() if k.endswith("_others"))
-    confirmations = sum(
-        v for k, v in timings.items() if k.startswith("confirm_") and not k.endswith("-4d")
-    )
-    split_time = sum(v for k, v in timings.items() if k.endswith("-4d"))
-    lines += [
+
+    def total(keep) -> float:
+        return sum(v for k, v in timings.items() if keep(k) and math.isfinite(v)) / 60
+
+    cases = total(lambda k: not k.endswith("-4d"))
+    others = total(lambda k: k.endswith("_others"))
+    confirmations = total(lambda k: k.startswith("confirm_") and not k.endswith("-4d"))
+    split_time = total(lambda k: k.endswith("-4d"))
+    return lines + [
         "",
-        f"The four cases' tunings and validations: {four / 60:.1f} min of wall time"
-        + (f"; the four-weight tuning, validated: {split_time / 60:.1f} min" if split else "")
+        f"The cases' tunings and validations: {cases:.1f} min of wall time"
+        + (f"; the four-weight tuning, validated: {split_time:.1f} min" if split else "")
         + ".",
-        f"Of the four cases' time, the confirmations took {confirmations / 60:.1f} min and the "
+        f"Of the cases' time, the confirmations took {confirmations:.1f} min and the "
         f"validations of the recommendation and the lowest J seen (`_others`) "
-        f"{others / 60:.1f} min; the tunings with the validations of the initial and the "
-        f"tuned weights alone: {(four - confirmations - others) / 60:.1f} min.",
+        f"{others:.1f} min; the tunings with the validations of the corners and the "
+        f"tuned weights alone: {cases - confirmations - others:.1f} min.",
     ]
+
+
+def _write_results(args, cases, timings, split, tradeoff) -> None:
+    rows = [c["row"] for c in cases if c["row"] is not None]
+    if (
+        split is not None
+        and not split["missing"]
+        and split["scenario"] not in (r["scenario"] for r in rows)
+    ):
+        split = {"scenario": split["scenario"], "missing": "its 2-D tuning has not run"}
+    lines = _intro_lines(args) + _tuned_lines(args, cases) + _validation_lines(args, cases)
+    lines += _goal_lines(cases, tradeoff)
+    lines += _paired_lines(cases)
+    lines += _confirmation_lines(args, rows, split)
+    if split is not None:
+        lines += _split_lines(args, rows, split)
+    lines += _tuning_figure_lines(args, cases)
+    lines += _wall_time_lines(timings, split)
     page = _page(args)
     lines += _hand_written(page)
     page.write_text("\n".join(lines) + "\n")
     print(f"wrote {page}", flush=True)
 
 
-def main() -> None:
-    """Parses the options, runs what is not finished in OUT, and writes the page."""
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--scenarios", default=",".join(PAPER_SCENARIOS), help="comma-separated")
-    parser.add_argument("--calls", type=int, default=30, help="tuning calls per scenario")
-    parser.add_argument(
-        "--trials", type=int, default=DEFAULT_TRIALS, help="validation trials per setting"
-    )
-    parser.add_argument(
-        "--disturbances", type=int, default=4, help="disturbances per tuning call (K)"
-    )
-    parser.add_argument(
+    add = parser.add_argument
+    add("--scenarios", default=",".join(DEFAULT_SCENARIOS), help="comma-separated")
+    add("--calls", type=int, default=30, help="tuning calls per scenario")
+    add("--trials", type=int, default=DEFAULT_TRIALS, help="validation trials per setting")
+    add("--disturbances", type=int, default=6, help="disturbances per tuning call (K)")
+    add(
         "--draws",
         choices=DISTURBANCE_DRAWS,
         default="corner",
@@ -851,61 +1269,90 @@ def main() -> None:
         "directions evenly around the circle, and draw 0 at the lowest friction with the "
         "strongest pushes)",
     )
-    parser.add_argument(
+    add(
         "--split-case",
-        default="push_friction",
-        help="also tune this case's four split weights and validate them ('' skips)",
+        default="",
+        help="also tune this case's four split weights and validate them ('': none)",
     )
-    parser.add_argument(
+    add(
         "--confirm",
         type=int,
         default=3,
         help="walking calls of lowest surrogate mean to confirm on fresh disturbances, with "
         "the lowest J seen (0: validate the tuner's recommendation as the tuned weights)",
     )
-    parser.add_argument(
-        "--confirm-trials", type=int, default=8, help="fresh disturbances per candidate"
+    add("--confirm-trials", type=int, default=8, help="fresh disturbances per candidate")
+    add(
+        "--validate-others",
+        action="store_true",
+        help="also validate the recommendation and the lowest J seen where they are other "
+        "calls (20 walks each)",
     )
-    parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
-    parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument(
+    add("--duration", type=float, default=5.0, help="simulated time, s")
+    add("--workers", type=int, default=2)
+    add("--seed", type=int, default=0)
+    add(
         "--out",
         type=pathlib.Path,
         default=REPOSITORY_OUT,
         help="the reproduction's folder (default: docs/reproduction, the repository's run)",
     )
-    parser.add_argument(
+    add(
         "--page",
         type=pathlib.Path,
         default=None,
         help="the page to write (default: docs/results.md for docs/reproduction, else "
         "OUT/results.md)",
     )
-    parser.add_argument(
+    add(
+        "--fall-maps",
+        type=pathlib.Path,
+        default=REPOSITORY_FALL_MAPS,
+        help="the fall-rate maps of examples/fall_maps.py (fall_maps.json) for the trade-off",
+    )
+    add(
         "--report-only",
         action="store_true",
-        help="write the page from the data in OUT, simulating nothing; fails naming the first "
-        "step that has not run",
+        help="write the page from the data in OUT, simulating nothing; a step not run is "
+        f"shown as '{NOT_RUN}'",
     )
-    args = parser.parse_args()
-    scenarios = args.scenarios.split(",")
-    for s in scenarios:
-        if s not in SCENARIOS:
-            parser.error(f"unknown scenario '{s}'; valid: {list(SCENARIOS)}")
+    return parser
+
+
+def _checked(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argparse.Namespace:
+    args.scenarios = [s for s in args.scenarios.split(",") if s]
+    for s in args.scenarios:
+        if s not in CASE:
+            parser.error(f"unknown scenario '{s}'; valid: {list(CASE)}")
+    if not args.scenarios:
+        parser.error("--scenarios must name at least one case")
     if min(args.calls, args.trials, args.workers, args.disturbances) < 1 or args.duration <= 0:
         parser.error("--calls, --trials, --workers, --disturbances must be >= 1 and --duration > 0")
     if args.confirm < 0 or args.confirm_trials < 1:
         parser.error("--confirm must be >= 0 and --confirm-trials >= 1")
-    if args.split_case and args.split_case not in scenarios:
-        parser.error(f"--split-case '{args.split_case}' must be one of --scenarios {scenarios}")
+    if args.split_case and args.split_case not in args.scenarios:
+        parser.error(
+            f"--split-case '{args.split_case}' must be one of --scenarios {args.scenarios}"
+        )
+    return args
 
+
+def main() -> None:
+    """Parses the options, runs what is not finished in OUT, and writes the page.
+
+    An error of the run (a refused resume, a failed rollout: any RwalkError)
+    is one line on stderr and exit status 1.
+    """
+    parser = _parser()
+    args = _checked(parser, parser.parse_args())
     try:
         if not args.report_only:
-            _run(args, scenarios)
-        _report(args, scenarios)
-    except Unfinished as error:
-        parser.exit(2, f"error: {error} (run without --report-only to do it)\n")
+            _run(args, args.scenarios)
+        _report(args, args.scenarios)
+    except (RwalkError, Unfinished) as error:
+        message = " ".join(str(error).split())
+        print(f"{PROG}: error: {message}", file=sys.stderr)
+        sys.exit(1)
 
 
 if __name__ == "__main__":

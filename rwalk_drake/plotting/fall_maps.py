@@ -26,7 +26,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import LogNorm, Normalize, to_rgb
 from matplotlib.figure import Figure
-from matplotlib.ticker import FormatStrFormatter, NullLocator
+from matplotlib.ticker import FormatStrFormatter, FuncFormatter, NullFormatter, NullLocator
 
 from rwalk_drake.plotting.scenario_maps import CMAP, cost_ticks, text_colour
 
@@ -166,14 +166,37 @@ POINT_STYLE = {
 OTHER_POINT_STYLE = ("o", "tab:purple")
 
 
+def _weight(value: float) -> str:
+    """A weight as a label: whole from 100 on, three significant digits below."""
+    return f"{value:.0f}" if value >= 100 else f"{value:.3g}"
+
+
+def _cells_to_label(cells: Sequence[Mapping]) -> list[Mapping]:
+    """The map cells that get a beta,gamma label: those that fell, and the lowest J."""
+    if not cells:
+        return []
+    lowest = min(cells, key=lambda c: c["cost_mean"])
+    return [c for c in cells if c["fall_rate"] > 0 or c is lowest]
+
+
+def _log_j_axis(ax) -> None:
+    """Plain numbers on the log J axis; the minor ticks labelled within one decade."""
+    plain = FuncFormatter(lambda v, _: f"{v:g}")
+    ax.xaxis.set_major_formatter(plain)
+    low, high = ax.get_xlim()
+    ax.xaxis.set_minor_formatter(plain if high / low < 10.0 else NullFormatter())
+
+
 def _tradeoff_panel(ax, panel: Mapping) -> None:
-    """One case: its map cells (grey, labelled beta,gamma) and its validated points."""
+    """One case: its map cells (grey, those that fell labelled beta,gamma) and its
+    validated points."""
     cells, points = panel.get("cells") or [], panel.get("points") or []
     for c in cells:
         ax.plot(c["cost_mean"], c["fall_rate"], "o", color="0.6", markersize=4, zorder=1)
+    for c in _cells_to_label(cells):
         ax.annotate(
             f"{c['beta']:g},{c['gamma']:g}", (c["cost_mean"], c["fall_rate"]),
-            xytext=(2, 2), textcoords="offset points", fontsize=5, color="0.4",
+            xytext=(3, 3), textcoords="offset points", fontsize=6, color="0.35",
         )  # fmt: skip
     if cells:
         ax.plot([], [], "o", color="0.6", markersize=4, label=f"map cells ({panel['map_note']})")
@@ -184,7 +207,7 @@ def _tradeoff_panel(ax, panel: Mapping) -> None:
         ax.errorbar(
             p["cost_mean"], rate, yerr=[[rate - low], [high - rate]], fmt=marker, color=colour,
             markersize=11 if marker == "*" else 7, markeredgecolor="black", capsize=3, zorder=3,
-            label=f"{p['label']} ({p['beta']:.3g}, {p['gamma']:.3g}): "
+            label=f"{p['label']} ({_weight(p['beta'])}, {_weight(p['gamma'])}): "
             f"{p['falls']}/{p['trials']} fell",
         )  # fmt: skip
     if not cells:
@@ -195,7 +218,8 @@ def _tradeoff_panel(ax, panel: Mapping) -> None:
         ax.text(0.5, 0.5, "not run yet", transform=ax.transAxes, ha="center", fontsize=10)
     else:
         ax.set_xscale("log")
-        ax.legend(loc="center left", fontsize=7, frameon=False)
+        _log_j_axis(ax)
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, 0.9), fontsize=7, frameon=False)
     ax.set_ylim(-0.05, 1.05)
     ax.set_xlabel("mean J of the held-out draws (log scale; falls carry their penalty)")
     ax.set_ylabel("held-out fall rate")

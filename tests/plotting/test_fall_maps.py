@@ -86,8 +86,11 @@ def _point(label, beta, gamma, falls, cost):
 def test_the_trade_off_puts_cells_and_validated_points_at_mean_j_and_fall_rate():
     points = [_point("initial", 1000, 1000, 0, 56.0), _point("zero", 0, 0, 6, 150.0),
               _point("tuned", 3.1, 0.4, 1, 9.0)]  # fmt: skip
+    cells = _cells()
+    for c in cells[1:3]:  # (100, 0) and (1000, 0) walk: not labelled
+        c.update(falls=0, fall_rate=0.0)
     panels = [
-        {"title": "(b) push", "cells": _cells(), "map_note": "8 draws each", "points": points},
+        {"title": "(b) push", "cells": cells, "map_note": "8 draws each", "points": points},
         {"title": "(c) friction", "cells": [], "map_note": "", "points": points[:1]},
         {"title": "(e) model_error", "cells": None, "points": []},
     ]
@@ -98,7 +101,9 @@ def test_the_trade_off_puts_cells_and_validated_points_at_mean_j_and_fall_rate()
     assert len([g for g in grey if len(g.get_xdata())]) == 9  # one per cell
     cell = next(g for g in grey if len(g.get_xdata()) and g.get_xdata()[0] == 5.0 * 10.0**1.5)
     assert cell.get_ydata()[0] == pytest.approx(4 / 8)  # gamma 100, beta 1000: 2 * 1 + 2 falls
-    assert "1000,100" in [t.get_text() for t in push.texts]
+    labelled = [t.get_text() for t in push.texts]
+    assert "1000,100" in labelled and "0,0" in labelled  # a cell that fell, the lowest J
+    assert "100,0" not in labelled
     tuned = next(c for c in push.containers if "tuned" in c.get_label())
     line, _, (bars,) = tuned
     assert (line.get_xdata()[0], line.get_ydata()[0]) == (9.0, 0.05)
@@ -106,6 +111,7 @@ def test_the_trade_off_puts_cells_and_validated_points_at_mean_j_and_fall_rate()
     assert segment[:, 1] == pytest.approx([0.0, 0.25])  # the interval as error bars
     labels = [t.get_text() for t in push.get_legend().get_texts()]
     assert "zero (0, 0): 6/20 fell" in labels and "map cells (8 draws each)" in labels
+    assert "initial (1000, 1000): 0/20 fell" in labels and "tuned (3.1, 0.4): 1/20 fell" in labels
     assert len(friction.containers) == 1
     assert not [line for line in friction.get_lines() if line.get_color() == "0.6"]  # no cells
     assert any("no fall-rate map of this case yet" in t.get_text() for t in friction.texts)
