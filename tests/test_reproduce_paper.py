@@ -1,6 +1,8 @@
-"""examples/reproduce_paper.py: the page from the committed reproduction, and its resume."""
+"""examples/reproduce_paper.py: the page from the committed reproduction, a small run on a
+cheap evaluator, its goal and trade-off, its resume, estimate and errors."""
 
 import argparse
+import functools
 import importlib.util
 import json
 import re
@@ -9,10 +11,17 @@ import sys
 
 import pytest
 
+import tests.support.tuning_evaluators as evaluators
+from rwalk_drake.tuning.executors import InlineExecutor
+from rwalk_drake.tuning.robustness import measure_robustness
+from rwalk_drake.tuning.tuner import tune
 from tests.support.paths import ROOT
 
 REPRODUCTION = ROOT / "docs" / "reproduction"
 PAGE = ROOT / "docs" / "results.md"
+#: The design of the committed reproduction (its four cases ran with K = 4 and the
+#: four split weights; model_error and the (0, 0) corner have not run there).
+COMMITTED_DESIGN = ("--disturbances", "4", "--split-case", "push_friction")
 
 
 def _reproduce_paper_module():
@@ -40,13 +49,16 @@ IMAGE = re.compile(r"^!\[[^]]*\]\(([^)]+)\)$")
 
 
 def test_the_page_is_what_the_committed_reproduction_gives(tmp_path, monkeypatch):
-    """--report-only rewrites docs/results.md from docs/reproduction alone, figures included."""
+    """--report-only rewrites docs/results.md from docs/reproduction alone, figures included;
+    the steps the committed run did not do are shown as not run yet."""
     module = _reproduce_paper_module()
     monkeypatch.setattr(module, "measure_robustness", _no_simulation)
     monkeypatch.setattr(module, "tune", _no_simulation)
+    drawn = []  # the trade-off's panels, not written over the committed figure
+    monkeypatch.setattr(module, "plot_tradeoff", lambda panels, path, **_: drawn.append(panels))
     page = tmp_path / "results.md"
     shutil.copy(PAGE, page)  # its hand-written part is kept
-    _main(module, monkeypatch, "--report-only", "--page", str(page))
+    _main(module, monkeypatch, "--report-only", "--page", str(page), *COMMITTED_DESIGN)
     written, committed = page.read_text().splitlines(), PAGE.read_text().splitlines()
     assert len(written) == len(committed)
     figures = 0
@@ -58,23 +70,157 @@ def test_the_page_is_what_the_committed_reproduction_gives(tmp_path, monkeypatch
             assert target.is_file() and target.is_relative_to(REPRODUCTION)
         else:
             assert new == old
-    assert figures == 9  # four convergences, four surrogates, the 4-D convergence
+    assert figures == 10  # four convergences, four surrogates, the 4-D one, the trade-off
     assert module.HAND_WRITTEN in written
+    (panels,) = drawn
+    assert [p["title"] for p in panels] == [
+        "(b) push", "(c) friction", "(d) push_friction", "(e) model_error"
+    ]  # fmt: skip
+    assert [p["label"] for p in panels[0]["points"]] == ["initial", "tuned"]  # no (0, 0) yet
+    assert not panels[3]["points"]
+    text = "\n".join(written)
+    assert "| (e) model_error | - | not run yet |" in text
+    assert "| (b) push | zero | 0.0, 0.0 | not run yet |" in text
+    assert "- (b) push: not run yet (no validation of zero)." in text
 
 
-def test_report_only_names_the_first_step_that_has_not_run(tmp_path, monkeypatch, capsys):
+def test_report_only_shows_the_steps_that_have_not_run(tmp_path, monkeypatch, capsys):
     module = _reproduce_paper_module()
+    monkeypatch.setattr(module, "plot_tradeoff", lambda *args, **kwargs: None)
     out = tmp_path / "reproduction"
     shutil.copytree(REPRODUCTION / "tuning" / "none", out / "tuning" / "none")
-    with pytest.raises(SystemExit) as exit_info:
-        _main(module, monkeypatch, "--report-only", "--out", str(out), "--split-case", "")
-    assert exit_info.value.code == 2
+    _main(module, monkeypatch, "--report-only", "--out", str(out), "--scenarios", "none,push")
+    page = (out / "results.md").read_text()
+    assert "| (a) none | 0, 0 | 0.0, 0.0 |" in page  # the tuning that ran
+    assert "| (a) none | initial | 1000.0, 1000.0 | not run yet |" in page
+    assert "| (b) push | 400.11, 1.71 | not run yet |" in page
+    assert f"{out / 'tuning' / 'push' / 'result.json'} is missing" in page
+    assert "- (b) push: not run yet (no validation of initial, zero, tuned)." in page
+    assert "not run yet: push, none-initial" in capsys.readouterr().out
+    # The same journal read as a tuning of other settings: not run yet either.
+    _main(module, monkeypatch, "--report-only", "--out", str(out), "--scenarios", "none",
+          "--calls", "20")  # fmt: skip
+    assert "has calls = 30, not 20" in (out / "results.md").read_text()
+
+
+def _summary(falls: int, cost: float, trials: int = 20) -> dict:
+    return {"falls": falls, "trials": trials, "cost_mean": cost}
+
+
+@pytest.mark.parametrize(
+    ("initial", "zero", "tuned", "met", "missed"),
+    [
+        ((0, 56.0), (6, 150.0), (0, 9.0), True, []),
+        ((2, 56.0), (6, 150.0), (2, 30.0), True, []),  # as often as the better corner
+        ((2, 56.0), (6, 150.0), (3, 30.0), False, ["at most the better corner's, 0.10"]),
+        ((0, 56.0), (0, 7.0), (0, 9.0), False, ["below the worse corner's, 0.00"]),
+        ((0, 56.0), (6, 150.0), (0, 57.0), False, ["mean J below (1000, 1000)'s, 56.00"]),
+        ((6, 200.0), (0, 8.0), (0, 9.0), True, []),  # (0, 0) the better corner
+    ],
+)
+def test_the_goal_is_no_more_falls_than_the_better_corner_fewer_than_the_worse_lower_j(
+    initial, zero, tuned, met, missed
+):
+    module = _reproduce_paper_module()
+    verdict, said = module.goal_verdict(_summary(*initial), _summary(*zero), _summary(*tuned))
+    assert verdict is met
+    assert len(said) == len(missed)
+    for words, expected in zip(said, missed, strict=True):
+        assert expected in words
+
+
+def _cheap(module, monkeypatch, counter: list) -> None:
+    """The run's tunings and validations on :func:`evaluators.margin_trial`, in this
+    process; ``counter`` gets one entry per validation simulated."""
+
+    def measured(*args, **kwargs):
+        counter.append(args[1])
+        return measure_robustness(*args, evaluator=evaluators.margin_trial, progress=None,
+                                  **kwargs)  # fmt: skip
+
+    monkeypatch.setattr(module, "measure_robustness", measured)
+    monkeypatch.setattr(
+        module, "tune", functools.partial(tune, evaluator=evaluators.margin_trial,
+                                          executor=InlineExecutor(), plots=False, progress=None)
+    )  # fmt: skip
+
+
+SMALL = (
+    *("--scenarios", "none,push", "--calls", "3", "--trials", "4", "--disturbances", "2"),
+    *("--confirm", "1", "--confirm-trials", "2", "--duration", "1", "--workers", "1"),
+)
+
+
+def _fall_maps(path) -> None:
+    """A map of push at strength 1 on the validation's draws (two cells)."""
+    cells = [
+        {"beta": b, "gamma": 0.0, "falls": f, "draws": 4, "fall_rate": f / 4,
+         "fall_rate_ci95": [0.0, 1.0], "cost_mean": c}
+        for b, f, c in ((0.0, 3, 455.0), (1000.0, 0, 55.0))
+    ]  # fmt: skip
+    maps = {"seed": 1000, "duration": 1.0, "draws": 4, "config": None, "overrides": [],
+            "maps": {"push": {"1": {"cells": cells}}}}  # fmt: skip
+    path.write_text(json.dumps(maps))
+
+
+def test_a_small_run_validates_the_corners_and_the_tuned_weights_and_judges_the_goal(
+    tmp_path, monkeypatch, capsys
+):
+    module = _reproduce_paper_module()
+    validations: list[str] = []
+    _cheap(module, monkeypatch, validations)
+    drawn = []
+    monkeypatch.setattr(module, "plot_tradeoff", lambda panels, path, **_: drawn.append(panels))
+    out, maps = tmp_path / "r", tmp_path / "fall_maps.json"
+    _fall_maps(maps)
+    _main(module, monkeypatch, *SMALL, "--out", str(out), "--fall-maps", str(maps))
+    said = capsys.readouterr().out
+    # none: 3 calls of 1 walk, 3 settings of 1 trial; push: 3 calls of 2 walks, 2
+    # candidates on 2 fresh draws, 3 settings of 4 trials.
+    assert "28 walks of 1 s to run (at most): about 2 min of wall time with 1 worker" in said
+    labels = sorted(p.name for p in (out / "validation").iterdir())
+    assert labels == [f"{s}-{label}" for s in ("none", "push") for label in
+                      ("initial", "tuned", "zero")]  # fmt: skip
+    read = {p.name: json.loads((p / "validation.json").read_text())
+            for p in (out / "validation").iterdir()}  # fmt: skip
+    assert read["push-initial"]["falls"] == 0 and read["push-zero"]["falls"] > 0
+    met, _ = module.goal_verdict(read["push-initial"], read["push-zero"], read["push-tuned"])
+    page = (out / "results.md").read_text()
+    verdict = re.search(r"^- \(b\) push: \*\*(met|not met)\*\*\. Tuned .*$", page, re.M)
+    assert verdict[1] == ("met" if met else "not met")
+    zero = read["push-zero"]
+    assert f"(0, 0): {zero['falls']} / 4 fell ({zero['fall_rate']:.2f}" in verdict[0]
+    assert "(a) none:" not in page.split("## The goal")[1].split("## The trade-off")[0]
+    (panels,) = drawn
+    (push,) = panels
+    assert [c["beta"] for c in push["cells"]] == [0.0, 1000.0]
+    assert push["map_note"] == "4 held-out draws each"
+    assert [p["label"] for p in push["points"]] == ["initial", "zero", "tuned"]
+    assert push["points"][1]["falls"] == zero["falls"]
+    assert "- (b) push: the map's 2 settings at 4 held-out draws each; validated: " in page
+    # Resumed on the finished folder: nothing is simulated again.
+    count, logs = len(validations), sorted((out / "tuning").glob("*/*.jsonl"))
+    lines = [p.read_text() for p in logs]
+    _main(module, monkeypatch, *SMALL, "--out", str(out), "--fall-maps", str(maps))
+    assert "0 walks of 1 s to run" in capsys.readouterr().out
+    assert len(validations) == count and [p.read_text() for p in logs] == lines
+
+
+def test_a_refused_resume_is_one_line_and_a_non_zero_exit(tmp_path, monkeypatch, capsys):
+    module = _reproduce_paper_module()
+    _cheap(module, monkeypatch, [])
+    monkeypatch.setattr(module, "plot_tradeoff", lambda *args, **kwargs: None)
+    out = tmp_path / "r"
+    small = [*SMALL[:1], "push", *SMALL[2:]]
+    _main(module, monkeypatch, *small, "--out", str(out))
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as exit_info:  # the journal holds the corner draws
+        _main(module, monkeypatch, *small, "--draws", "independent", "--out", str(out))
+    assert exit_info.value.code == 1
     err = capsys.readouterr().err
-    assert "none-initial" in err and "validation has not run" in err
-    assert not (out / "results.md").exists()
-    with pytest.raises(SystemExit):  # the same journal read as a tuning of other settings
-        _main(module, monkeypatch, "--report-only", "--out", str(out), "--calls", "20")
-    assert "has calls = 30, not 20" in capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert err.startswith("reproduce_paper.py: error: ")
+    assert "holds another run's evaluations (disturbance_draws='corner'" in err
 
 
 def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_duration(

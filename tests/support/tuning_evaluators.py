@@ -93,6 +93,18 @@ def noisy_trial(request):
     }
 
 
+def margin_trial(request):
+    """Weights that buy robustness at a price, like the walking margins: a disturbance
+    of ``seed % 10 = d`` fells the robot when d >= 3 + 7 * beta / 1000 (beta = 1000
+    never falls, beta = 0 falls on 7 in 10), and J = 5 + 50 * beta / 1000 + 10 *
+    gamma / 1000, plus 600 for a fall; nothing randomised: the nominal d = 5."""
+    d = request.seed % 10 if request.randomised else 5
+    beta, gamma = request.weights["beta"], request.weights["gamma"]
+    fell = d >= 3.0 + 7.0 * beta / 1000.0
+    cost = 5.0 + 50.0 * beta / 1000.0 + 10.0 * gamma / 1000.0 + (600.0 if fell else 0.0)
+    return {"cost": cost, "fell": fell, "fall_reason": "pushed over" if fell else ""}
+
+
 def slow_bowl(request):
     """:func:`bowl` taking ``request.duration`` seconds of wall time (for kill tests)."""
     time.sleep(request.duration)
