@@ -166,8 +166,9 @@ SURROGATE_CAPTION = [
 TRADEOFF_CAPTION = [
     "Held-out fall rate against mean J (log scale; a fall's J carries its penalty), one",
     "panel per disturbed case: grey dots are the 25 settings (beta, gamma) of the case's",
-    "fall-rate map at its own ranges (docs/fall_maps/, labelled beta,gamma; their draws are",
-    "the first of the validation's held-out stream), the square (1000, 1000), the diamond",
+    "fall-rate map at its own ranges (docs/fall_maps/; those that fell and the lowest J",
+    "labelled beta,gamma; their draws are the first of the validation's held-out stream),",
+    "the square (1000, 1000), the diamond",
     "(0, 0) and the star the tuned weights, each on the validation's trials with its Wilson",
     "95% interval as error bars. Robust and tracking well is the lower left.",
 ]
