@@ -168,9 +168,9 @@ TRADEOFF_CAPTION = [
     "panel per disturbed case: grey dots are the 25 settings (beta, gamma) of the case's",
     "fall-rate map at its own ranges (docs/fall_maps/; those that fell and the lowest J",
     "labelled beta,gamma; their draws are the first of the validation's held-out stream),",
-    "the square (1000, 1000), the diamond",
-    "(0, 0) and the star the tuned weights, each on the validation's trials with its Wilson",
-    "95% interval as error bars. Robust and tracking well is the lower left.",
+    "the square (1000, 1000), the diamond (0, 0) and the star the tuned weights, each on",
+    "the validation's trials with its Wilson 95% interval as error bars. Robust and",
+    "tracking well is the lower left.",
 ]
 
 
@@ -1239,8 +1239,8 @@ def _write_results(args, cases, timings, split, tradeoff) -> None:
     ):
         split = {"scenario": split["scenario"], "missing": "its 2-D tuning has not run"}
     lines = _intro_lines(args) + _tuned_lines(args, cases) + _validation_lines(args, cases)
-    lines += _goal_lines(cases, tradeoff)
     lines += _paired_lines(cases)
+    lines += _goal_lines(cases, tradeoff)
     lines += _confirmation_lines(args, rows, split)
     if split is not None:
         lines += _split_lines(args, rows, split)
