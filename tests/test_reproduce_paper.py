@@ -163,6 +163,7 @@ def _fall_maps(path) -> None:
     path.write_text(json.dumps(maps))
 
 
+@pytest.mark.filterwarnings("ignore:scenario 'none' has no disturbance to randomise")
 def test_a_small_run_validates_the_corners_and_the_tuned_weights_and_judges_the_goal(
     tmp_path, monkeypatch, capsys
 ):
