@@ -430,16 +430,20 @@ def _run(args, scenarios: list[str]) -> None:
     """Every step of the reproduction into ``args.out``, resuming what is there."""
     _remember_validations(args.out / "validation")
     print(_estimate(args, scenarios), flush=True)
+    for folder, held in _other_tunings(args, scenarios):
+        print(
+            f"warning: {_shown(folder)} holds a tuning with {held}: the run will refuse to "
+            "resume it; move it away or choose another --out",
+            flush=True,
+        )
     for scenario in scenarios:
         name = f"{CASE[scenario]} {scenario}"
-        for label, weights in _corners():
-            print(f"== {name}: validating the {label} weights {_values(weights)}", flush=True)
-            _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}")
         folder = args.out / "tuning" / scenario
+        # The tuning first: a journal it refuses to resume stops the run before any walk.
         print(f"== {name}: tuning, {args.calls} calls", flush=True)
         _tune(args, scenario, folder)
         tuning = _tuning(args, scenario, folder, PAIR)
-        for label, weights in _tuned_settings(tuning, args.validate_others):
+        for label, weights in _corners() + _tuned_settings(tuning, args.validate_others):
             print(f"== {name}: validating the {label} weights {_values(weights)}", flush=True)
             _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}")
     if args.split_case:
@@ -472,6 +476,26 @@ def _logged_calls(args, scenario: str, folder: pathlib.Path) -> int:
     if fingerprint.get("disturbances") != _disturbances(args, scenario):
         return 0
     return sum(1 for line in log.read_text().splitlines() if line.strip())
+
+
+def _other_tunings(args, scenarios: list[str]) -> list[tuple[pathlib.Path, str]]:
+    """The tuning folders of this run whose journal was made with another K or design of
+    the draws (which a resume refuses), with what they hold."""
+    folders = [(s, args.out / "tuning" / s) for s in scenarios]
+    if args.split_case:
+        folders.append((args.split_case, args.out / "tuning" / f"{args.split_case}-4d"))
+    found = []
+    for scenario, folder in folders:
+        try:
+            fingerprint = json.loads((folder / RUN_NAME).read_text())["fingerprint"]
+        except (OSError, ValueError, KeyError):
+            continue
+        k = _disturbances(args, scenario)
+        draws = args.draws if k > 1 else None
+        held = (fingerprint.get("disturbances"), fingerprint.get("disturbance_draws"))
+        if (folder / LOG_NAME).is_file() and held != (k, draws):
+            found.append((folder, f"disturbances = {held[0]}, draws = {held[1]}"))
+    return found
 
 
 def _tuning_walks(args, scenario: str, folder: pathlib.Path, names) -> tuple[int, dict | None]:

@@ -218,7 +218,13 @@ def test_a_refused_resume_is_one_line_and_a_non_zero_exit(tmp_path, monkeypatch,
     with pytest.raises(SystemExit) as exit_info:  # the journal holds the corner draws
         _main(module, monkeypatch, *small, "--draws", "independent", "--out", str(out))
     assert exit_info.value.code == 1
-    err = capsys.readouterr().err
+    said, err = capsys.readouterr()
+    warning = (
+        f"warning: {out / 'tuning' / 'push'} holds a tuning with disturbances = 2, "
+        "draws = corner: the run will refuse to resume it"
+    )
+    assert warning in said
+    assert "validating" not in said  # refused before any walk
     assert err.count("\n") == 1 and "Traceback" not in err
     assert err.startswith("reproduce_paper.py: error: ")
     assert "holds another run's evaluations (disturbance_draws='corner'" in err
