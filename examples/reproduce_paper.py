@@ -61,7 +61,9 @@ evaluations. Every step resumes what is there: a rerun on a finished folder
 simulates nothing, as long as the walk and the step's scenario are the ones the
 folder was made with (a tuning refuses others, naming the two SHA-256; other
 scenarios of the experiment may change). Before it simulates, it prints an
-estimate of the walks to run and their wall time. At the end it writes the
+estimate of the walks to run and their wall time, and a warning for each
+tuning folder holding a journal of another K or design of the draws (which the
+run would refuse to resume: move it away, or choose another --out). At the end it writes the
 page (``--page``; default docs/results.md for OUT = docs/reproduction, else
 OUT/results.md): the tables beside the paper's numbers, the goal, links to the
 figures in OUT, and the wall times; a step that has not run (or ran with other
