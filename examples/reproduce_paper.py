@@ -846,10 +846,13 @@ def _map_cells(maps: dict | None, why: str, scenario: str) -> tuple[list[dict], 
     """The cells of ``scenario``'s map at strength 1, and what they are (or why there are none)."""
     if maps is None:
         return [], why
-    cells = (((maps.get("maps") or {}).get(scenario) or {}).get("1") or {}).get("cells") or []
+    at_one = ((maps.get("maps") or {}).get(scenario) or {}).get("1") or {}
+    cells = at_one.get("cells") or []
     if not cells:
         return [], "no fall-rate map of this case yet"
-    return cells, f"{maps['draws']} held-out draws each"
+    # The map's own count (the draws all its cells have), else the file's.
+    draws = at_one.get("draws", maps.get("draws"))
+    return cells, f"{draws} held-out draw{'' if draws == 1 else 's'} each"
 
 
 def _tradeoff_lines(args, cases: list[dict]) -> list[str]:

@@ -152,14 +152,15 @@ SMALL = (
 
 
 def _fall_maps(path) -> None:
-    """A map of push at strength 1 on the validation's draws (two cells)."""
+    """A map of push at strength 1 on the validation's draws (two cells with 4 of the 8
+    draws asked: a map being extended counts the draws all its cells have)."""
     cells = [
         {"beta": b, "gamma": 0.0, "falls": f, "draws": 4, "fall_rate": f / 4,
          "fall_rate_ci95": [0.0, 1.0], "cost_mean": c}
         for b, f, c in ((0.0, 3, 455.0), (1000.0, 0, 55.0))
     ]  # fmt: skip
-    maps = {"seed": 1000, "duration": 1.0, "draws": 4, "config": None, "overrides": [],
-            "maps": {"push": {"1": {"cells": cells}}}}  # fmt: skip
+    maps = {"seed": 1000, "duration": 1.0, "draws": 8, "config": None, "overrides": [],
+            "maps": {"push": {"1": {"draws": 4, "cells": cells}}}}  # fmt: skip
     path.write_text(json.dumps(maps))
 
 
