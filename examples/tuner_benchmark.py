@@ -1,46 +1,71 @@
-"""Benchmarks the tuner against its peers on the walking cost J: best J after 10, 20, 30 calls.
+"""Benchmarks the tuner against its peers on the robust walking cost J, on equal terms.
 
-For each case (by default push and friction: 5 s walks under the scenario's
-nominal disturbance, as in ``docs/scenario_maps/scenario_maps.jsonl``, whose 25-point grid
-over {0, 10, 100, 400, 1000}^2 is the grid baseline) it runs, over
-``--seeds`` seeds, every method on (beta, gamma) in [0, 1000]^2:
+For each case (by default :data:`ROBUST_CASES`: ``push_friction`` and
+``friction``) it runs, over ``--seeds`` seeds, every method on (beta, gamma)
+in [0, 1000]^2, each call scored exactly as ``rwalk tune --disturbances K``
+scores one (``--disturbances``, default 4): the K rollouts of 5 s under the
+K disturbances of :func:`rwalk_drake.tuning.disturbances.disturbance_plan`
+(a Latin hypercube over the scenario's ranges, seeds
+:func:`rwalk_drake.tuning.seeds.tuning_seeds` of the seed), the call's J
+their mean (:func:`rwalk_drake.tuning.aggregates.aggregate_costs`), a fall if
+any of them fell. Every method at seed s meets the same K disturbances
+(common random numbers); ``--disturbances 1`` is the scenario's nominal
+disturbance, the paper's objective. The methods:
 
-- ``tuner``: ``rwalk_drake.tuning.tuner.tune`` on its defaults (log10(1 + w)
-  space, log(1 + J) surrogate);
-- ``tuner_linear_raw``: the same on the paper's linear space and raw J (the
-  tuner as it was);
-- ``random``: uniform random points in [0, 1000]^2;
-- ``optuna``: Optuna's default sampler (TPE, seeded), if Optuna is installed
-  (``pip install "rwalk-drake[bench]"``);
-- ``grid``: the best of the 25-point map, read from ``docs/scenario_maps/scenario_maps.jsonl``.
+- ``tuner``: ``rwalk_drake.tuning.tuner.tune`` on its defaults (the GP
+  surrogate of log(1 + J) in u = log10(1 + w), u per weight);
+- ``random_log``: uniform random points in u;
+- ``optuna_tpe_log``: Optuna's TPE sampler (seeded) directly on u, each u in
+  [0, log10(1001)] (the same search as ``log=True`` on 1 + w over [1, 1001]);
+- ``optuna_cmaes_log``: Optuna's ``CmaEsSampler`` (seeded, needs the small
+  ``cmaes`` package) on u: the model-based third peer. Optuna's ``GPSampler``
+  would be the closer peer, but it needs torch, and no CPU-only torch is
+  installable here: the PyTorch CPU index is not reachable from this
+  machine, and the torch the reachable index serves is the CUDA build
+  (a 555 MB wheel that pulls about 2 GB of nvidia-* wheels);
+- ``random`` and ``optuna``: the same two on the linear w, as a default
+  user gets them;
+- ``grid``: the 25 points {0, 10, 100, 400, 1000}^2, scored on the same
+  objective (its own evaluations, per seed).
 
-``--methods`` also takes the tuner's other variants (``tuner_log_raw``,
-``tuner_log_capped``, ``tuner_linear_log``), which separate the effect of the
-search space from that of the cost transform.
+Optuna's samplers need ``pip install "rwalk-drake[bench]"``; a method whose
+package is missing is skipped. ``--methods`` also takes the tuner's other
+variants (``tuner_linear_raw``, the paper's linear space and raw J;
+``tuner_log_raw``, ``tuner_log_capped``, ``tuner_linear_log``), which separate
+the effect of the search space from that of the cost transform.
 
-Every method evaluates ``--workers`` points at once through the same local
-process pool. A rollout is deterministic (the same request gives the same J
-to the last bit), so the pool answers a request it has already run from
-memory instead of simulating it again: the tuners' common first point
-(1000, 1000), a point a tuner proposes twice, and every grid point of
-``docs/scenario_maps/scenario_maps.jsonl`` (the same request as the map's). Such a record
-carries ``"memo": true`` and a wall time of 0; it still counts as a call of
-its method. Each finished evaluation is appended to a journal under
-``--work DIR`` (default ``out/tuner_benchmark``; the tuner's own
-``evaluations.jsonl`` for the tuner methods,
-``DIR/<case>/<method>/seed<k>/evaluations.jsonl`` for the others), so a rerun
-skips everything already done and continues where it stopped. At the end it
-writes ``OUT/tuner_benchmark.md``, ``OUT/tuner_benchmark.json`` (case ->
-method -> ``best_after``: call count -> best J of each seed; the grid's count
-is "25") and ``OUT/tuner_benchmark.png`` (best J so far against calls).
+Every method's first call is (1000, 1000), where the paper begins (Optuna's:
+``study.enqueue_trial``), and every method evaluates ``--workers`` calls at
+once (the K rollouts of each) through the same local process pool. A rollout
+is deterministic, so the pool answers a request it has already run in this
+sitting from memory (the common first point, a point proposed twice): such a
+rollout carries ``"memo": true`` and a wall time of 0, and the call still
+counts as a call of its method. Each finished call is appended to
+``DIR/<case>/<method>/seed<k>/evaluations.jsonl`` under ``--work DIR``
+(default ``docs/tuner_benchmark``; the tuner methods' folders are tuning runs
+of their own), in the tuner's format, so a rerun skips everything already
+done; a seeded method replays its logged calls and proposes the same points
+as an uninterrupted run.
+
+At the end it writes ``OUT/tuner_benchmark.md``, ``OUT/tuner_benchmark.json``
+(case -> ``best_reference``: the lowest J any method found at each seed, and
+``methods`` -> method -> ``best_after``: call count -> best J of each seed,
+``calls_to_within_5pct`` of each seed (null: never), ``fell_share``, ``calls``)
+and ``OUT/tuner_benchmark.png`` (best J so far against calls, one panel per
+case). The page states this sitting's wall time and the time of one plant step
+(``benchmarks/plant_step.py``) measured at its start. Before starting, it
+prints how many walks the sitting has left and their wall time at about
+:data:`WALK_WALL_S` s per 5 s walk on each of the 2 workers.
 
 ``--evaluator valley`` replaces the walk by an analytic stand-in of its
 shape (a valley of J = 5 at beta = gamma = 5 in log10(1 + w), falls costing
-800 far from it), for checking the protocol in seconds; its files are named
-``tuner_benchmark_valley.*``.
+800 far from it; a randomised disturbance shifts the valley by a seeded
+amount, so K matters), for checking the protocol in seconds; its files are
+named ``tuner_benchmark_valley.*``, its journals default to
+``out/tuner_benchmark_valley``.
 
     python examples/tuner_benchmark.py                          # the full benchmark
-    python examples/tuner_benchmark.py --calls 3 --seeds 1 --duration 0.5 \\
+    python examples/tuner_benchmark.py --calls 3 --seeds 1 --duration 0.5 --disturbances 2 \\
         --cases push --out /tmp/bench --work /tmp/bench/work     # a smoke test
 """
 
@@ -48,22 +73,36 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
-import json
+import importlib.util
 import math
 import pathlib
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
 from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
-from rwalk_drake.experiment.scenarios import SCENARIOS
-from rwalk_drake.tuning.dispatch import run_evaluation
+from rwalk_drake.experiment.scenarios import SCENARIOS, load_experiment
+from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.disturbances import Disturbance, disturbance_plan
+from rwalk_drake.tuning.errors import TuningError
 from rwalk_drake.tuning.executors import make_executor, stop_executor
-from rwalk_drake.tuning.tuner import TuningConfig, tune
+from rwalk_drake.tuning.journal import LOG_NAME, append_record, call_record, outcome, read_log
+from rwalk_drake.tuning.optimizer import from_search, to_search
+from rwalk_drake.tuning.service import EvaluationService, RequestTemplate, WeightSetting
+from rwalk_drake.tuning.tuner import tune
 
-METHODS = ("tuner", "tuner_linear_raw", "random", "optuna")
+#: The methods run by default (``grid`` last: it has no budget of calls).
+METHODS = (
+    "tuner",
+    "random_log",
+    "optuna_tpe_log",
+    "optuna_cmaes_log",
+    "random",
+    "optuna",
+    "grid",
+)
 #: Variants of the tuner that ``--methods`` also accepts: (search space, cost transform).
 TUNER_VARIANTS = {
     "tuner": ("log", "log"),
@@ -72,56 +111,51 @@ TUNER_VARIANTS = {
     "tuner_log_capped": ("log", "capped"),
     "tuner_linear_log": ("linear", "log"),
 }
-CHECKPOINTS = (10, 20, 30)
+#: The other methods: (search space, how they propose).
+PEERS = {
+    "random_log": ("log", "random"),
+    "optuna_tpe_log": ("log", "tpe"),
+    "optuna_cmaes_log": ("log", "cmaes"),
+    "random": ("linear", "random"),
+    "optuna": ("linear", "tpe"),
+    "grid": ("linear", "grid"),
+}
+#: The default cases: push with low friction, and one more disturbed case.
+ROBUST_CASES = ("push_friction", "friction")
+#: The best J after this many calls is in the table (and after the last call).
+CHECKPOINTS = (10, 15, 30)
+#: "Within 5 %": best J <= (1 + WITHIN) times the lowest J any method found at the seed.
+WITHIN = 0.05
+#: The 25-point grid, per weight; the grid's first call is (1000, 1000).
+GRID = (1000.0, 400.0, 100.0, 10.0, 0.0)
+GRID_CALLS = len(GRID) ** 2
+#: Wall time of one 5 s walk on one worker while two run at once (the default Drake
+#: controller on this 2-core machine), s: the sitting's estimate.
+WALK_WALL_S = 11.0
+#: Plant steps timed at the start of a sitting (``benchmarks/plant_step.py``).
+PLANT_STEPS = 300
+#: Seed streams of the random searches' draws (``SeedSequence(seed, spawn_key=(stream,))``).
+RANDOM_STREAMS = {"random": 7, "random_log": 8}
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-MAPS = ROOT / "docs" / "scenario_maps" / "scenario_maps.jsonl"
-BOUNDS = (0.0, 1000.0)
-NAMES = ("beta", "gamma")
 
 
 def valley(request: EvaluationRequest) -> dict:
-    """The analytic stand-in of J (see the module's docstring)."""
-    distance = sum((math.log10(1.0 + request.weights[k]) - math.log10(6.0)) ** 2 for k in NAMES)
+    """The analytic stand-in of J (see the module's docstring).
+
+    A randomised request shifts the valley's centre in u = log10(1 + w) by a
+    draw of ``request.seed``, uniform in [-0.25, 0.25] per weight, so that a
+    call's mean over K disturbances depends on them.
+    """
+    shift = [0.0, 0.0]
+    if request.randomised:
+        shift = list(np.random.default_rng(request.seed).uniform(-0.25, 0.25, size=2))
+    distance = sum(
+        (math.log10(1.0 + request.weights[k]) - math.log10(6.0) - s) ** 2
+        for k, s in zip(("beta", "gamma"), shift, strict=True)
+    )
     fell = distance > 1.6**2
     cost = 800.0 if fell else 5.0 + 40.0 * distance
     return {"cost": cost, "fell": fell, "fall_reason": "tipped over" if fell else ""}
-
-
-def _read_journal(path: pathlib.Path) -> list[dict]:
-    """The complete lines of a journal (a line cut by an interruption is dropped)."""
-    if not path.is_file():
-        return []
-    records = []
-    for line in path.read_text().splitlines():
-        try:
-            records.append(json.loads(line))
-        except ValueError:
-            break
-    return records
-
-
-def _append(path: pathlib.Path, record: dict) -> None:
-    with path.open("a", encoding="utf-8") as file:
-        file.write(json.dumps(record, allow_nan=False) + "\n")
-        file.flush()
-
-
-def _line(call: int, point: dict[str, float], out: dict) -> dict:
-    """A journal line: the call, the weights, J, the fall and the rollout's wall time."""
-    wall = out.get("wall_time_s")
-    return {
-        "call": call,
-        **point,
-        "cost": float(out["cost"]),
-        "fell": bool(out["fell"]),
-        "wall_time_s": None if wall is None else float(wall),
-    }
-
-
-def _request(case: str, weights: dict[str, float], args) -> EvaluationRequest:
-    return EvaluationRequest(
-        weights={"alpha": 1.0, **weights}, scenario=case, duration=args.duration, seed=0
-    )
 
 
 def _memo_key(request: EvaluationRequest) -> tuple:
@@ -142,12 +176,12 @@ class MemoExecutor(cf.Executor):
 
     Args:
         pool: the executor that runs new evaluations.
-        known: outcomes by :func:`_memo_key`, e.g. the maps' records.
+        known: outcomes by :func:`_memo_key` known before the sitting.
     """
 
-    def __init__(self, pool: cf.Executor, known: dict[tuple, dict]) -> None:
+    def __init__(self, pool: cf.Executor, known: dict[tuple, dict] | None = None) -> None:
         self._pool = pool
-        self._known = dict(known)
+        self._known = dict(known or {})
         self.hits = 0
 
     def submit(self, fn, evaluator, request, /):  # type: ignore[override]
@@ -167,29 +201,9 @@ class MemoExecutor(cf.Executor):
         return future
 
 
-def _map_records(duration: float) -> dict[tuple, dict]:
-    """The maps' outcomes at ``duration`` by :func:`_memo_key` (the default configuration)."""
-    known = {}
-    for r in _read_journal(MAPS):
-        if r.get("duration") != duration or r.get("config") is not None:
-            continue
-        request = EvaluationRequest(
-            {"beta": r["beta"], "gamma": r["gamma"]}, r["scenario"], duration, seed=0
-        )
-        known[_memo_key(request)] = {k: v for k, v in r.items() if k not in ("beta", "gamma")}
-    return known
-
-
-def _evaluate_batch(
-    points: list[dict[str, float]], case: str, args, pool: cf.Executor, evaluator: Callable
-) -> list[dict]:
-    futures = [pool.submit(run_evaluation, evaluator, _request(case, p, args)) for p in points]
-    return [f.result() for f in futures]
-
-
-def _run_tuner(case, method, seed, args, pool, evaluator) -> list[float]:
-    folder = args.work / case / method / f"seed{seed}"
-    space, transform = TUNER_VARIANTS[method]
+def method_config(case: str, seed: int, args, space: str = "log", transform: str = "log"):
+    """The :class:`TuningConfig` of one method's run: its case, seed, calls, workers,
+    duration, K and search space (``rwalk tune``'s defaults otherwise)."""
     config = TuningConfig(
         scenario=case,
         calls=args.calls,
@@ -198,192 +212,469 @@ def _run_tuner(case, method, seed, args, pool, evaluator) -> list[float]:
         duration=args.duration,
         search_space=space,
         cost_transform=transform,
+        disturbances=args.disturbances,
     )
-    resume = (folder / "evaluations.jsonl").is_file()
-    result = tune(
-        config, folder, evaluator, resume=resume, executor=pool, progress=None, plots=False
-    )
-    return [float(r["cost"]) for r in result.history]
+    config.validate()
+    return config
 
 
-def _run_random(case, seed, args, pool, evaluator) -> list[float]:
-    folder = args.work / case / "random" / f"seed{seed}"
-    folder.mkdir(parents=True, exist_ok=True)
-    journal = folder / "evaluations.jsonl"
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(7,)))
-    points = [
-        dict(zip(NAMES, rng.uniform(*BOUNDS, size=2), strict=True)) for _ in range(args.calls)
-    ]
-    done = _read_journal(journal)
-    for i in range(len(done), args.calls, args.workers):
-        batch = points[i : i + args.workers]
-        for k, out in enumerate(_evaluate_batch(batch, case, args, pool, evaluator)):
-            _append(journal, _line(i + k + 1, batch[k], out))
-    return [float(r["cost"]) for r in _read_journal(journal)][: args.calls]
+def _search_bounds(config: TuningConfig) -> list[tuple[float, float]]:
+    """Each weight's bounds in the config's search coordinates u."""
+    return [tuple(to_search(config, [d.low, d.high])) for d in config.dimensions]  # type: ignore[misc]
 
 
-def _run_optuna(case, seed, args, pool, evaluator) -> list[float] | None:
-    try:
+class FixedPoints:
+    """Points drawn before the run (random search, the grid), handed out in order.
+
+    Args:
+        config: the run's settings (its search space maps u to w).
+        searched: the points in u, the first one the upper bounds.
+
+    Attributes:
+        asked: the points asked so far, in u (each maps to its w by ``from_search``).
+    """
+
+    def __init__(self, config: TuningConfig, searched: list[list[float]]) -> None:
+        self._config = config
+        self._searched = searched
+        self.asked: list[list[float]] = []
+
+    def ask(self, size: int) -> list[list[float]]:
+        """The next ``size`` points, in w."""
+        batch = self._searched[len(self.asked) : len(self.asked) + size]
+        self.asked += batch
+        return [from_search(self._config, u) for u in batch]
+
+    def tell(self, points: Sequence[Sequence[float]], costs: Sequence[float]) -> None:
+        """Nothing: the points do not depend on the costs."""
+        del points, costs
+
+
+class OptunaPoints:
+    """An Optuna study over u (the config's search space), its first trial the upper bounds.
+
+    Args:
+        config: the run's settings.
+        sampler: the study's seeded sampler.
+
+    Attributes:
+        asked: the points asked so far, in u (each maps to its w by ``from_search``).
+    """
+
+    def __init__(self, config: TuningConfig, sampler) -> None:
         import optuna
+
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        self._config = config
+        self._study = optuna.create_study(direction="minimize", sampler=sampler)
+        bounds = _search_bounds(config)
+        self._space = {
+            name: optuna.distributions.FloatDistribution(low, high)
+            for name, (low, high) in zip(config.names, bounds, strict=True)
+        }
+        self._study.enqueue_trial(
+            {n: high for n, (_, high) in zip(config.names, bounds, strict=True)}
+        )
+        self._trials: list = []
+        self.asked: list[list[float]] = []
+
+    def ask(self, size: int) -> list[list[float]]:
+        """The next ``size`` trials' points, in w."""
+        self._trials = [self._study.ask(self._space) for _ in range(size)]
+        batch = [[float(t.params[n]) for n in self._config.names] for t in self._trials]
+        self.asked += batch
+        return [from_search(self._config, u) for u in batch]
+
+    def tell(self, points: Sequence[Sequence[float]], costs: Sequence[float]) -> None:
+        """Tells the batch's trials their costs, in call order."""
+        del points
+        for trial, cost in zip(self._trials, costs, strict=True):
+            self._study.tell(trial, float(cost))
+
+
+def proposer(method: str, config: TuningConfig) -> FixedPoints | OptunaPoints:
+    """What proposes the calls of peer ``method`` (one of PEERS) at ``config.seed``.
+
+    Raises:
+        ImportError: Optuna (or, for CMA-ES, ``cmaes``) is not installed.
+    """
+    kind = PEERS[method][1]
+    bounds = _search_bounds(config)
+    top = [high for _, high in bounds]
+    if kind == "grid":
+        return FixedPoints(config, [[b, g] for b in GRID for g in GRID])
+    if kind == "random":
+        state = np.random.SeedSequence(config.seed, spawn_key=(RANDOM_STREAMS[method],))
+        rng = np.random.default_rng(state)
+        draws = [[float(rng.uniform(lo, hi)) for lo, hi in bounds] for _ in range(config.calls)]
+        return FixedPoints(config, [top, *draws[1:]])
+    import optuna
+
+    if kind == "tpe":
+        return OptunaPoints(config, optuna.samplers.TPESampler(seed=config.seed))
+    import cmaes  # noqa: F401  (CmaEsSampler imports it only when it first samples)
+
+    sampler = optuna.samplers.CmaEsSampler(seed=config.seed, warn_independent_sampling=False)
+    return OptunaPoints(config, sampler)
+
+
+def _folder(args, case: str, method: str, seed: int) -> pathlib.Path:
+    return args.work / case / method / f"seed{seed}"
+
+
+def _run_tuner(case, method, seed, args, pool, evaluator) -> list[dict]:
+    """The records of a tuner variant's run (resumed if its folder holds one)."""
+    folder = _folder(args, case, method, seed)
+    config = method_config(case, seed, args, *TUNER_VARIANTS[method])
+    resume = (folder / LOG_NAME).is_file()
+    result = tune(
+        config,
+        folder,
+        evaluator,
+        experiment=args.experiment,
+        resume=resume,
+        executor=pool,
+        progress=None,
+        plots=False,
+    )
+    return result.history
+
+
+def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
+    """The records of peer ``method``'s run at ``seed``, resumed from its journal.
+
+    Batch by batch of ``args.workers`` calls: ask the proposer, check the
+    logged calls of the batch against its points, score the others (K rollouts
+    each, journaled as each call finishes), tell it the batch's costs in call
+    order. None: the method's package is not installed.
+    """
+    config = method_config(case, seed, args, PEERS[method][0])
+    try:
+        points = proposer(method, config)
     except ImportError:
         return None
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    folder = args.work / case / "optuna" / f"seed{seed}"
-    folder.mkdir(parents=True, exist_ok=True)
-    journal = folder / "evaluations.jsonl"
-    done = _read_journal(journal)
-    study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=seed))
-    space = {name: optuna.distributions.FloatDistribution(*BOUNDS) for name in NAMES}
-    call = 0
-    while call < args.calls:
-        size = min(args.workers, args.calls - call)
-        trials = [study.ask(space) for _ in range(size)]
-        points = [{name: float(t.params[name]) for name in NAMES} for t in trials]
-        logged = done[call : call + size]
-        for point, record in zip(points, logged, strict=False):
-            if any(not math.isclose(point[n], record[n], rel_tol=1e-12) for n in NAMES):
-                raise SystemExit(
-                    f"{journal}: call {record['call']} is not the point Optuna proposes now "
-                    "(another Optuna version?); remove the folder to start it again."
-                )
-        if len(logged) == size:  # replay: the seeded sampler proposes the logged points again
-            costs = [float(r["cost"]) for r in logged]
-        else:
-            outs = _evaluate_batch(points[len(logged) :], case, args, pool, evaluator)
-            for k, out in enumerate(outs, start=len(logged)):
-                _append(journal, _line(call + k + 1, points[k], out))
-            costs = [float(r["cost"]) for r in logged] + [float(o["cost"]) for o in outs]
-        for trial, cost in zip(trials, costs, strict=True):
-            study.tell(trial, cost)
-        call += size
-    return [float(r["cost"]) for r in _read_journal(journal)][: args.calls]
+    journal = _folder(args, case, method, seed) / LOG_NAME
+    journal.parent.mkdir(parents=True, exist_ok=True)
+    plan = disturbance_plan(config)
+    logged = {int(r["call"]): r for r in read_log(journal, config.names)}
+    _check_disturbances(journal, logged, plan)
+    template = RequestTemplate.of_tuning(config, args.experiment)
+    calls = GRID_CALLS if method == "grid" else args.calls
+    records: dict[int, dict] = {}
+    with EvaluationService(evaluator, pool) as service:
+        for batch, first in enumerate(range(1, calls + 1, args.workers)):
+            numbers = list(range(first, min(first + args.workers, calls + 1)))
+            asked = dict(zip(numbers, points.ask(len(numbers)), strict=True))
+            _check_replay(journal, asked, logged, len(numbers))
+            records.update({n: logged[n] for n in numbers if n in logged})
+            pending = [n for n in numbers if n not in logged]
+            for record in _score(config, template, plan, service, asked, pending, batch):
+                append_record(journal, record)
+                records[int(record["call"])] = record
+            points.tell([asked[n] for n in numbers], [records[n]["cost"] for n in numbers])
+    return [records[n] for n in sorted(records)]
 
 
-#: The 25-point grid of docs/scenario_maps/scenario_maps.jsonl, per weight.
-GRID = (0.0, 10.0, 100.0, 400.0, 1000.0)
+def _check_disturbances(journal: pathlib.Path, logged: dict, plan: list[Disturbance]) -> None:
+    """SystemExit if a logged call was scored on other disturbances than ``plan``."""
+    expected = [d.seed for d in plan] if len(plan) > 1 else []
+    for number, record in logged.items():
+        seeds = [int(e["seed"]) for e in record.get("disturbances", [])]
+        if seeds != expected:
+            raise SystemExit(
+                f"{journal}: call {number} was scored on other disturbances than "
+                f"--disturbances {len(plan)} gives at this seed; give another --work, "
+                "or remove the folder to start it again."
+            )
 
 
-def _grid(case: str, duration: float, analytic: bool) -> tuple[int, float] | None:
-    """(points, best J) of the case's map at ``duration`` in docs/scenario_maps/scenario_maps.jsonl
-    (the analytic stand-in: evaluated on the same grid here)."""
-    if analytic:
-        costs = [
-            valley(EvaluationRequest({"beta": b, "gamma": g}))["cost"] for b in GRID for g in GRID
-        ]
-        return len(costs), float(min(costs))
-    if not MAPS.is_file():
-        return None
-    costs = [
-        r["cost"]
-        for r in _read_journal(MAPS)
-        if r["scenario"] == case
-        and r["duration"] == duration
-        and r.get("backend", "drake") == "drake"
+def _check_replay(journal: pathlib.Path, asked: dict, logged: dict, size: int) -> None:
+    """SystemExit if a logged call of the batch is not the point proposed now."""
+    for number, point in asked.items():
+        record = logged.get(number)
+        if record is None:
+            continue
+        same = all(
+            math.isclose(float(record[n]), w, rel_tol=1e-12, abs_tol=1e-9)
+            for n, w in zip(("beta", "gamma"), point, strict=True)
+        )
+        if not same or int(record["batch_size"]) != size:
+            raise SystemExit(
+                f"{journal}: call {number} is not the point the method proposes now "
+                "(another --workers, or another Optuna version?); remove the folder "
+                "to start it again."
+            )
+
+
+def _score(config, template, plan, service, asked, pending, batch) -> Iterator[dict]:
+    """The records of the ``pending`` calls, each as soon as its K rollouts are in;
+    TuningError for a failed rollout once the batch's other calls are in."""
+    requests, owners = [], []
+    for number in pending:
+        setting = WeightSetting.of_point(config, asked[number])
+        for k, disturbance in enumerate(plan):
+            requests.append(template.request(setting, disturbance))
+            owners.append((number, k))
+    outcomes: dict[int, dict[int, dict]] = {n: {} for n in pending}
+    failure: TuningError | None = None
+    for done in service.run(requests):
+        number, k = owners[done.index]
+        if done.error is not None:
+            failure = failure or TuningError(
+                f"the evaluator failed at call {number} {asked[number]}: {done.error}"
+            )
+            continue
+        outcomes[number][k] = outcome(done.result, plan[k].seed)
+        if len(outcomes[number]) == len(plan):
+            searched = WeightSetting.of_point(config, asked[number]).searched
+            ordered = [outcomes[number][i] for i in range(len(plan))]
+            yield call_record(config, number, batch, len(asked), searched, ordered)
+    if failure is not None:
+        raise failure
+
+
+def best_after(costs: Sequence[float], calls: int) -> float:
+    """The lowest J among the first ``calls`` calls (all of them if there are fewer)."""
+    return float(min(costs[:calls]))
+
+
+def calls_to_within(costs: Sequence[float], reference: float, within: float = WITHIN):
+    """The first call after which the best J is within ``within`` of ``reference``
+    (best <= (1 + within) * reference), 1-based; None if it never is."""
+    best = math.inf
+    for number, cost in enumerate(costs, start=1):
+        best = min(best, float(cost))
+        if best <= (1.0 + within) * reference:
+            return number
+    return None
+
+
+def summarise(runs: dict[str, list[list[dict]]], calls: int) -> dict:
+    """A case's table from each method's records per seed (``cost``, ``fell``).
+
+    ``best_reference``: at each seed, the lowest J any method found (the
+    objective differs between seeds, which draw other disturbances). Per
+    method: ``best_after`` (each checkpoint of :func:`checkpoints`; the grid:
+    after its 25 calls), ``calls_to_within_5pct`` per seed (not for the grid,
+    whose order is arbitrary), ``fell_share`` (of all its calls, every seed)
+    and ``calls`` per seed.
+    """
+    seeds = max(len(per_seed) for per_seed in runs.values())
+    reference = [
+        min(min(float(r["cost"]) for r in ps[s]) for ps in runs.values() if s < len(ps))
+        for s in range(seeds)
     ]
-    return (len(costs), float(min(costs))) if costs else None
+    methods = {}
+    for method, per_seed in runs.items():
+        costs = [[float(r["cost"]) for r in records] for records in per_seed]
+        counts = [GRID_CALLS] if method == "grid" else checkpoints(calls)
+        fell = sum(bool(r["fell"]) for records in per_seed for r in records)
+        entry = {
+            "best_after": {str(n): [best_after(c, n) for c in costs] for n in counts},
+            "fell_share": fell / sum(len(c) for c in costs),
+            "calls": [len(c) for c in costs],
+        }
+        if method != "grid":
+            entry["calls_to_within_5pct"] = [
+                calls_to_within(c, reference[s]) for s, c in enumerate(costs)
+            ]
+        methods[method] = entry
+    return {"best_reference": reference, "methods": methods}
 
 
-def _title(case: str, args) -> str:
-    return "valley (analytic stand-in)" if args.evaluator == "valley" else case
-
-
-def _checkpoints(calls: int) -> list[int]:
+def checkpoints(calls: int) -> list[int]:
+    """The call counts of the table: CHECKPOINTS up to ``calls``, and ``calls``."""
     return sorted({c for c in CHECKPOINTS if c <= calls} | {calls})
 
 
-def _write(args, curves: dict, grids: dict, suffix: str, wall: float) -> None:
-    checkpoints = _checkpoints(args.calls)
-    data: dict = {}
-    for case, methods in curves.items():
-        data[case] = {}
-        for method, per_seed in methods.items():
-            data[case][method] = {
-                "best_after": {
-                    str(c): [float(np.min(costs[:c])) for costs in per_seed] for c in checkpoints
-                }
-            }
-        if grids.get(case):
-            points, best = grids[case]
-            data[case]["grid"] = {"best_after": {str(points): [best]}}
-    write_json(args.out / f"tuner_benchmark{suffix}.json", data)
-    _plot(args, curves, grids, args.out / f"tuner_benchmark{suffix}.png")
+def read_runs(args, methods: Sequence[str]) -> dict[str, dict[str, list[list[dict]]]]:
+    """case -> method -> the records of each seed, from the journals under ``args.work``
+    (the seeds 0..seeds-1 that have one; a method without any is left out)."""
+    runs: dict = {}
+    for case in args.cases:
+        for method in methods:
+            for seed in range(args.seeds):
+                journal = _folder(args, case, method, seed) / LOG_NAME
+                budget = GRID_CALLS if method == "grid" else args.calls
+                records = [r for r in read_log(journal, ("beta", "gamma")) if r["call"] <= budget]
+                records.sort(key=lambda r: r["call"])
+                if records:
+                    runs.setdefault(case, {}).setdefault(method, []).append(records)
+    return runs
 
+
+def _logged_calls(journal: pathlib.Path) -> int:
+    """The complete lines of a journal (without reading them as records)."""
+    if not journal.is_file():
+        return 0
+    return journal.read_bytes().count(b"\n")
+
+
+def estimate(args, methods: Sequence[str]) -> tuple[int, float]:
+    """(rollouts, wall time in s) the sitting is expected to take: K rollouts per call not
+    yet logged, the common first point (1000, 1000) once per case and seed, each rollout
+    ``WALK_WALL_S * duration / 5`` s of one of ``workers`` workers."""
+    calls = 0
+    for case in args.cases:
+        for seed in range(args.seeds):
+            firsts = 0
+            for method in methods:
+                budget = GRID_CALLS if method == "grid" else args.calls
+                logged = _logged_calls(_folder(args, case, method, seed) / LOG_NAME)
+                calls += max(budget - logged, 0)
+                firsts += logged == 0
+            calls -= max(firsts - 1, 0)
+    rollouts = calls * args.disturbances
+    return rollouts, rollouts * WALK_WALL_S * (args.duration / 5.0) / args.workers
+
+
+def plant_step_ms(steps: int = PLANT_STEPS) -> float:
+    """One 0.002 s plant step, ms: ``benchmarks/plant_step.py``'s median of ``steps``."""
+    path = ROOT / "benchmarks" / "plant_step.py"
+    spec = importlib.util.spec_from_file_location("plant_step", path)
+    module = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]
+    spec.loader.exec_module(module)  # type: ignore[union-attr]
+    return 1e3 * module.plant_step_seconds(steps)
+
+
+def _title(case: str, args) -> str:
+    return f"valley (analytic stand-in, as {case})" if args.evaluator == "valley" else case
+
+
+def _spread(values: Sequence[float | None], digits: str = ".3g") -> str:
+    """``median [min, max]`` of the values; None counts as never (infinite)."""
+    x = [math.inf if v is None else float(v) for v in values]
+
+    def show(v: float) -> str:
+        return "never" if math.isinf(v) else format(v, digits)
+
+    return f"{show(float(np.median(x)))} [{show(min(x))}, {show(max(x))}]"
+
+
+def _command(args) -> str:
+    """The invocation that writes the page, every option that shapes it named."""
+    line = (
+        f"python examples/tuner_benchmark.py --cases {','.join(args.cases)} "
+        f"--calls {args.calls} --seeds {args.seeds} --duration {args.duration:g} "
+        f"--disturbances {args.disturbances} --workers {args.workers}"
+    )
+    if args.methods != list(METHODS):
+        line += f" --methods {','.join(args.methods)}"
+    return line + (" --evaluator valley" if args.evaluator == "valley" else "")
+
+
+def _header(args, wall: float, step_ms: float) -> list[str]:
     what = (
         "the analytic stand-in `valley` (not the walk)"
         if args.evaluator == "valley"
-        else f"{args.duration:g} s walks under the scenario's nominal disturbance"
+        else f"{args.duration:g} s walks"
     )
-    lines = [
+    scored = (
+        "the scenario's nominal disturbance"
+        if args.disturbances == 1
+        else f"the mean J of {args.disturbances} disturbances drawn as `rwalk tune "
+        f"--disturbances {args.disturbances}` draws them, the same for every method at a seed"
+    )
+    return [
         "# The tuner against its peers",
         "",
-        f"Written by `examples/tuner_benchmark.py --calls {args.calls} --seeds {args.seeds} "
-        f"--duration {args.duration:g} --cases {','.join(args.cases)} --workers {args.workers}"
-        f"{' --methods ' + ','.join(args.methods) if args.methods != list(METHODS) else ''}"
-        f"{' --evaluator valley' if args.evaluator == 'valley' else ''}` on {what}; "
-        f"{args.workers} evaluations at once; this invocation took {wall / 60:.1f} min "
-        "(resuming what was logged). Best J after n calls: the median over the seeds, "
-        "[min, max] in brackets.",
+        f"Written by `{_command(args)}` on {what}, every call scored on {scored}; "
+        f"{args.workers} rollouts at once. This sitting took {wall / 60:.1f} min of wall time "
+        f"(resuming what was logged); one plant step (`benchmarks/plant_step.py`, median of "
+        f"{PLANT_STEPS}) took {step_ms:.3f} ms at its start. Best J after n calls: the median "
+        "over the seeds, [min, max] in brackets; calls to within 5 %: the calls until the "
+        f"best J is within {100 * WITHIN:g} % of the lowest J any method found at that seed "
+        "(median [min, max]); fell: the share of calls that fell (any of their rollouts).",
         "",
     ]
-    for case, methods in data.items():
-        header = " | ".join(f"after {c}" for c in checkpoints)
-        lines += [f"## {_title(case, args)}", "", f"| method | {header} |"]
-        lines.append("|---|" + "---|" * len(checkpoints))
-        for method, entry in methods.items():
-            if method == "grid":
-                continue
-            cells = []
-            for c in checkpoints:
-                values = entry["best_after"][str(c)]
-                cells.append(f"{np.median(values):.3g} [{min(values):.3g}, {max(values):.3g}]")
-            lines.append(f"| {method} | " + " | ".join(cells) + " |")
-        if "grid" in methods:
-            ((count, (best,)),) = methods["grid"]["best_after"].items()
+
+
+def _table(case: str, summary: dict, args) -> list[str]:
+    counts = checkpoints(args.calls)
+    header = " | ".join(f"after {c}" for c in counts)
+    lines = [f"## {_title(case, args)}", "", f"| method | {header} | calls to within 5 % | fell |"]
+    lines.append("|---|" + "---|" * (len(counts) + 2))
+    for method, entry in summary["methods"].items():
+        share = f"{100 * entry['fell_share']:.0f} %"
+        if method == "grid":
+            cells = ["—"] * (len(counts) - 1) + [
+                f"{_spread(entry['best_after'][str(GRID_CALLS)])} (all {GRID_CALLS})"
+            ]
             lines.append(
-                f"| grid ({count} points) | best {best:.3g} |" + " |" * (len(checkpoints) - 1)
+                f"| grid ({GRID_CALLS} points) | " + " | ".join(cells) + f" | — | {share} |"
             )
-        final = str(checkpoints[-1])
-        if "tuner" in methods:
-            tuner = float(np.median(methods["tuner"]["best_after"][final]))
-            verdicts = []
-            for peer in ("grid", "random", "optuna"):
-                if peer not in methods:
-                    continue
-                values = list(methods[peer]["best_after"].values())[-1]
-                reference = float(np.median(values))
+            continue
+        cells = [_spread(entry["best_after"][str(c)]) for c in counts]
+        within = _spread(entry["calls_to_within_5pct"], ".0f")
+        lines.append(f"| {method} | " + " | ".join(cells) + f" | {within} | {share} |")
+    return [*lines, "", *_verdicts(summary["methods"], args.calls), ""]
+
+
+def _verdicts(methods: dict, calls: int) -> list[str]:
+    """Whether the tuner's median best J after 15 and after the last call is below
+    every other method's (the grid: its best of 25)."""
+    if "tuner" not in methods:
+        return []
+    lines = []
+    for count in sorted({c for c in (15, calls) if c <= calls}):
+        tuner = float(np.median(methods["tuner"]["best_after"][str(count)]))
+        verdicts = []
+        for peer, entry in methods.items():
+            if peer == "tuner":
+                continue
+            key = str(GRID_CALLS) if peer == "grid" else str(count)
+            other = float(np.median(entry["best_after"][key]))
+            if tuner < other:
+                verdicts.append(f"below {peer} ({other:.3g})")
+            else:
                 verdicts.append(
-                    f"{'below' if tuner < reference else 'NOT below'} {peer} ({reference:.3g})"
+                    f"NOT below {peer} ({other:.3g}; {100 * (tuner / other - 1):.0f} % above)"
                 )
-            lines += ["", f"After {final} calls the tuner's median best J, {tuner:.3g}, is "
-                      + ", ".join(verdicts) + "."]  # fmt: skip
-        lines.append("")
+        lines.append(
+            f"After {count} calls the tuner's median best J, {tuner:.3g}, is "
+            + ", ".join(verdicts) + "."
+        )  # fmt: skip
+    return lines
+
+
+def write_page(args, runs: dict, suffix: str, wall: float, step_ms: float) -> None:
+    """``OUT/tuner_benchmark{suffix}.md``, ``.json`` and ``.png`` from the runs."""
+    data = {case: summarise(methods, args.calls) for case, methods in runs.items()}
+    write_json(args.out / f"tuner_benchmark{suffix}.json", data)
+    _plot(args, runs, args.out / f"tuner_benchmark{suffix}.png")
+    lines = _header(args, wall, step_ms)
+    for case, summary in data.items():
+        lines += _table(case, summary, args)
     lines.append(f"![best J so far against calls](tuner_benchmark{suffix}.png)")
     (args.out / f"tuner_benchmark{suffix}.md").write_text("\n".join(lines) + "\n")
 
 
-def _plot(args, curves: dict, grids: dict, path: pathlib.Path) -> None:
+def _plot(args, runs: dict, path: pathlib.Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cases = list(curves)
+    cases = list(runs)
     fig, axes = plt.subplots(
-        1, len(cases), figsize=(5.0 * len(cases), 3.8), layout="constrained", squeeze=False
+        1, len(cases), figsize=(5.5 * len(cases), 4.2), layout="constrained", squeeze=False
     )
     for ax, case in zip(axes[0], cases, strict=True):
-        for method, per_seed in curves[case].items():
-            best = np.minimum.accumulate(np.array(per_seed, dtype=float), axis=1)
-            calls = np.arange(1, best.shape[1] + 1)
+        for method, per_seed in runs[case].items():
+            costs = [[float(r["cost"]) for r in records] for records in per_seed]
+            if method == "grid":
+                best = float(np.median([min(c) for c in costs]))
+                ax.axhline(best, color="k", ls="--", lw=1, label=f"grid ({GRID_CALLS} points)")
+                continue
+            length = min(len(c) for c in costs)
+            best = np.minimum.accumulate(np.array([c[:length] for c in costs]), axis=1)
+            calls = np.arange(1, length + 1)
             (line,) = ax.plot(calls, np.median(best, axis=0), label=method)
-            ax.fill_between(calls, best.min(axis=0), best.max(axis=0), alpha=0.15,
+            ax.fill_between(calls, best.min(axis=0), best.max(axis=0), alpha=0.12,
                             color=line.get_color())  # fmt: skip
-        if grids.get(case):
-            points, best = grids[case]
-            ax.axhline(best, color="k", ls="--", lw=1, label=f"grid ({points} points)")
         ax.set_yscale("log")
         ax.set_xlabel("call")
-        ax.set_ylabel("best J so far")
+        ax.set_ylabel("best J so far (median, range over seeds)")
         ax.set_title(_title(case, args))
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small")
@@ -391,76 +682,95 @@ def _plot(args, curves: dict, grids: dict, path: pathlib.Path) -> None:
     plt.close(fig)
 
 
-def main() -> None:
+def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("--cases", default="push,friction", help="comma-separated scenarios")
+    parser.add_argument("--cases", default=",".join(ROBUST_CASES), help="comma-separated")
     parser.add_argument("--methods", default=",".join(METHODS), help="comma-separated")
-    parser.add_argument("--calls", type=int, default=30, help="evaluations per run")
-    parser.add_argument("--seeds", type=int, default=3, help="seeds of every stochastic method")
+    parser.add_argument("--calls", type=int, default=30, help="calls per run (the grid: 25)")
+    parser.add_argument("--seeds", type=int, default=3, help="seeds of every method")
     parser.add_argument("--duration", type=float, default=5.0, help="simulated time, s")
-    parser.add_argument("--workers", type=int, default=2, help="evaluations at once")
+    parser.add_argument("--disturbances", type=int, default=4, help="K rollouts per call")
+    parser.add_argument("--workers", type=int, default=2, help="rollouts at once")
     parser.add_argument("--evaluator", choices=("walk", "valley"), default="walk")
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument(
         "--work",
         type=pathlib.Path,
         default=None,
-        help="journals (default: out/tuner_benchmark[_valley] under the current folder)",
+        help="journals (default: docs/tuner_benchmark; the valley: out/tuner_benchmark_valley)",
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     args.cases = args.cases.split(",")
-    methods = args.methods = args.methods.split(",")
+    args.methods = args.methods.split(",")
     for case in args.cases:
         if case not in SCENARIOS:
             parser.error(f"unknown case '{case}'; valid: {list(SCENARIOS)}")
-    for method in methods:
-        if method not in METHODS and method not in TUNER_VARIANTS:
-            valid = list(dict.fromkeys([*METHODS, *TUNER_VARIANTS]))
-            parser.error(f"unknown method '{method}'; valid: {valid}")
-    if min(args.calls, args.seeds, args.workers) < 1 or not args.duration > 0:
-        parser.error("--calls, --seeds, --workers must be >= 1 and --duration > 0")
+    for method in args.methods:
+        if method not in TUNER_VARIANTS and method not in PEERS:
+            parser.error(f"unknown method '{method}'; valid: {[*TUNER_VARIANTS, *PEERS]}")
+    if min(args.calls, args.seeds, args.workers, args.disturbances) < 1 or not args.duration > 0:
+        parser.error("--calls, --seeds, --workers, --disturbances must be >= 1, --duration > 0")
+    if args.work is None:
+        valley_work = pathlib.Path("out") / "tuner_benchmark_valley"
+        args.work = valley_work if args.evaluator == "valley" else ROOT / "docs" / "tuner_benchmark"
+    return args
+
+
+def run_all(args, pool: cf.Executor, evaluator: Callable) -> None:
+    """Every method on every case, seed by seed (so that an interrupted benchmark has
+    whole seeds of every method to report)."""
+    skipped: set[str] = set()
+    for seed in range(args.seeds):
+        for case in args.cases:
+            for method in args.methods:
+                t0 = time.perf_counter()
+                if method in TUNER_VARIANTS:
+                    records = _run_tuner(case, method, seed, args, pool, evaluator)
+                else:
+                    records = run_peer(case, method, seed, args, pool, evaluator)
+                if records is None:
+                    if method not in skipped:
+                        print(f"{method}: its package is not installed; skipped", flush=True)
+                        skipped.add(method)
+                    continue
+                print(
+                    f"{case} {method} seed {seed}: best J {min(r['cost'] for r in records):.4g} "
+                    f"({time.perf_counter() - t0:.0f} s)",
+                    flush=True,
+                )
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    args = _parse(argv)
     suffix = "_valley" if args.evaluator == "valley" else ""
     evaluator = valley if args.evaluator == "valley" else evaluate
-    args.work = args.work or pathlib.Path("out") / f"tuner_benchmark{suffix}"
+    args.experiment = load_experiment(None)
     args.out.mkdir(parents=True, exist_ok=True)
-
+    rollouts, seconds = estimate(args, args.methods)
+    line = (
+        f"this sitting: about {rollouts} rollouts ({args.disturbances} per call not yet "
+        "logged, the common first point once per case and seed)"
+    )
+    if args.evaluator == "walk":
+        line += (
+            f": {args.duration:g} s walks, about {seconds / 3600:.1f} h of wall time at "
+            f"{WALK_WALL_S * args.duration / 5.0:.3g} s per walk on each of {args.workers} workers"
+        )
+    print(line, flush=True)
     start = time.perf_counter()
-    curves: dict = {}
-    grids = {case: _grid(case, args.duration, args.evaluator == "valley") for case in args.cases}
+    step_ms = plant_step_ms()
     processes = make_executor("local", args.workers)
-    known = _map_records(args.duration) if args.evaluator == "walk" else {}
-    pool = MemoExecutor(processes, known)
+    pool = MemoExecutor(processes)
     try:
-        # Seed by seed, so that an interrupted benchmark has whole seeds of every
-        # method to report (``--seeds`` fewer reads them from the journals).
-        for seed in range(args.seeds):
-            for case in args.cases:
-                for method in methods:
-                    t0 = time.perf_counter()
-                    if method in TUNER_VARIANTS:
-                        costs = _run_tuner(case, method, seed, args, pool, evaluator)
-                    elif method == "random":
-                        costs = _run_random(case, seed, args, pool, evaluator)
-                    else:
-                        costs = _run_optuna(case, seed, args, pool, evaluator)
-                    if costs is None:
-                        if seed == 0:
-                            print(f"{case} {method}: Optuna is not installed; skipped", flush=True)
-                        continue
-                    curves.setdefault(case, {}).setdefault(method, []).append(costs)
-                    print(
-                        f"{case} {method} seed {seed}: best J {min(costs):.4g} "
-                        f"({time.perf_counter() - t0:.0f} s)",
-                        flush=True,
-                    )
+        run_all(args, pool, evaluator)
     except BaseException:
         stop_executor(processes)
         raise
     processes.shutdown(wait=True)
-    print(f"{pool.hits} evaluations answered from memory", flush=True)
-    _write(args, curves, grids, suffix, time.perf_counter() - start)
+    print(f"{pool.hits} rollouts answered from memory", flush=True)
+    write_page(args, read_runs(args, args.methods), suffix, time.perf_counter() - start, step_ms)
     print(f"wrote {args.out / f'tuner_benchmark{suffix}.md'}", flush=True)
 
 
