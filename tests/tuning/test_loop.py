@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import re
 import subprocess
 import sys
@@ -20,7 +19,6 @@ from pydrake.common.yaml import yaml_load_typed
 import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
-from rwalk_drake.experiment.evaluation import EvaluationRequest
 from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION, Stratum
 from rwalk_drake.tuning import loop
 from rwalk_drake.tuning import tuner as tuning
@@ -40,7 +38,6 @@ from rwalk_drake.tuning.tuner import (
     tune,
 )
 from tests.support.killed_tuning import kill_when, start_tuning
-from tests.support.paths import ROOT
 
 
 def fast_config(**changes) -> TuningConfig:
@@ -766,32 +763,3 @@ def test_tune_command_on_the_real_objective_with_two_disturbances(tmp_path):
     assert pushes[0][0] != pushes[0][1]
     summary = json.loads((tmp_path / "result.json").read_text())
     assert summary["calls"] == 3 and summary["disturbances"] == 2
-
-
-def test_tuner_benchmark_example_runs_small_and_resumes(tmp_path):
-    script = ROOT / "examples" / "tuner_benchmark.py"
-    argv = [sys.executable, str(script), "--calls", "3", "--seeds", "1", "--cases", "push"]
-    argv += ["--evaluator", "valley", "--out", str(tmp_path), "--methods", "tuner,random"]
-    argv += ["--work", str(tmp_path / "tuner_benchmark_valley")]
-    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
-    for _ in range(2):  # the second run finds everything in the journals
-        proc = subprocess.run(
-            argv,
-            capture_output=True,
-            text=True,
-            check=False,
-            timeout=300,
-            env={**os.environ, "PYTHONPATH": path},
-        )
-        assert proc.returncode == 0, proc.stderr
-    data = json.loads((tmp_path / "tuner_benchmark_valley.json").read_text())
-    assert set(data["push"]) == {"tuner", "random", "grid"}
-    assert len(data["push"]["tuner"]["best_after"]["3"]) == 1
-    assert data["push"]["tuner"]["best_after"]["3"][0] <= 800.0
-    assert data["push"]["grid"]["best_after"]["25"][0] == pytest.approx(
-        evaluators.log_valley(EvaluationRequest({"beta": 10.0, "gamma": 10.0}))["cost"]
-    )
-    journal = tmp_path / "tuner_benchmark_valley" / "push" / "random" / "seed0"
-    assert len((journal / "evaluations.jsonl").read_text().splitlines()) == 3
-    assert (tmp_path / "tuner_benchmark_valley.png").stat().st_size > 1000
-    assert "| tuner |" in (tmp_path / "tuner_benchmark_valley.md").read_text()

@@ -1,0 +1,212 @@
+"""examples/tuner_benchmark.py on the analytic stand-in: its peers, the robust objective,
+resuming, the table's numbers and the sitting's estimate (no walk)."""
+
+import functools
+import importlib.util
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from rwalk_drake.experiment.evaluation import EvaluationRequest
+from rwalk_drake.experiment.scenarios import load_experiment
+from rwalk_drake.tuning.disturbances import disturbance_plan
+from rwalk_drake.tuning.errors import TuningError
+from rwalk_drake.tuning.executors import InlineExecutor
+from rwalk_drake.tuning.journal import LOG_NAME, append_record, read_log
+from rwalk_drake.tuning.seeds import tuning_seeds
+from tests.support.paths import ROOT
+
+SCRIPT = ROOT / "examples" / "tuner_benchmark.py"
+
+
+def _module():
+    spec = importlib.util.spec_from_file_location("tuner_benchmark_under_test", SCRIPT)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+tb = _module()
+
+
+def _args(work, *options):
+    args = tb._parse(["--evaluator", "valley", "--work", str(work), *options])
+    args.experiment = load_experiment(None)
+    return args
+
+
+def _pool():
+    return tb.MemoExecutor(InlineExecutor())
+
+
+@pytest.mark.parametrize("method", ["random_log", "optuna_tpe_log", "optuna_cmaes_log"])
+def test_a_log_space_peer_proposes_points_in_the_bounds_that_map_back_to_w_exactly(
+    tmp_path, method
+):
+    args = _args(tmp_path, "--calls", "20")
+    config = tb.method_config("push_friction", 3, args, "log")
+    points = tb.proposer(method, config)
+    top = math.log10(1001.0)
+    weights = []
+    for _ in range(10):
+        batch = points.ask(2)
+        costs = [
+            tb.valley(EvaluationRequest(dict(zip(("beta", "gamma"), w, strict=True))))
+            for w in batch
+        ]
+        points.tell(batch, [c["cost"] for c in costs])
+        weights += batch
+    assert weights[0] == [1000.0, 1000.0]
+    assert len(points.asked) == len(weights) == 20
+    for u, w in zip(points.asked, weights, strict=True):
+        for ui, wi in zip(u, w, strict=True):
+            assert 0.0 <= ui <= top
+            assert wi == min(max(10.0**ui - 1.0, 0.0), 1000.0)  # bit for bit
+            assert math.log10(1.0 + wi) == pytest.approx(ui, abs=1e-12)
+    # In u, two thirds of [0, 1000] lies below w = 100 (a tenth in w).
+    below = sum(wi < 100.0 for w in weights for wi in w)
+    assert below > 0.3 * 2 * len(weights)
+
+
+def _interrupted(at):
+    """The valley, raising at its ``at``-th rollout (the run stops there); under the
+    valley's name, so that the tuner's fingerprint takes the resumed run for the same."""
+    rollouts = []
+
+    @functools.wraps(tb.valley)
+    def evaluator(request):
+        rollouts.append(request)
+        if len(rollouts) == at:
+            raise RuntimeError("stopped")
+        return tb.valley(request)
+
+    return evaluator
+
+
+def _points_and_costs(journal):
+    records = sorted(read_log(journal, ("beta", "gamma")), key=lambda r: r["call"])
+    return [(r["call"], r["batch"], r["beta"], r["gamma"], r["cost"]) for r in records]
+
+
+@pytest.mark.parametrize(
+    "method", ["tuner", "random_log", "optuna_tpe_log", "optuna_cmaes_log", "random", "optuna"]
+)
+def test_a_seeded_method_proposes_the_same_points_after_a_resume(tmp_path, method):
+    whole = _args(tmp_path / "whole", "--calls", "9", "--disturbances", "2")
+    cut = _args(tmp_path / "cut", "--calls", "9", "--disturbances", "2")
+    run = tb._run_tuner if method == "tuner" else tb.run_peer
+    run("push_friction", method, 1, whole, _pool(), tb.valley)
+    # Stopped at the first rollout of call 6 (K = 2): calls 1-5 are in the journal.
+    with pytest.raises(TuningError, match="stopped"):
+        run("push_friction", method, 1, cut, _pool(), _interrupted(11))
+    journal = tb._folder(cut, "push_friction", method, 1) / LOG_NAME
+    assert sorted(r["call"] for r in read_log(journal, ("beta", "gamma"))) == [1, 2, 3, 4, 5]
+    records = run("push_friction", method, 1, cut, _pool(), tb.valley)
+    assert [r["call"] for r in records] == list(range(1, 10))
+    expected = _points_and_costs(tb._folder(whole, "push_friction", method, 1) / LOG_NAME)
+    assert _points_and_costs(journal) == expected
+    assert len({(b, g) for _, _, b, g, _ in expected}) > 5  # not one point over again
+
+
+def _valley_score(weights, plan, template):
+    """A call's score computed here: the mean over the K disturbances of the valley."""
+    costs = [tb.valley(template.request(weights, d))["cost"] for d in plan]
+    return sum(costs) / len(costs)
+
+
+def test_every_method_runs_on_the_stand_in_from_the_upper_corner_and_resumes(tmp_path):
+    argv = [sys.executable, str(SCRIPT), "--calls", "4", "--seeds", "1", "--disturbances", "2"]
+    argv += ["--cases", "push_friction", "--evaluator", "valley", "--out", str(tmp_path)]
+    argv += ["--work", str(tmp_path / "work")]
+    path = os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))
+    outputs = []
+    for _ in range(2):  # the second run finds everything in the journals
+        proc = subprocess.run(
+            argv, capture_output=True, text=True, check=False, timeout=300,
+            env={**os.environ, "PYTHONPATH": path},
+        )  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        outputs.append(proc.stdout)
+        data = json.loads((tmp_path / "tuner_benchmark_valley.json").read_text())
+    assert "about 0 rollouts" in outputs[1]
+    assert set(data["push_friction"]["methods"]) == set(tb.METHODS)
+    seeds = tuning_seeds(0, 2)
+    config = tb.method_config("push_friction", 0, _args(tmp_path, "--disturbances", "2"))
+    template = tb.RequestTemplate.of_tuning(config, load_experiment(None))
+    for method in tb.METHODS:
+        journal = tmp_path / "work" / "push_friction" / method / "seed0" / LOG_NAME
+        records = sorted(read_log(journal, ("beta", "gamma")), key=lambda r: r["call"])
+        assert len(records) == (25 if method == "grid" else 4)
+        assert (records[0]["beta"], records[0]["gamma"]) == (1000.0, 1000.0)
+        for r in records:  # the same K disturbances for every method (common random numbers)
+            assert [e["seed"] for e in r["disturbances"]] == seeds
+    grid = tmp_path / "work" / "push_friction" / "grid" / "seed0" / LOG_NAME
+    weights = [{"alpha": 1.0, "beta": r["beta"], "gamma": r["gamma"]} for r in read_log(grid, ())]
+    best = min(_valley_score(w, disturbance_plan(config), template) for w in weights)
+    assert data["push_friction"]["methods"]["grid"]["best_after"]["25"] == [pytest.approx(best)]
+    page = (tmp_path / "tuner_benchmark_valley.md").read_text()
+    assert "| optuna_cmaes_log |" in page and "plant step" in page
+    assert (tmp_path / "tuner_benchmark_valley.png").stat().st_size > 1000
+
+
+def test_the_stand_in_depends_on_the_disturbances_it_is_scored_on():
+    weights = {"alpha": 1.0, "beta": 5.0, "gamma": 5.0}
+    nominal = tb.valley(EvaluationRequest(weights))["cost"]
+    assert nominal == 5.0
+    drawn = [tb.valley(EvaluationRequest(weights, seed=s, randomised=True))["cost"] for s in (1, 2)]
+    assert drawn[0] != drawn[1] and min(drawn) > nominal
+    assert tb.valley(EvaluationRequest(weights, seed=1, randomised=True))["cost"] == drawn[0]
+
+
+def _journal(work, method, seed, costs, fell=()):
+    folder = work / "push_friction" / method / f"seed{seed}"
+    folder.mkdir(parents=True)
+    for call, cost in enumerate(costs, start=1):
+        record = {"call": call, "batch": (call - 1) // 2, "batch_size": 2, "beta": 1.0}
+        append_record(
+            folder / LOG_NAME, {**record, "gamma": 2.0, "cost": cost, "fell": call in fell}
+        )
+
+
+def test_the_table_on_a_hand_made_journal(tmp_path):
+    _journal(
+        tmp_path, "tuner", 0, [50, 40, 30, 30, 30, 30, 30, 30, 30, 20, 20, 10.4], fell=(1, 2, 3)
+    )
+    _journal(tmp_path, "tuner", 1, [60, 9] + [30] * 10, fell=(1, 5, 6))
+    _journal(tmp_path, "random_log", 0, [50, 10] + [50] * 10)
+    _journal(tmp_path, "random_log", 1, [60] * 12, fell=tuple(range(1, 13)))
+    _journal(tmp_path, "grid", 0, [15] * 25, fell=(1,))
+    _journal(tmp_path, "grid", 1, [8] + [20] * 24)
+    args = _args(tmp_path, "--calls", "12", "--seeds", "2", "--cases", "push_friction")
+    runs = tb.read_runs(args, ["tuner", "random_log", "grid"])
+    summary = tb.summarise(runs["push_friction"], 12)
+    assert summary["best_reference"] == [10.0, 8.0]
+    tuner, random_log, grid = (summary["methods"][m] for m in ("tuner", "random_log", "grid"))
+    assert tuner["best_after"] == {"10": [20.0, 9.0], "12": [10.4, 9.0]}
+    assert tuner["calls_to_within_5pct"] == [12, None]  # 10.4 <= 10.5; 9 > 8.4
+    assert tuner["fell_share"] == 6 / 24
+    assert random_log["best_after"]["12"] == [10.0, 60.0]
+    assert random_log["calls_to_within_5pct"] == [2, None]
+    assert random_log["fell_share"] == 0.5
+    assert grid["best_after"] == {"25": [15.0, 8.0]} and grid["fell_share"] == 1 / 50
+    assert "calls_to_within_5pct" not in grid
+    table = tb._table("push_friction", summary, args)
+    assert "| tuner | 14.5 [9, 20] | 9.7 [9, 10.4] | never [12, never] | 25 % |" in table
+    assert "| random_log | 35 [10, 60] | 35 [10, 60] | never [2, never] | 50 % |" in table
+    assert "| grid (25 points) | — | 11.5 [8, 15] (all 25) | — | 2 % |" in table
+    verdict = "After 12 calls the tuner's median best J, 9.7, is below random_log (35), below grid"
+    assert f"{verdict} (11.5)." in table
+
+
+def test_the_estimate_counts_the_calls_not_logged_and_the_first_point_once(tmp_path):
+    args = _args(tmp_path, "--calls", "10", "--seeds", "2", "--disturbances", "3")
+    args.cases = ["push_friction"]
+    # Per seed: 10 + 10 + 25 calls, the common first point evaluated once: 43.
+    assert tb.estimate(args, ["tuner", "random", "grid"]) == (2 * 43 * 3, 2 * 43 * 3 * 11.0 / 2)
+    _journal(tmp_path, "random", 0, [5.0] * 4)
+    # Seed 0: 10 + 6 + 25 calls, the first point once more for the tuner and the grid.
+    assert tb.estimate(args, ["tuner", "random", "grid"])[0] == (40 + 43) * 3
