@@ -64,6 +64,11 @@ amount, so K matters), for checking the protocol in seconds; its files are
 named ``tuner_benchmark_valley.*``, its journals default to
 ``out/tuner_benchmark_valley``.
 
+The full benchmark is the defaults, one command (resumable: run it again after a
+stop): 2 cases x 3 seeds x (6 methods x 30 calls + the grid's 25, less the common
+first point counted once) x K = 4 = 4,776 walks of 5 s, about 7.3 h of wall time
+at 11 s per walk on each of 2 workers (the sitting prints its own estimate first).
+
     python examples/tuner_benchmark.py                          # the full benchmark
     python examples/tuner_benchmark.py --calls 3 --seeds 1 --duration 0.5 --disturbances 2 \\
         --cases push --out /tmp/bench --work /tmp/bench/work     # a smoke test
