@@ -43,7 +43,8 @@ rollout carries ``"memo": true`` and a wall time of 0, and the call still
 counts as a call of its method. Each finished call is appended to
 ``DIR/<case>/<method>/seed<k>/evaluations.jsonl`` under ``--work DIR``
 (default ``docs/tuner_benchmark``; the tuner methods' folders are tuning runs
-of their own), in the tuner's format, so a rerun skips everything already
+of their own), in the tuner's format (the peers' lines add the walks'
+``duration``, s), so a rerun skips everything already
 done; a seeded method replays its logged calls and proposes the same points
 as an uninterrupted run.
 
@@ -362,7 +363,7 @@ def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
     journal.parent.mkdir(parents=True, exist_ok=True)
     plan = disturbance_plan(config)
     logged = {int(r["call"]): r for r in read_log(journal, config.names)}
-    _check_disturbances(journal, logged, plan)
+    _check_logged(journal, logged, plan, config.duration)
     template = RequestTemplate.of_tuning(config, args.experiment)
     calls = GRID_CALLS if method == "grid" else args.calls
     records: dict[int, dict] = {}
@@ -380,16 +381,17 @@ def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
     return [records[n] for n in sorted(records)]
 
 
-def _check_disturbances(journal: pathlib.Path, logged: dict, plan: list[Disturbance]) -> None:
-    """SystemExit if a logged call was scored on other disturbances than ``plan``."""
+def _check_logged(journal: pathlib.Path, logged: dict, plan: list[Disturbance], duration) -> None:
+    """SystemExit if a logged call was scored on other disturbances than ``plan``, or on
+    walks of another duration."""
     expected = [d.seed for d in plan] if len(plan) > 1 else []
     for number, record in logged.items():
         seeds = [int(e["seed"]) for e in record.get("disturbances", [])]
-        if seeds != expected:
+        if seeds != expected or record.get("duration") != duration:
             raise SystemExit(
-                f"{journal}: call {number} was scored on other disturbances than "
-                f"--disturbances {len(plan)} gives at this seed; give another --work, "
-                "or remove the folder to start it again."
+                f"{journal}: call {number} was scored on other disturbances or another "
+                f"duration than --disturbances {len(plan)} --duration {duration:g} give at "
+                "this seed; give another --work, or remove the folder to start it again."
             )
 
 
@@ -433,7 +435,8 @@ def _score(config, template, plan, service, asked, pending, batch) -> Iterator[d
         if len(outcomes[number]) == len(plan):
             searched = WeightSetting.of_point(config, asked[number]).searched
             ordered = [outcomes[number][i] for i in range(len(plan))]
-            yield call_record(config, number, batch, len(asked), searched, ordered)
+            record = call_record(config, number, batch, len(asked), searched, ordered)
+            yield {**record, "duration": config.duration}
     if failure is not None:
         raise failure
 

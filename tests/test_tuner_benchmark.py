@@ -210,3 +210,11 @@ def test_the_estimate_counts_the_calls_not_logged_and_the_first_point_once(tmp_p
     _journal(tmp_path, "random", 0, [5.0] * 4)
     # Seed 0: 10 + 6 + 25 calls, the first point once more for the tuner and the grid.
     assert tb.estimate(args, ["tuner", "random", "grid"])[0] == (40 + 43) * 3
+
+
+@pytest.mark.parametrize("change", [("--disturbances", "3"), ("--duration", "4")])
+def test_a_peer_refuses_a_journal_scored_on_another_objective(tmp_path, change):
+    tb.run_peer("friction", "random_log", 0, _args(tmp_path, "--calls", "3"), _pool(), tb.valley)
+    other = _args(tmp_path, "--calls", "3", *change)
+    with pytest.raises(SystemExit, match="other disturbances or another duration"):
+        tb.run_peer("friction", "random_log", 0, other, _pool(), tb.valley)
