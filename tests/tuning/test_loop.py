@@ -20,7 +20,6 @@ import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.cli import tuning as cli_tuning
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.experiment.evaluation import (
-    EvaluationRequest,
     experiment_fingerprint,
     experiment_yaml,
 )
