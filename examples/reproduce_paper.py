@@ -89,7 +89,8 @@ import sys
 import time
 
 from rwalk_drake.common.errors import RwalkError
-from rwalk_drake.experiment.scenarios import PAPER_SCENARIOS, packaged_scenarios
+from rwalk_drake.experiment.evaluation import experiment_fingerprint
+from rwalk_drake.experiment.scenarios import PAPER_SCENARIOS, load_experiment, packaged_scenarios
 from rwalk_drake.plotting.fall_maps import plot_tradeoff
 from rwalk_drake.tuning.robustness import DEFAULT_TRIALS, measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import (
@@ -316,8 +317,13 @@ _KNOWN_VALIDATIONS: dict[str, tuple[dict, dict[str, str]]] = {}
 _VALIDATION_FILES = ("validation.json", "wall_time.json")
 
 
-def _validation_key(scenario, seed, duration, trials, weights: dict) -> str:
-    return json.dumps([scenario, seed, duration, trials, sorted(weights.items())])
+def _validation_key(scenario, seed, duration, trials, weights: dict, sha256) -> str:
+    return json.dumps([scenario, seed, duration, trials, sorted(weights.items()), sha256])
+
+
+def _scenario_sha256(scenario: str) -> str:
+    """SHA-256 of what the walks of ``scenario`` depend on today: the walk and that scenario."""
+    return experiment_fingerprint(load_experiment(None).of_scenario(scenario))
 
 
 def _remember_validations(folder: pathlib.Path) -> None:
@@ -340,12 +346,18 @@ def _remember_validations(folder: pathlib.Path) -> None:
             summary.get("duration"),
             summary.get("trials"),
             summary.get("weights", {}),
+            summary.get("experiment_sha256"),
         )
         _KNOWN_VALIDATIONS.setdefault(key, (summary, files))
 
 
 def _validated(weights, scenario, args, out: pathlib.Path) -> dict | None:
-    """The finished validation in ``out`` if it is of these weights, trials and duration."""
+    """The finished validation in ``out`` if it is of these weights, trials and duration.
+
+    A run (not ``--report-only``) also asks that its walks were of today's walk
+    and scenario (their SHA-256), so a validation of a recalibrated scenario
+    is done again; the page shows what was recorded.
+    """
     path = out / "validation.json"
     if not path.is_file():
         return None
@@ -358,6 +370,7 @@ def _validated(weights, scenario, args, out: pathlib.Path) -> dict | None:
         and summary.get("trials") == _trials(args, scenario)
         and summary.get("duration") == args.duration
         and all(summary.get("weights", {}).get(k) == v for k, v in weights.items())
+        and (args.report_only or summary.get("experiment_sha256") == _scenario_sha256(scenario))
     )
     return summary if same else None
 
@@ -365,7 +378,12 @@ def _validated(weights, scenario, args, out: pathlib.Path) -> dict | None:
 def _known(weights, scenario, args) -> tuple[dict, dict[str, str]] | None:
     """The same weights validated under another label, from :data:`_KNOWN_VALIDATIONS`."""
     key = _validation_key(
-        scenario, VALIDATION_SEED, args.duration, _trials(args, scenario), {"alpha": 1.0, **weights}
+        scenario,
+        VALIDATION_SEED,
+        args.duration,
+        _trials(args, scenario),
+        {"alpha": 1.0, **weights},
+        _scenario_sha256(scenario),
     )
     return _KNOWN_VALIDATIONS.get(key)
 
@@ -402,7 +420,12 @@ def _validate(weights, scenario, args, out: pathlib.Path) -> dict:
     _record_time(out, start, did_work=True)
     _KNOWN_VALIDATIONS.setdefault(
         _validation_key(
-            scenario, VALIDATION_SEED, args.duration, summary["trials"], summary["weights"]
+            scenario,
+            VALIDATION_SEED,
+            args.duration,
+            summary["trials"],
+            summary["weights"],
+            summary.get("experiment_sha256"),
         ),
         (summary, {n: (out / n).read_text() for n in _VALIDATION_FILES if (out / n).is_file()}),
     )

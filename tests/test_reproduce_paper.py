@@ -234,7 +234,8 @@ def test_a_refused_resume_is_one_line_and_a_non_zero_exit(tmp_path, monkeypatch,
 def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_duration(
     tmp_path, monkeypatch
 ):
-    """A label whose weights changed reuses trials of the same case, never another case's."""
+    """A label whose weights changed reuses trials of the same case, never another case's,
+    nor those of the case as it was before a recalibration (another SHA-256)."""
     module = _reproduce_paper_module()
     weights = {"beta": 1000.0, "gamma": 1000.0}
     summary = {
@@ -242,6 +243,7 @@ def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_dur
         "cost_mean": 56.0, "cost_mean_ci95": [51.0, 61.0], "cost_std": 12.0,
         "weights": {"alpha": 1.0, **weights}, "scenario": "push",
         "seed": module.VALIDATION_SEED, "duration": 5.0, "records": [],
+        "experiment_sha256": module._scenario_sha256("push"),
     }  # fmt: skip
     folder = tmp_path / "validation" / "push-initial"
     folder.mkdir(parents=True)
@@ -251,12 +253,21 @@ def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_dur
     module._remember_validations(tmp_path / "validation")
 
     monkeypatch.setattr(module, "measure_robustness", _no_simulation)
-    args = argparse.Namespace(trials=20, duration=5.0, workers=1)
+    args = argparse.Namespace(trials=20, duration=5.0, workers=1, report_only=False)
     reused = module._validate(weights, "push", args, tmp_path / "validation" / "push-tuned")
     assert reused == summary
     assert (tmp_path / "validation" / "push-tuned" / "wall_time.json").is_file()
     with pytest.raises(_Simulated):  # another case: simulated, not copied
         module._validate(weights, "friction", args, tmp_path / "validation" / "friction-initial")
-    other = argparse.Namespace(trials=20, duration=3.0, workers=1)
+    other = argparse.Namespace(trials=20, duration=3.0, workers=1, report_only=False)
     with pytest.raises(_Simulated):  # another duration
         module._validate(weights, "push", other, tmp_path / "validation" / "push-short")
+    stale = {**summary, "experiment_sha256": "0" * 64}  # the case before a recalibration
+    (folder / "validation.json").write_text(json.dumps(stale))
+    shutil.rmtree(tmp_path / "validation" / "push-tuned")
+    module._KNOWN_VALIDATIONS.clear()
+    module._remember_validations(tmp_path / "validation")
+    with pytest.raises(_Simulated):  # neither read in place nor copied
+        module._validate(weights, "push", args, folder)
+    reported = argparse.Namespace(**{**vars(args), "report_only": True})
+    assert module._validated(weights, "push", reported, folder) == stale  # the page shows it
