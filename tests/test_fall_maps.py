@@ -120,9 +120,9 @@ def test_the_stronger_strength_walks_the_stronger_case(tmp_path):
     calls = _run(_module(), tmp_path)
     push = {tuple(c["magnitude_range"]) for c in calls if c["scenario"] == "push"}
     strong = {tuple(c["magnitude_range"]) for c in calls if c["scenario"] == "push_stronger"}
-    assert push == {(60.0, 100.0)}
+    assert push == {(84.0, 140.0)}
     (strong_range,) = strong
-    assert strong_range == pytest.approx((84.0, 140.0))
+    assert strong_range == pytest.approx((117.6, 196.0))
     friction = {tuple(c["friction_range"]) for c in calls if c["scenario"] == "friction_stronger"}
     (friction_range,) = friction
     assert friction_range == pytest.approx((0.056, 0.105))

@@ -7,8 +7,13 @@ scenarios:
   none:
     description: flat ground, nominal friction, no push
   push:
-    description: two lateral pushes on the torso (80 N for 0.1 s at 1.5 s and 3.5 s)
+    # Calibrated on the fall-rate maps (docs/scenarios.md): at 60-100 N the
+    # corners (0, 0) and (1000, 1000) both walked every held-out draw.
+    description: two lateral pushes on the torso (112 N for 0.1 s at 1.5 s and 3.5 s)
     push: true
+    pushes:
+      magnitude: 112.0
+      magnitude_range: [84.0, 140.0]
   friction:
     description: ground friction drops to 0.1, unknown to the planner and the controller
     friction_drop: true

@@ -99,7 +99,7 @@ def test_yaml_round_trip_and_unknown_key(tmp_path):
     path = tmp_path / "experiment.yaml"
     path.write_text(yaml_dump_typed(ExperimentConfig()))
     loaded = load_experiment(path)
-    assert loaded.scenarios["push"].pushes.magnitude == 80.0
+    assert loaded.scenarios["push"].pushes.magnitude == 112.0
     assert loaded == ExperimentConfig()
     bad = tmp_path / "bad.yaml"
     bad.write_text("walk:\n  duration: 3.0\nscenarios:\n  push:\n    strength: 2\n")
@@ -116,7 +116,7 @@ def test_the_packaged_scenarios_are_package_data():
     assert all(case.description for case in packaged_scenarios().values())
     # A fresh copy each time: changing one does not change the package's.
     packaged_scenarios()["push"].pushes.magnitude = 1.0
-    assert packaged_scenarios()["push"].pushes.magnitude == 80.0
+    assert packaged_scenarios()["push"].pushes.magnitude == 112.0
 
 
 def test_a_new_scenario_is_a_yaml_entry(tmp_path):

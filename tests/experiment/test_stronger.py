@@ -15,7 +15,7 @@ def test_stronger_pushes_are_1_4_times_as_strong_and_keep_their_timing():
     case = packaged_scenarios()["push"]
     strong = stronger(case, STRONGER, STEP)
     assert strong.pushes.magnitude == pytest.approx(1.4 * case.pushes.magnitude)
-    assert strong.pushes.magnitude_range == pytest.approx([84.0, 140.0])
+    assert strong.pushes.magnitude_range == pytest.approx([117.6, 196.0])
     assert strong.pushes.times == case.pushes.times
     assert strong.pushes.duration == case.pushes.duration
     assert strong.pushes.direction_range == case.pushes.direction_range
