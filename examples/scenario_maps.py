@@ -4,8 +4,9 @@ Each grid point is one rollout of ``rwalk_drake.experiment.evaluation.evaluate``
 nominal disturbance of the scenario, seed 0), once per internal-model backend
 of the controller (``--backends``, default both: ``drake``, the SAP model, and
 ``mujoco``). Results are appended to OUT/scenario_maps.jsonl as they finish
-(each record names its backend), so an interrupted run continues where it
-stopped; then OUT/scenario_map_<scenario>_<backend>.png shows J as a heat map
+(each record names its backend and the SHA-256 of its walk and scenario), so an
+interrupted run continues where it stopped, and a cell whose scenario or walk
+has changed since is walked again; then OUT/scenario_map_<scenario>_<backend>.png shows J as a heat map
 with the falls marked (all maps on one colour range), and OUT/scenario_maps.md
 the two backends side by side with their fall counts.
 
@@ -18,7 +19,8 @@ import json
 import pathlib
 import time
 
-from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate
+from rwalk_drake.common.errors import RwalkError
+from rwalk_drake.experiment.evaluation import EvaluationRequest, evaluate, experiment_fingerprint
 from rwalk_drake.experiment.scenarios import (
     PAPER_SCENARIOS,
     SCENARIOS,
@@ -37,15 +39,30 @@ def _key(record: dict) -> tuple:
     return (record["backend"], record["scenario"], record["beta"], record["gamma"])
 
 
+def _fingerprint(config_file: str | None, backend: str, scenario: str) -> str:
+    """SHA-256 of what a cell's walk depends on: the walk (on ``backend``) and its scenario."""
+    return experiment_fingerprint(_experiment(config_file, backend).of_scenario(scenario))
+
+
 def _read(path: pathlib.Path, duration: float, config: str | None) -> dict[tuple, dict]:
+    """The logged cells of this duration and configuration whose walk and scenario are
+    today's (their ``experiment_sha256``): a recalibrated scenario's cells walk again."""
     done = {}
+    expected: dict[tuple, str | None] = {}
     if path.is_file():
         for line in path.read_text().splitlines():
             try:
                 record = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # A line cut by an interruption: evaluated again.
-            if record.get("duration") == duration and record.get("config") == config:
+                which = (record["backend"], record["scenario"])
+                if which not in expected:
+                    expected[which] = _fingerprint(config, *which)
+            except (json.JSONDecodeError, KeyError, RwalkError):
+                continue  # A line cut by an interruption, or of a scenario gone: evaluated again.
+            if (
+                record.get("duration") == duration
+                and record.get("config") == config
+                and record.get("experiment_sha256") == expected[which]
+            ):
                 done[_key(record)] = record
     return done
 
@@ -95,6 +112,7 @@ def _evaluate(todo: list[tuple], args: argparse.Namespace, log: pathlib.Path, do
                 "gamma": g,
                 "duration": args.duration,
                 "config": args.config,
+                "experiment_sha256": _fingerprint(args.config, backend, s),
                 **finished.result,
             }
             with log.open("a") as f:
