@@ -207,7 +207,8 @@ def _describe_model_errors(errors) -> str:
     """The model_error ranges in words (docs/scenarios.md has every field)."""
 
     def span(values, scale=1.0, unit=""):
-        return f"{values[0] * scale:g}-{values[1] * scale:g}{unit}"
+        low, high = values[0] * scale, values[1] * scale
+        return f"{low:g}{' to ' if low < 0 else '-'}{high:g}{unit}"
 
     return (
         f"a torso payload of {span(errors.payload_mass_range, unit=' kg')}, body masses "
@@ -221,8 +222,26 @@ def _describe_model_errors(errors) -> str:
     )
 
 
-def _describe(scenario: str) -> str:
-    case = packaged_scenarios()[scenario]
+def _run_scenario(scenario: str, out: pathlib.Path):
+    """The scenario as its tuning in ``out`` ran it (its run.json's experiment), else today's."""
+    path = out / "tuning" / scenario / "run.json"
+    try:
+        stored = json.loads(path.read_text())["experiment_yaml"]
+        return load_experiment(None, [stored]).scenario(scenario)
+    except (OSError, ValueError, KeyError, RwalkError):
+        return packaged_scenarios()[scenario]
+
+
+def _describe(scenario: str, out: pathlib.Path) -> str:
+    """The randomised ranges of ``scenario`` as its run in ``out`` had them, in words."""
+    text = _ranges(_run_scenario(scenario, out))
+    today = _ranges(packaged_scenarios()[scenario])
+    if text != today:
+        text += f" (as run; the packaged case is now: {today})"
+    return text
+
+
+def _ranges(case) -> str:
     parts = []
     if case.push:
         p = case.pushes
@@ -1187,7 +1206,10 @@ def _validation_lines(args, cases: list[dict]) -> list[str]:
         "tuning's disturbance seeds): the corners (1000, 1000) (`initial`, the paper's start) "
         "and (0, 0) (`zero`), and the tuned weights. Ranges:",
         "",
-        *[f"- {CASE[c['scenario']]} {c['scenario']}: {_describe(c['scenario'])}" for c in cases],
+        *[
+            f"- {CASE[c['scenario']]} {c['scenario']}: {_describe(c['scenario'], args.out)}"
+            for c in cases
+        ],
         "",
         "| case | weights | beta, gamma | falls / trials | fall rate (95%) | mean J (95%) "
         "| std J |",

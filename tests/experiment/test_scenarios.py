@@ -69,7 +69,7 @@ def test_same_seed_same_disturbance_different_seed_different():
         0.08 <= make_walk_config("friction", 1, 1, seed=7, randomised=True).plant.friction <= 0.15
     )
     for push in pushed.pushes:
-        assert 60.0 <= np.linalg.norm(push.force) <= 100.0
+        assert 84.0 <= np.linalg.norm(push.force) <= 140.0
 
 
 def test_nominal_push_is_lateral():
