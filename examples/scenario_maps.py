@@ -6,8 +6,8 @@ of the controller (``--backends``, default both: ``drake``, the SAP model, and
 ``mujoco``). Results are appended to OUT/scenario_maps.jsonl as they finish
 (each record names its backend and the SHA-256 of its walk and scenario), so an
 interrupted run continues where it stopped, and a cell whose scenario or walk
-has changed since is walked again; then OUT/scenario_map_<scenario>_<backend>.png shows J as a heat map
-with the falls marked (all maps on one colour range), and OUT/scenario_maps.md
+has changed since is walked again; then OUT/scenario_map_<scenario>_<backend>.png
+shows J as a heat map with the falls marked (all maps on one colour range), and OUT/scenario_maps.md
 the two backends side by side with their fall counts.
 
     python examples/scenario_maps.py --out docs/scenario_maps --workers 2

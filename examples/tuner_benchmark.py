@@ -67,8 +67,10 @@ named ``tuner_benchmark_valley.*``, its journals default to
 
 The full benchmark is the defaults, one command (resumable: run it again after a
 stop): 2 cases x 3 seeds x (6 methods x 30 calls + the grid's 25, less the common
-first point counted once) x K = 4 = 4,776 walks of 5 s, about 7.3 h of wall time
-at 11 s per walk on each of 2 workers (the sitting prints its own estimate first).
+first point counted once) x K = 4 = 4,776 walks of 5 s, about 14.6 h of wall time
+at 22 s per walk on each of 2 workers (the sitting prints its own estimate first);
+``--methods tuner,random_log,optuna_tpe_log,optuna_cmaes_log,grid`` (the issue's
+peers in the tuner's space) is 3,384 walks, about 10.3 h.
 
     python examples/tuner_benchmark.py                          # the full benchmark
     python examples/tuner_benchmark.py --calls 3 --seeds 1 --duration 0.5 --disturbances 2 \\
@@ -136,8 +138,9 @@ WITHIN = 0.05
 GRID = (1000.0, 400.0, 100.0, 10.0, 0.0)
 GRID_CALLS = len(GRID) ** 2
 #: Wall time of one 5 s walk on one worker while two run at once (the default Drake
-#: controller on this 2-core machine), s: the sitting's estimate.
-WALK_WALL_S = 11.0
+#: controller on this 2-core machine: about 11 s of wall time per walk with 2 workers,
+#: measured over the fall-rate maps' walks that did not fall), s: the sitting's estimate.
+WALK_WALL_S = 22.0
 #: Plant steps timed at the start of a sitting (``benchmarks/plant_step.py``).
 PLANT_STEPS = 300
 #: Seed streams of the random searches' draws (``SeedSequence(seed, spawn_key=(stream,))``).

@@ -206,7 +206,8 @@ def test_the_estimate_counts_the_calls_not_logged_and_the_first_point_once(tmp_p
     args = _args(tmp_path, "--calls", "10", "--seeds", "2", "--disturbances", "3")
     args.cases = ["push_friction"]
     # Per seed: 10 + 10 + 25 calls, the common first point evaluated once: 43.
-    assert tb.estimate(args, ["tuner", "random", "grid"]) == (2 * 43 * 3, 2 * 43 * 3 * 11.0 / 2)
+    walks = 2 * 43 * 3
+    assert tb.estimate(args, ["tuner", "random", "grid"]) == (walks, walks * tb.WALK_WALL_S / 2)
     _journal(tmp_path, "random", 0, [5.0] * 4)
     # Seed 0: 10 + 6 + 25 calls, the first point once more for the tuner and the grid.
     assert tb.estimate(args, ["tuner", "random", "grid"])[0] == (40 + 43) * 3
