@@ -76,8 +76,8 @@ def test_nominal_push_is_lateral():
     config = make_walk_config("push", 1.0, 1.0)
     force = np.array(config.pushes[0].force)
     assert force[0] == pytest.approx(0.0, abs=1e-9)
-    assert force[1] == pytest.approx(80.0)
-    assert config.pushes[0].duration * np.linalg.norm(force) == pytest.approx(8.0)
+    assert force[1] == pytest.approx(112.0)
+    assert config.pushes[0].duration * np.linalg.norm(force) == pytest.approx(11.2)
 
 
 @pytest.mark.parametrize(

@@ -20,7 +20,7 @@ def test_stronger_pushes_are_1_4_times_as_strong_and_keep_their_timing():
     assert strong.pushes.duration == case.pushes.duration
     assert strong.pushes.direction_range == case.pushes.direction_range
     assert strong.friction_range == case.friction_range  # friction_drop is off: untouched
-    assert case.pushes.magnitude == 80.0  # the case itself is not changed
+    assert case.pushes.magnitude == 112.0  # the case itself is not changed
 
 
 def test_stronger_friction_is_0_7_times_as_high():
