@@ -32,34 +32,36 @@ scenarios:
   model_error:
     # The robot is not the model the planner and the controller use; each
     # field is one real effect (docs/scenarios.md). Not one of the paper's cases.
+    # Calibrated on the fall-rate maps (docs/scenarios.md): 1.25 times the first
+    # guess, at which the weights decide whether the hardest draws fall.
     description: >-
-      the robot is not its model (3 kg payload, masses 5 percent high, joint friction, 4 ms torque
+      the robot is not its model (3.75 kg payload, masses 6 percent high, joint friction, 6 ms torque
       delay, sensor noise and bias), unknown to the planner and the controller
     model_error: true
     model_errors:
-      payload_mass: 3.0
-      payload_mass_range: [2.0, 4.0]
+      payload_mass: 3.75
+      payload_mass_range: [2.5, 5.0]
       payload_offset: [-0.05, 0.0, 0.15]
       payload_offset_jitter: 0.05
-      mass_scale: 0.05
-      mass_scale_range: [-0.1, 0.1]
-      inertia_scale: 0.05
-      inertia_scale_range: [-0.1, 0.1]
-      torso_com_offset: [0.02, 0.0, 0.0]
-      torso_com_offset_jitter: 0.02
-      joint_damping: 0.5
-      joint_damping_range: [0.25, 0.75]
-      coulomb_friction: 0.5
-      coulomb_friction_range: [0.25, 0.75]
-      actuation_delay: 0.004
-      actuation_delay_range: [0.002, 0.006]
-      torque_noise: 1.0
-      torque_noise_range: [0.5, 1.5]
-      angle_noise: 0.002
-      angle_noise_range: [0.001, 0.003]
-      velocity_noise: 0.02
-      velocity_noise_range: [0.01, 0.03]
-      linear_velocity_noise: 0.02
-      linear_velocity_noise_range: [0.01, 0.03]
-      angle_bias: 0.005
-      angle_bias_range: [-0.005, 0.005]
+      mass_scale: 0.0625
+      mass_scale_range: [-0.125, 0.125]
+      inertia_scale: 0.0625
+      inertia_scale_range: [-0.125, 0.125]
+      torso_com_offset: [0.025, 0.0, 0.0]
+      torso_com_offset_jitter: 0.025
+      joint_damping: 0.625
+      joint_damping_range: [0.3125, 0.9375]
+      coulomb_friction: 0.625
+      coulomb_friction_range: [0.3125, 0.9375]
+      actuation_delay: 0.006
+      actuation_delay_range: [0.002, 0.008]
+      torque_noise: 1.25
+      torque_noise_range: [0.625, 1.875]
+      angle_noise: 0.0025
+      angle_noise_range: [0.00125, 0.00375]
+      velocity_noise: 0.025
+      velocity_noise_range: [0.0125, 0.0375]
+      linear_velocity_noise: 0.025
+      linear_velocity_noise_range: [0.0125, 0.0375]
+      angle_bias: 0.00625
+      angle_bias_range: [-0.00625, 0.00625]

@@ -18,7 +18,7 @@ CASE = packaged_scenarios()["model_error"].model_errors
 def test_the_packaged_case_nominal_values():
     config = make_walk_config("model_error", 1.0, 1.0)
     errors = config.model_errors
-    assert errors.payload_mass == CASE.payload_mass == 3.0
+    assert errors.payload_mass == CASE.payload_mass == 3.75
     assert errors.payload_offset == CASE.payload_offset
     assert errors.mass_scale_range == [CASE.mass_scale] * 2
     assert errors.angle_bias_range == [CASE.angle_bias] * 2
@@ -49,7 +49,7 @@ def test_draws_are_seeded_and_within_their_ranges():
         steps = errors.actuation_delay / config.plant.time_step
         assert steps == round(steps)
     assert len({c.model_errors.payload_mass for c in drawn}) == len(drawn)
-    assert len({c.model_errors.actuation_delay for c in drawn}) == 3  # 2, 4 or 6 ms
+    assert len({c.model_errors.actuation_delay for c in drawn}) == 4  # 2, 4, 6 or 8 ms
 
 
 def test_model_errors_are_drawn_after_the_pushes_and_the_friction():
@@ -73,7 +73,7 @@ def test_a_lattice_design_covers_each_errors_range():
             stratum=Stratum(k, 4, design_seed=3, include_ends=True),
         )  # fmt: skip
         masses.append(config.model_errors.payload_mass)
-    np.testing.assert_allclose(sorted(masses), np.linspace(2.0, 4.0, 4))
+    np.testing.assert_allclose(sorted(masses), np.linspace(2.5, 5.0, 4))
 
 
 @pytest.mark.parametrize(

@@ -41,18 +41,19 @@ def test_push_friction_scales_both():
 def test_stronger_model_errors_are_1_5_times_as_large():
     case = packaged_scenarios()["model_error"]
     e, s = case.model_errors, stronger(case, STRONGER, STEP).model_errors
-    assert s.payload_mass_range == pytest.approx([3.0, 6.0])
+    assert s.payload_mass_range == pytest.approx([3.75, 7.5])
     assert s.payload_offset == e.payload_offset  # where the load sits is kept
-    assert s.mass_scale_range == pytest.approx([-0.15, 0.15])
-    assert s.torso_com_offset == pytest.approx([0.03, 0.0, 0.0])
-    assert s.torso_com_offset_jitter == pytest.approx(0.03)
-    assert s.coulomb_friction_range == pytest.approx([0.375, 1.125])
+    assert s.mass_scale_range == pytest.approx([-0.1875, 0.1875])
+    assert s.torso_com_offset == pytest.approx([0.0375, 0.0, 0.0])
+    assert s.torso_com_offset_jitter == pytest.approx(0.0375)
+    assert s.coulomb_friction_range == pytest.approx([0.46875, 1.40625])
     assert s.coulomb_velocity == e.coulomb_velocity
-    assert s.actuation_delay == pytest.approx(0.006)
-    # [0.003, 0.009] s scaled, widened to multiples of the 2 ms plant step.
-    assert s.actuation_delay_range == pytest.approx([0.002, 0.010])
-    assert s.angle_bias_range == pytest.approx([-0.0075, 0.0075])
-    assert s.velocity_noise_range == pytest.approx([0.015, 0.045])
+    # 9 ms scaled: 4.5 plant steps, rounded half up to 5.
+    assert s.actuation_delay == pytest.approx(0.010)
+    # [0.003, 0.012] s scaled, widened to multiples of the 2 ms plant step.
+    assert s.actuation_delay_range == pytest.approx([0.002, 0.012])
+    assert s.angle_bias_range == pytest.approx([-0.009375, 0.009375])
+    assert s.velocity_noise_range == pytest.approx([0.01875, 0.05625])
 
 
 def test_a_stronger_draw_is_the_draw_scaled():
