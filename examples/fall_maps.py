@@ -15,7 +15,8 @@ Every rollout is appended to OUT/fall_maps.jsonl as it finishes: a rerun
 evaluates only the missing ones (a line cut by an interruption is evaluated
 again; a record of another duration, seed or experiment is not reused).
 Then OUT/fall_maps.json (per case, strength and cell: the fall rate with its
-Wilson 95 % interval, the mean J, the draws), OUT/fall_maps.md (a table per
+Wilson 95 % interval, the mean J, the draws; per map the SHA-256 of the walk and
+the scenario its walks ran on), OUT/fall_maps.md (a table per
 case and strength, and a line per case: is there a setting falling at most
 10 % of the time and one falling at least 50 %) and the heat maps
 OUT/fall_map_<case>_<strength>.png (fall rate; mean J on a log scale), with
@@ -409,6 +410,9 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
     """OUT/fall_maps.json, OUT/fall_maps.md and the heat maps."""
     factors = {"push": STRONGER.push, "friction": STRONGER.friction}
     factors["model_error"] = STRONGER.model_error
+    for case, by_strength in maps.items():  # What each map's walks depended on.
+        for strength, m in by_strength.items():
+            m["experiment_sha256"] = experiment_fingerprint(plan["experiments"][(case, strength)])
     write_json(
         args.out / SUMMARY_NAME,
         {

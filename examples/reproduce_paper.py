@@ -884,14 +884,22 @@ def _read_fall_maps(args) -> tuple[dict | None, str]:
     return maps, ""
 
 
-def _map_cells(maps: dict | None, why: str, scenario: str) -> tuple[list[dict], str]:
-    """The cells of ``scenario``'s map at strength 1, and what they are (or why there are none)."""
+def _map_cells(
+    maps: dict | None, why: str, scenario: str, points: list[dict]
+) -> tuple[list[dict], str]:
+    """The cells of ``scenario``'s map at strength 1, and what they are (or why there are none).
+
+    A map whose walks ran on another walk or scenario than a validated point's
+    (their SHA-256: the case recalibrated between them) is not shown beside them.
+    """
     if maps is None:
         return [], why
     at_one = ((maps.get("maps") or {}).get(scenario) or {}).get("1") or {}
     cells = at_one.get("cells") or []
     if not cells:
         return [], "no fall-rate map of this case yet"
+    if any(p.get("experiment_sha256") != at_one.get("experiment_sha256") for p in points):
+        return [], "its fall-rate map ran on other ranges than these validations"
     # The map's own count (the draws all its cells have), else the file's.
     draws = at_one.get("draws", maps.get("draws"))
     return cells, f"{draws} held-out draw{'' if draws == 1 else 's'} each"
@@ -906,12 +914,12 @@ def _tradeoff_lines(args, cases: list[dict]) -> list[str]:
     panels, lines = [], []
     for case in disturbed:
         scenario = case["scenario"]
-        cells, note = _map_cells(maps, why, scenario)
         points = [
             {"label": e["label"], **e["weights"], **e["summary"]}
             for e in case["validations"]
             if e["summary"] is not None and e["label"] in (*CORNERS, "tuned")
         ]
+        cells, note = _map_cells(maps, why, scenario, points)
         panels.append(
             {"title": f"{CASE[scenario]} {scenario}", "cells": cells, "map_note": note}
             | {"points": points}

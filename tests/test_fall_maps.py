@@ -145,6 +145,11 @@ def test_the_summary_the_page_and_the_figures(tmp_path):
     seeds = held_out_seeds(module.DEFAULT_SEED, 3)
     assert corner["cost_mean"] == pytest.approx(505.0 + sum(s % 7 for s in seeds) / 3)
     assert summary["maps"]["push"]["1"]["calibration"]["calibrated"] is True
+    experiment = module.load_experiment(None)
+    for case, strength in (("push", "1"), ("friction", "stronger")):
+        walks = module.map_experiment(experiment, case, strength)
+        sha = module.experiment_fingerprint(walks)
+        assert summary["maps"][case][strength]["experiment_sha256"] == sha
     assert summary["maps"]["friction"]["stronger"]["calibration"]["calibrated"] is False
     page = (tmp_path / "fall_maps.md").read_text().splitlines()
     (push_line,) = [line for line in page if line.startswith("- **push**")]

@@ -151,16 +151,23 @@ SMALL = (
 )
 
 
-def _fall_maps(path) -> None:
+def _fall_maps(path, sha256: str) -> None:
     """A map of push at strength 1 on the validation's draws (two cells with 4 of the 8
-    draws asked: a map being extended counts the draws all its cells have)."""
+    draws asked: a map being extended counts the draws all its cells have), whose walks
+    ran on the walk and scenario of SHA-256 ``sha256``."""
     cells = [
         {"beta": b, "gamma": 0.0, "falls": f, "draws": 4, "fall_rate": f / 4,
          "fall_rate_ci95": [0.0, 1.0], "cost_mean": c}
         for b, f, c in ((0.0, 3, 455.0), (1000.0, 0, 55.0))
     ]  # fmt: skip
-    maps = {"seed": 1000, "duration": 1.0, "draws": 8, "config": None, "overrides": [],
-            "maps": {"push": {"1": {"draws": 4, "cells": cells}}}}  # fmt: skip
+    maps = {
+        "seed": 1000,
+        "duration": 1.0,
+        "draws": 8,
+        "config": None,
+        "overrides": [],
+        "maps": {"push": {"1": {"draws": 4, "cells": cells, "experiment_sha256": sha256}}},
+    }
     path.write_text(json.dumps(maps))
 
 
@@ -174,7 +181,7 @@ def test_a_small_run_validates_the_corners_and_the_tuned_weights_and_judges_the_
     drawn = []
     monkeypatch.setattr(module, "plot_tradeoff", lambda panels, path, **_: drawn.append(panels))
     out, maps = tmp_path / "r", tmp_path / "fall_maps.json"
-    _fall_maps(maps)
+    _fall_maps(maps, module._scenario_sha256("push"))
     _main(module, monkeypatch, *SMALL, "--out", str(out), "--fall-maps", str(maps))
     said = capsys.readouterr().out
     # none: 3 calls of 1 walk, 3 settings of 1 trial; push: 3 calls of 2 walks, 2
@@ -206,6 +213,13 @@ def test_a_small_run_validates_the_corners_and_the_tuned_weights_and_judges_the_
     _main(module, monkeypatch, *SMALL, "--out", str(out), "--fall-maps", str(maps))
     assert "0 walks of 1 s to run" in capsys.readouterr().out
     assert len(validations) == count and [p.read_text() for p in logs] == lines
+    # A map of the case at other ranges (recalibrated since) is not drawn beside them.
+    _fall_maps(maps, "0" * 64)
+    _main(module, monkeypatch, *SMALL, "--out", str(out), "--fall-maps", str(maps))
+    push = drawn[-1][0]
+    assert push["cells"] == [] and push["map_note"] == (
+        "its fall-rate map ran on other ranges than these validations"
+    )
 
 
 def test_a_refused_resume_is_one_line_and_a_non_zero_exit(tmp_path, monkeypatch, capsys):
