@@ -43,6 +43,13 @@ own default, ``stratified``, stops up to one band short of the ends).
 ``--split-case`` (default none: '') also tunes that case's four split
 weights (beta_x, beta_y, gamma_x, gamma_y: the paper's future work) and
 validates them on the same held-out disturbances as its 2-D tuning.
+``--delta-case`` (default push, the case where pushes decide falls, where
+``--scenarios`` has it; '': none) likewise tunes (beta, gamma, delta), delta
+the pattern generator's weight on the footsteps' distance from the centre of
+their reachable area (the paper's other future work; 0 in the 2-D tuning),
+with the same calls, K, seed and confirmation, and validates the result on
+the same held-out draws; the page compares it with the 2-D tuned weights,
+paired by trial.
 
 What it writes, in OUT (``--out``, default docs/reproduction: the repository's
 run, behind docs/results.md):
@@ -51,9 +58,11 @@ run, behind docs/results.md):
                                   result.json, convergence.png, surrogate.png; where
                                   confirmed, confirmation.json and confirmation/call-N/
     OUT/tuning/<case>-4d/         the four-weight tuning of --split-case
+    OUT/tuning/<case>-3d/         the three-weight tuning of --delta-case
     OUT/validation/<scenario>-<label>/   validation.json of each setting validated
                                   (label: initial, zero, tuned; recommended,
-                                  best-observed; <case>-tuned4d, ... for four weights)
+                                  best-observed; <case>-tuned4d, ... for four weights,
+                                  <case>-tuned3d, ... for three)
     OUT/tradeoff.png              the trade-off, one panel per disturbed case
 
 and beside each step a wall_time.json, the wall time of the run that did its
@@ -70,7 +79,9 @@ figures in OUT, and the wall times; a step that has not run (or ran with other
 settings) is shown as "not run yet". The page's text from the line
 ``HAND_WRITTEN`` on is written by hand and kept. ``--report-only`` writes the
 page (and OUT/tradeoff.png) alone, from the data in OUT. An error (a refused
-resume, a failed rollout) is one line on stderr and exit status 1.
+resume, a failed rollout) is one line on stderr and exit status 1; a bad option
+(an unknown case, a --delta-case that randomises nothing or is not in
+--scenarios) one line and exit status 2.
 
     python examples/reproduce_paper.py                  # the repository's run, resumed
     python examples/reproduce_paper.py --report-only --disturbances 4 \
@@ -126,6 +137,8 @@ CASE = {
 DEFAULT_SCENARIOS = (*PAPER_SCENARIOS, "model_error")
 VALIDATION_SEED = 1000
 PAIR = ("beta", "gamma")
+#: The paper's pair with the pattern generator's step-margin weight (docs/tuning.md).
+DELTA_DIMENSIONS = (*PAIR, "delta")
 #: The two corners validated in every case, by label: every weight at this value.
 CORNERS = {"initial": 1000.0, "zero": 0.0}
 #: Validated with --validate-others, where they are other calls than the tuned one.
@@ -152,6 +165,68 @@ HAND_WRITTEN = (
 
 class Unfinished(Exception):
     """A step of the reproduction has not run in OUT, or ran with other settings."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Extra:
+    """An extra tuning of one case on other weights than (beta, gamma): the same calls,
+    K, seed and confirmation as the case's 2-D tuning, into OUT/tuning/<case>-<suffix>,
+    its settings validated as OUT/validation/<case>-<label><suffix> on the same
+    held-out draws, and compared with the 2-D tuned weights there, paired by trial.
+
+    Args:
+        option: the option naming the case (its ``args`` attribute; '' turns it off).
+        suffix: the folders' suffix, e.g. "4d".
+        names: the searched weights, each in [0, 1000].
+        label: how the page names the setting, e.g. "4-D".
+        words: the tuning in words, e.g. "four-weight".
+        heading: the page's section heading.
+        meaning: what the weights are, in the section's first sentence.
+    """
+
+    option: str
+    suffix: str
+    names: tuple[str, ...]
+    label: str
+    words: str
+    heading: str
+    meaning: str
+
+    def folder(self, out: pathlib.Path, scenario: str) -> pathlib.Path:
+        """The tuning's folder in ``out``."""
+        return out / "tuning" / f"{scenario}-{self.suffix}"
+
+
+#: The extra tunings, in the order they run and the page shows them.
+EXTRAS = (
+    Extra(
+        option="split_case",
+        suffix="4d",
+        names=SPLIT_DIMENSIONS,
+        label="4-D",
+        words="four-weight",
+        heading="Four weights: the paper's future work",
+        meaning="the ZMP and RCoF weights split into sagittal x and lateral y",
+    ),
+    Extra(
+        option="delta_case",
+        suffix="3d",
+        names=DELTA_DIMENSIONS,
+        label="3-D",
+        words="three-weight",
+        heading="Three weights: the step-margin cost",
+        meaning="delta: the pattern generator's weight on each footstep's squared distance "
+        "from the centre of the area it may land in, the paper's other future work; the "
+        "2-D tuning and (1000, 1000) leave it at 0",
+    ),
+)
+#: The case --delta-case names by default (where --scenarios has it): pushes decide its falls.
+DEFAULT_DELTA_CASE = "push"
+
+
+def _extras(args) -> list[tuple[Extra, str]]:
+    """The extra tunings this run asks for, with their cases."""
+    return [(e, getattr(args, e.option)) for e in EXTRAS if getattr(args, e.option)]
 
 
 CONVERGENCE_CAPTION = [
@@ -490,15 +565,22 @@ def _run(args, scenarios: list[str]) -> None:
         for label, weights in _corners() + _tuned_settings(tuning, args.validate_others):
             print(f"== {name}: validating the {label} weights {_values(weights)}", flush=True)
             _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}")
-    if args.split_case:
-        scenario = args.split_case
-        folder = args.out / "tuning" / f"{scenario}-4d"
-        print(f"== {CASE[scenario]} {scenario}: tuning the four split weights", flush=True)
-        _tune(args, scenario, folder, dimensions_for(SPLIT_DIMENSIONS))
-        tuning = _tuning(args, scenario, folder, SPLIT_DIMENSIONS)
-        for label, weights in _tuned_settings(tuning, args.validate_others):
-            print(f"== {CASE[scenario]} {scenario}: validating the four {label} weights")
-            _validate(weights, scenario, args, args.out / "validation" / f"{scenario}-{label}4d")
+    for extra, scenario in _extras(args):
+        _run_extra(args, extra, scenario)
+
+
+def _run_extra(args, extra: Extra, scenario: str) -> None:
+    """The extra tuning of ``scenario``, and the validation of its settings on the held-out
+    draws of the 2-D tuning's (the same seeds, trials and duration)."""
+    name = f"{CASE[scenario]} {scenario}"
+    folder = extra.folder(args.out, scenario)
+    print(f"== {name}: tuning the {extra.words} weights {', '.join(extra.names)}", flush=True)
+    _tune(args, scenario, folder, dimensions_for(extra.names))
+    tuning = _tuning(args, scenario, folder, extra.names)
+    for label, weights in _tuned_settings(tuning, args.validate_others):
+        print(f"== {name}: validating the {extra.label} {label} weights {_values(weights)}")
+        out = args.out / "validation" / f"{scenario}-{label}{extra.suffix}"
+        _validate(weights, scenario, args, out)
 
 
 def _values(weights: dict) -> str:
@@ -526,8 +608,7 @@ def _other_tunings(args, scenarios: list[str]) -> list[tuple[pathlib.Path, str]]
     """The tuning folders of this run whose journal was made with another K or design of
     the draws (which a resume refuses), with what they hold."""
     folders = [(s, args.out / "tuning" / s) for s in scenarios]
-    if args.split_case:
-        folders.append((args.split_case, args.out / "tuning" / f"{args.split_case}-4d"))
+    folders += [(s, extra.folder(args.out, s)) for extra, s in _extras(args)]
     found = []
     for scenario, folder in folders:
         try:
@@ -566,8 +647,7 @@ def _walks_to_run(args, scenarios: list[str]) -> int:
     """At most how many walks the run still has to do (each step's files read)."""
     others = len(OTHER_LABELS) if args.validate_others else 0
     cases = [(s, "", PAIR, _corners()) for s in scenarios]
-    if args.split_case:
-        cases.append((args.split_case, "4d", SPLIT_DIMENSIONS, []))
+    cases += [(s, extra.suffix, extra.names, []) for extra, s in _extras(args)]
     walks = 0
     for scenario, suffix, names, corners in cases:
         folder = args.out / "tuning" / (f"{scenario}-{suffix}" if suffix else scenario)
@@ -740,25 +820,24 @@ def _case(args, scenario: str, timings: dict) -> dict:
     return case
 
 
-def _split_case(args, timings: dict) -> dict:
-    """The split case's four-weight tuning and validations, as results.md shows them;
+def _extra_case(args, extra: Extra, scenario: str, timings: dict) -> dict:
+    """The extra tuning of ``scenario`` and its validations, as results.md shows them;
     raises :class:`Unfinished` where a step of it has not run."""
-    scenario = args.split_case
-    folder = args.out / "tuning" / f"{scenario}-4d"
-    tuning = _tuning(args, scenario, folder, SPLIT_DIMENSIONS)
+    folder = extra.folder(args.out, scenario)
+    tuning = _tuning(args, scenario, folder, extra.names)
     validation = args.out / "validation"
     two_d = _read_json(validation / f"{scenario}-tuned" / "validation.json", "a validation")
     initial = _read_json(validation / f"{scenario}-initial" / "validation.json", "a validation")
     validated = {}
     for label, weights in _tuned_settings(tuning, others=True):
-        out = validation / f"{scenario}-{label}4d"
+        out = validation / f"{scenario}-{label}{extra.suffix}"
         if label == "tuned" or _validated(weights, scenario, args, out) or args.validate_others:
             validated[label] = (weights, _validation(args, scenario, weights, out))
-    timings[f"tune_{scenario}-4d"] = _recorded_time(folder)
+    timings[f"tune_{scenario}-{extra.suffix}"] = _recorded_time(folder)
     if tuning["confirmation"] is not None:
-        timings[f"confirm_{scenario}-4d"] = _recorded_time(folder / "confirmation")
-    timings[f"validate_{scenario}-4d"] = sum(
-        _recorded_time(validation / f"{scenario}-{label}4d") for label in validated
+        timings[f"confirm_{scenario}-{extra.suffix}"] = _recorded_time(folder / "confirmation")
+    timings[f"validate_{scenario}-{extra.suffix}"] = sum(
+        _recorded_time(validation / f"{scenario}-{label}{extra.suffix}") for label in validated
     )
     weights, summary = validated["tuned"]
     others = [
@@ -773,6 +852,7 @@ def _split_case(args, timings: dict) -> dict:
         if label != "tuned"
     ]
     return {
+        "extra": extra,
         "scenario": scenario,
         "weights": weights,
         "tuned_cost": tuning["cost"](tuning["tuned"]),
@@ -782,25 +862,34 @@ def _split_case(args, timings: dict) -> dict:
         "summary": summary,
         "two_d": two_d,
         "initial": initial,
-        "paired": paired_difference(summary["records"], two_d["records"], VALIDATION_SEED),
+        "paired": _paired_with(summary, two_d, f"the {extra.label} tuned weights of {scenario}"),
         "others": others,
         "confirmation": tuning["confirmation"],
         "missing": None,
     }
 
 
+def _paired_with(summary: dict, other: dict, what: str) -> dict:
+    """The paired difference of two validations of a case (``summary`` minus ``other``);
+    :class:`Unfinished` unless both ran on the same held-out draws, in the same order."""
+    seeds = [[r.get("seed") for r in s["records"]] for s in (summary, other)]
+    if seeds[0] != seeds[1]:
+        raise Unfinished(f"{what} were validated on other draws than the 2-D ones")
+    return paired_difference(summary["records"], other["records"], VALIDATION_SEED)
+
+
 def _report(args, scenarios: list[str]) -> None:
     """Writes the page (and the trade-off figure) from the data in ``args.out``."""
     timings: dict[str, float] = {}
     cases = [_case(args, scenario, timings) for scenario in scenarios]
-    split = None
-    if args.split_case:
+    extras = []
+    for extra, scenario in _extras(args):
         try:
-            split = _split_case(args, timings)
+            extras.append(_extra_case(args, extra, scenario, timings))
         except Unfinished as error:
-            split = {"scenario": args.split_case, "missing": str(error)}
+            extras.append({"extra": extra, "scenario": scenario, "missing": str(error)})
     tradeoff = _tradeoff_lines(args, cases)
-    _write_results(args, cases, timings, split, tradeoff)
+    _write_results(args, cases, timings, extras, tradeoff)
     missing = [c["scenario"] for c in cases if c["row"] is None]
     missing += [
         f"{c['scenario']}-{e['label']}"
@@ -808,8 +897,7 @@ def _report(args, scenarios: list[str]) -> None:
         for e in c["validations"]
         if e["summary"] is None
     ]
-    if split is not None and split["missing"]:
-        missing.append(f"{split['scenario']}-4d")
+    missing += [f"{e['scenario']}-{e['extra'].suffix}" for e in extras if e["missing"]]
     if missing:
         print(f"{NOT_RUN}: {', '.join(missing)}", flush=True)
 
@@ -927,21 +1015,60 @@ def _tradeoff_lines(args, cases: list[dict]) -> list[str]:
     return [*lines, "", f"![trade-off]({_link(args, args.out / TRADEOFF_NAME)})"]
 
 
-def _split_lines(args, rows, split: dict) -> list[str]:
-    """The section of results.md on the four-weight tuning of the split case."""
-    scenario = split["scenario"]
-    if split["missing"]:
-        head = ["", "## Four weights: the paper's future work", ""]
-        return [*head, f"Case {CASE[scenario]} {scenario}: {NOT_RUN} ({split['missing']})."]
+def _weights_text(weights: dict) -> str:
+    """``weights`` as the page's tables name them: "beta 400.1, gamma 1.7"."""
+    return ", ".join(f"{name} {value:.1f}" for name, value in weights.items())
+
+
+def _extra_settings(two_d: dict, section: dict) -> list[tuple]:
+    """The rows of an extra tuning's table: (1000, 1000), the 2-D and the extra tuned
+    weights, and the extra tuning's other validated settings."""
+    label = section["extra"].label
+    settings = [
+        ("(1000, 1000)", "beta = gamma = 1000", None, None, None, section["initial"]),
+        (
+            "2-D tuned",
+            _weights_text(two_d["tuned"]),
+            f"{two_d['tuned_cost']:.2f} ({two_d['tuned_call']})",
+            two_d["settle"],
+            two_d["falls"],
+            section["two_d"],
+        ),
+        (
+            f"{label} tuned",
+            _weights_text(section["weights"]),
+            f"{section['tuned_cost']:.2f} ({section['tuned_call']})",
+            section["settle"],
+            section["falls"],
+            section["summary"],
+        ),
+    ]
+    for b in section["others"]:
+        settings.append(
+            (
+                f"{label} {b['label'].replace('-', ' ')}",
+                _weights_text(b["weights"]),
+                f"{b['cost']:.2f} ({b['call']})",
+                None,
+                None,
+                b["summary"],
+            )
+        )
+    return settings
+
+
+def _extra_lines(args, rows, section: dict) -> list[str]:
+    """The section of results.md on an extra tuning of a case (:class:`Extra`)."""
+    extra, scenario = section["extra"], section["scenario"]
+    head = ["", f"## {extra.heading}", ""]
+    if section["missing"]:
+        return [*head, f"Case {CASE[scenario]} {scenario}: {NOT_RUN} ({section['missing']})."]
     two_d = next(r for r in rows if r["scenario"] == scenario)
-    w = split["weights"]
-    paired = split["paired"]
+    paired = section["paired"]
     lines = [
-        "",
-        "## Four weights: the paper's future work",
-        "",
-        f"Case {CASE[scenario]} {scenario} tuned again over (beta_x, beta_y, gamma_x, gamma_y), "
-        "each in [0, 1000] (the ZMP and RCoF weights split into sagittal x and lateral y), "
+        *head,
+        f"Case {CASE[scenario]} {scenario} tuned again over ({', '.join(extra.names)}), "
+        f"each in [0, 1000] ({extra.meaning}), "
         f"with the same {args.calls} calls, disturbances and seed as its 2-D tuning, and "
         "validated on the same held-out disturbances.",
         "",
@@ -949,40 +1076,7 @@ def _split_lines(args, rows, split: dict) -> list[str]:
         "the calls | falls / trials | fall rate (95%) | mean J (95%) |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    settings = (
-        ("(1000, 1000)", "beta = gamma = 1000", None, None, None, split["initial"]),
-        (
-            "2-D tuned",
-            f"beta {two_d['tuned']['beta']:.1f}, gamma {two_d['tuned']['gamma']:.1f}",
-            f"{two_d['tuned_cost']:.2f} ({two_d['tuned_call']})",
-            two_d["settle"],
-            two_d["falls"],
-            split["two_d"],
-        ),
-        (
-            "4-D tuned",
-            f"beta_x {w['beta_x']:.1f}, beta_y {w['beta_y']:.1f}, gamma_x {w['gamma_x']:.1f}, "
-            f"gamma_y {w['gamma_y']:.1f}",
-            f"{split['tuned_cost']:.2f} ({split['tuned_call']})",
-            split["settle"],
-            split["falls"],
-            split["summary"],
-        ),
-    )
-    for b in split["others"]:
-        w = b["weights"]
-        settings += (
-            (
-                f"4-D {b['label'].replace('-', ' ')}",
-                f"beta_x {w['beta_x']:.1f}, beta_y {w['beta_y']:.1f}, "
-                f"gamma_x {w['gamma_x']:.1f}, gamma_y {w['gamma_y']:.1f}",
-                f"{b['cost']:.2f} ({b['call']})",
-                None,
-                None,
-                b["summary"],
-            ),
-        )
-    for label, values, best, settle, falls, s in settings:
+    for label, values, best, settle, falls, s in _extra_settings(two_d, section):
         lines.append(
             f"| {label} | {values} | {best or '-'} | {'-' if settle is None else settle} | "
             f"{'-' if falls is None else f'{falls} of {args.calls}'} | "
@@ -990,15 +1084,17 @@ def _split_lines(args, rows, split: dict) -> list[str]:
             f"[{s['fall_rate_ci95'][0]:.2f}, {s['fall_rate_ci95'][1]:.2f}] | "
             f"{s['cost_mean']:.2f} [{s['cost_mean_ci95'][0]:.2f}, {s['cost_mean_ci95'][1]:.2f}] |"
         )
+    low, high = paired["cost_difference_ci95"]
     lines += [
         "",
-        "Paired on the same held-out disturbances, 4-D minus 2-D tuned: mean J difference "
-        f"{paired['cost_difference_mean']:.2f} (95% bootstrap interval "
-        f"[{paired['cost_difference_ci95'][0]:.2f}, {paired['cost_difference_ci95'][1]:.2f}]); "
-        f"trials where only the 4-D weights fell: {paired['falls_only_these']}, only the 2-D "
-        f"ones: {paired['falls_only_other']}, both: {paired['falls_both']}.",
+        f"Paired on the same held-out disturbances, {extra.label} minus 2-D tuned: mean J "
+        f"difference {paired['cost_difference_mean']:.2f} (95% bootstrap interval "
+        f"[{low:.2f}, {high:.2f}]); trials where only the {extra.label} weights fell: "
+        f"{paired['falls_only_these']}, only the 2-D ones: {paired['falls_only_other']}, "
+        f"both: {paired['falls_both']}.",
         "",
-        f"![{scenario} 4-D]({_figure(args, f'{scenario}-4d', CONVERGENCE_NAME)})",
+        f"![{scenario} {extra.label}]"
+        f"({_figure(args, f'{scenario}-{extra.suffix}', CONVERGENCE_NAME)})",
     ]
     return lines
 
@@ -1033,11 +1129,16 @@ def _paired_lines(cases: list[dict]) -> list[str]:
     return lines
 
 
-def _confirmation_lines(args, rows, split) -> list[str]:
+def _confirmation_lines(args, rows, extras: list[dict]) -> list[str]:
     """The candidates of every confirmed tuning and their scores on the fresh disturbances."""
-    tables = [(r["scenario"], "", r["confirmation"]) for r in rows if r["confirmation"]]
-    if split is not None and not split["missing"] and split["confirmation"]:
-        tables.append((split["scenario"], " 4-D", split["confirmation"]))
+    tables = [
+        (r["scenario"], "", r["confirmation"], r["tuned_call"]) for r in rows if r["confirmation"]
+    ]
+    tables += [
+        (e["scenario"], f" {e['extra'].label}", e["confirmation"], e["tuned_call"])
+        for e in extras
+        if not e["missing"] and e["confirmation"]
+    ]
     if not tables:
         return []
     lines = [
@@ -1053,10 +1154,7 @@ def _confirmation_lines(args, rows, split) -> list[str]:
         "| mean J (95%) | chosen |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    for scenario, suffix, scores in tables:
-        chosen = next(
-            r["tuned_call"] for r in rows if r["scenario"] == scenario
-        ) if not suffix else split["tuned_call"]  # fmt: skip
+    for scenario, suffix, scores, chosen in tables:
         for c in scores:
             values = ", ".join(f"{v:.1f}" for k, v in c["weights"].items() if k != "alpha")
             low, high = c["cost_mean_ci95"]
@@ -1113,7 +1211,8 @@ def _command(args) -> str:
         f"--calls {args.calls} --trials {args.trials} --disturbances {args.disturbances} "
         f"--draws {args.draws} --confirm {args.confirm} --confirm-trials {args.confirm_trials} "
         + ("--validate-others " if args.validate_others else "")
-        + f"--split-case '{args.split_case}' --duration {args.duration:g} "
+        + f"--split-case '{args.split_case}' --delta-case '{args.delta_case}' "
+        f"--duration {args.duration:g} "
         f"--workers {args.workers} --seed {args.seed} --out {_shown(args.out)}"
     )
 
@@ -1273,7 +1372,7 @@ def _tuning_figure_lines(args, cases: list[dict]) -> list[str]:
     return lines
 
 
-def _wall_time_lines(timings: dict, split) -> list[str]:
+def _wall_time_lines(timings: dict, extras: list[dict]) -> list[str]:
     lines = [
         "",
         "## Wall time",
@@ -1288,14 +1387,19 @@ def _wall_time_lines(timings: dict, split) -> list[str]:
     def total(keep) -> float:
         return sum(v for k, v in timings.items() if keep(k) and math.isfinite(v)) / 60
 
-    cases = total(lambda k: not k.endswith("-4d"))
+    extra_keys = tuple(f"-{extra.suffix}" for extra in EXTRAS)
+    cases = total(lambda k: not k.endswith(extra_keys))
     others = total(lambda k: k.endswith("_others"))
-    confirmations = total(lambda k: k.startswith("confirm_") and not k.endswith("-4d"))
-    split_time = total(lambda k: k.endswith("-4d"))
+    confirmations = total(lambda k: k.startswith("confirm_") and not k.endswith(extra_keys))
+    extra_times = []
+    for e in extras:
+        key = f"-{e['extra'].suffix}"
+        done = f"validated: {total(lambda k, key=key: k.endswith(key)):.1f} min"
+        extra_times.append(f"; the {e['extra'].words} tuning, {NOT_RUN if e['missing'] else done}")
     return lines + [
         "",
         f"The cases' tunings and validations: {cases:.1f} min of wall time"
-        + (f"; the four-weight tuning, validated: {split_time:.1f} min" if split else "")
+        + "".join(extra_times)
         + ".",
         f"Of the cases' time, the confirmations took {confirmations:.1f} min and the "
         f"validations of the recommendation and the lowest J seen (`_others`) "
@@ -1304,30 +1408,39 @@ def _wall_time_lines(timings: dict, split) -> list[str]:
     ]
 
 
-def _write_results(args, cases, timings, split, tradeoff) -> None:
+def _write_results(args, cases, timings, extras: list[dict], tradeoff) -> None:
     rows = [c["row"] for c in cases if c["row"] is not None]
-    if (
-        split is not None
-        and not split["missing"]
-        and split["scenario"] not in (r["scenario"] for r in rows)
-    ):
-        split = {"scenario": split["scenario"], "missing": "its 2-D tuning has not run"}
+    tuned = {r["scenario"] for r in rows}
+    extras = [
+        e
+        if e["missing"] or e["scenario"] in tuned
+        else {**e, "missing": "its 2-D tuning has not run"}
+        for e in extras
+    ]
     lines = _intro_lines(args) + _tuned_lines(args, cases) + _validation_lines(args, cases)
     lines += _paired_lines(cases)
     lines += _goal_lines(cases, tradeoff)
-    lines += _confirmation_lines(args, rows, split)
-    if split is not None:
-        lines += _split_lines(args, rows, split)
+    lines += _confirmation_lines(args, rows, extras)
+    for extra in extras:
+        lines += _extra_lines(args, rows, extra)
     lines += _tuning_figure_lines(args, cases)
-    lines += _wall_time_lines(timings, split)
+    lines += _wall_time_lines(timings, extras)
     page = _page(args)
     lines += _hand_written(page)
     page.write_text("\n".join(lines) + "\n")
     print(f"wrote {page}", flush=True)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{PROG}: error: {message}", file=sys.stderr)
+        sys.exit(2)
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     add = parser.add_argument
@@ -1348,6 +1461,13 @@ def _parser() -> argparse.ArgumentParser:
         "--split-case",
         default="",
         help="also tune this case's four split weights and validate them ('': none)",
+    )
+    add(
+        "--delta-case",
+        default=None,
+        help="also tune (beta, gamma, delta) on this case and validate the result on the "
+        f"held-out draws of its 2-D tuning (default: {DEFAULT_DELTA_CASE}, where --scenarios "
+        "has it; '': none)",
     )
     add(
         "--confirm",
@@ -1405,10 +1525,16 @@ def _checked(parser: argparse.ArgumentParser, args: argparse.Namespace) -> argpa
         parser.error("--calls, --trials, --workers, --disturbances must be >= 1 and --duration > 0")
     if args.confirm < 0 or args.confirm_trials < 1:
         parser.error("--confirm must be >= 0 and --confirm-trials >= 1")
-    if args.split_case and args.split_case not in args.scenarios:
-        parser.error(
-            f"--split-case '{args.split_case}' must be one of --scenarios {args.scenarios}"
-        )
+    if args.delta_case is None:
+        args.delta_case = DEFAULT_DELTA_CASE if DEFAULT_DELTA_CASE in args.scenarios else ""
+    for extra, case in _extras(args):
+        option = "--" + extra.option.replace("_", "-")
+        if case not in CASE:
+            parser.error(f"{option}: unknown case '{case}'; valid: {list(CASE)}")
+        if case not in args.scenarios:
+            parser.error(f"{option} '{case}' must be one of --scenarios {args.scenarios}")
+        if not _has_disturbance(case):
+            parser.error(f"{option} '{case}' randomises nothing: no held-out draws to compare on")
     return args
 
 

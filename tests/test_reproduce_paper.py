@@ -13,7 +13,7 @@ import pytest
 
 import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.tuning.executors import InlineExecutor
-from rwalk_drake.tuning.robustness import measure_robustness
+from rwalk_drake.tuning.robustness import measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import tune
 from tests.support.paths import ROOT
 
@@ -82,6 +82,10 @@ def test_the_page_is_what_the_committed_reproduction_gives(tmp_path, monkeypatch
     assert "| (e) model_error | - | not run yet |" in text
     assert "| (b) push | zero | 0.0, 0.0 | not run yet |" in text
     assert "- (b) push: not run yet (no validation of zero)." in text
+    three = text.split("## Three weights: the step-margin cost")[1].split("## Convergence")[0]
+    assert three.strip().startswith("Case (b) push: not run yet (")
+    assert "push-3d/result.json is missing" in three
+    assert "the three-weight tuning, not run yet." in text
 
 
 def test_report_only_shows_the_steps_that_have_not_run(tmp_path, monkeypatch, capsys):
@@ -175,7 +179,8 @@ def test_a_small_run_validates_the_corners_and_the_tuned_weights_and_judges_the_
     monkeypatch.setattr(module, "plot_tradeoff", lambda panels, path, **_: drawn.append(panels))
     out, maps = tmp_path / "r", tmp_path / "fall_maps.json"
     _fall_maps(maps)
-    _main(module, monkeypatch, *SMALL, "--out", str(out), "--fall-maps", str(maps))
+    two_d = (*SMALL, "--delta-case", "")
+    _main(module, monkeypatch, *two_d, "--out", str(out), "--fall-maps", str(maps))
     said = capsys.readouterr().out
     # none: 3 calls of 1 walk, 3 settings of 1 trial; push: 3 calls of 2 walks, 2
     # candidates on 2 fresh draws, 3 settings of 4 trials.
@@ -203,7 +208,7 @@ def test_a_small_run_validates_the_corners_and_the_tuned_weights_and_judges_the_
     # Resumed on the finished folder: nothing is simulated again.
     count, logs = len(validations), sorted((out / "tuning").glob("*/*.jsonl"))
     lines = [p.read_text() for p in logs]
-    _main(module, monkeypatch, *SMALL, "--out", str(out), "--fall-maps", str(maps))
+    _main(module, monkeypatch, *two_d, "--out", str(out), "--fall-maps", str(maps))
     assert "0 walks of 1 s to run" in capsys.readouterr().out
     assert len(validations) == count and [p.read_text() for p in logs] == lines
 
@@ -225,6 +230,7 @@ def test_a_refused_resume_is_one_line_and_a_non_zero_exit(tmp_path, monkeypatch,
         "draws = corner: the run will refuse to resume it"
     )
     assert warning in said
+    assert f"warning: {out / 'tuning' / 'push-3d'} holds a tuning with disturbances = 2" in said
     assert "validating" not in said  # refused before any walk
     assert err.count("\n") == 1 and "Traceback" not in err
     assert err.startswith("reproduce_paper.py: error: ")
@@ -271,3 +277,144 @@ def test_the_reproduction_reuses_a_validation_only_for_the_same_scenario_and_dur
         module._validate(weights, "push", args, folder)
     reported = argparse.Namespace(**{**vars(args), "report_only": True})
     assert module._validated(weights, "push", reported, folder) == stale  # the page shows it
+
+
+THREE = ("beta", "gamma", "delta")
+
+
+def _small_run(module, monkeypatch, out, *extra: str) -> list[str]:
+    """The small run (K = 2, on :func:`evaluators.margin_trial`) into ``out``; returns
+    the scenarios of the validations it simulated."""
+    validations: list[str] = []
+    _cheap(module, monkeypatch, validations)
+    monkeypatch.setattr(module, "plot_tradeoff", lambda *args, **kwargs: None)
+    _main(module, monkeypatch, *SMALL, "--out", str(out), *extra)
+    return validations
+
+
+@pytest.mark.filterwarnings("ignore:scenario 'none' has no disturbance to randomise")
+def test_the_three_weight_tuning_searches_delta_and_validates_on_the_2d_draws(
+    tmp_path, monkeypatch, capsys
+):
+    """--delta-case (default push) tunes (beta, gamma, delta) with the 2-D tuning's calls,
+    K and confirmation, and validates its tuned weights on the 2-D tuning's held-out draws."""
+    module = _reproduce_paper_module()
+    out = tmp_path / "r"
+    _small_run(module, monkeypatch, out)
+    said = capsys.readouterr().out
+    # The 28 walks of the 2-D run (test above), and push's 3-D tuning: 3 calls of 2 walks,
+    # 2 candidates on 2 fresh draws, its tuned weights on 4 held-out trials.
+    assert "42 walks of 1 s to run (at most)" in said
+    folder = out / "tuning" / "push-3d"
+    run = json.loads((folder / "run.json").read_text())
+    assert run["fingerprint"]["dimensions"] == [[name, 0.0, 1000.0] for name in THREE]
+    assert run["fingerprint"]["disturbances"] == 2 and run["config"]["calls"] == 3
+    journal = [json.loads(line) for line in (folder / "evaluations.jsonl").read_text().splitlines()]
+    assert len(journal) == 3 and all(0.0 <= r[n] <= 1000.0 for r in journal for n in THREE)
+    assert {r["delta"] for r in journal} != {1000.0}  # delta searched, not only the start
+    assert json.loads((folder / "result.json").read_text())["confirmation"]["trials"] == 2
+    assert not (out / "tuning" / "none-3d").exists()
+    read = {label: json.loads((out / "validation" / f"push-{label}" / "validation.json")
+                              .read_text()) for label in ("tuned", "tuned3d")}  # fmt: skip
+    assert set(read["tuned3d"]["weights"]) == {"alpha", *THREE}
+    assert "delta" not in read["tuned"]["weights"]
+    seeds = {label: [r["seed"] for r in v["records"]] for label, v in read.items()}
+    assert len(seeds["tuned"]) == 4 and seeds["tuned3d"] == seeds["tuned"]
+    page = (out / "results.md").read_text()
+    assert "## Three weights: the step-margin cost" in page
+    assert "--delta-case 'push'" in page
+    # Resumed: nothing more to simulate, the 3-D steps included.
+    assert _small_run(module, monkeypatch, out) == []
+    assert "0 walks of 1 s to run" in capsys.readouterr().out
+
+
+def _hand_validation(weights: dict, costs: list[float], fell: list[bool], seeds) -> dict:
+    """A validation summary of hand-made trials (its intervals made up, shown as given)."""
+    falls = sum(fell)
+    return {
+        "trials": len(costs), "falls": falls, "fall_rate": falls / len(costs),
+        "fall_rate_ci95": [0.01, 0.5], "cost_mean": sum(costs) / len(costs),
+        "cost_mean_ci95": [1.0, 2.0], "cost_std": 3.0, "weights": {"alpha": 1.0, **weights},
+        "scenario": "push", "seed": 1000, "duration": 1.0,
+        "records": [{"trial": i, "seed": s, "cost": c, "fell": f}
+                    for i, (s, c, f) in enumerate(zip(seeds, costs, fell, strict=True))],
+    }  # fmt: skip
+
+
+@pytest.mark.filterwarnings("ignore:scenario 'none' has no disturbance to randomise")
+def test_the_three_weight_section_pairs_the_validations_trial_by_trial(
+    tmp_path, monkeypatch, capsys
+):
+    """The page's 3-D section: both tuned settings' falls and mean J on the held-out draws,
+    the paired difference of J with its interval, and who fell, from the validation files."""
+    module = _reproduce_paper_module()
+    out = tmp_path / "r"
+    _small_run(module, monkeypatch, out)
+    validation = out / "validation"
+    weights = {
+        label: {k: v for k, v in json.loads((validation / f"push-{label}" / "validation.json")
+                                            .read_text())["weights"].items() if k != "alpha"}
+        for label in ("tuned", "tuned3d")
+    }  # fmt: skip
+    seeds = [11, 12, 13, 14]
+    two_d = _hand_validation(weights["tuned"], [10.0, 20.0, 30.0, 700.0],
+                             [False, False, False, True], seeds)  # fmt: skip
+    three_d = _hand_validation(weights["tuned3d"], [12.0, 18.0, 33.0, 40.0], [False] * 4, seeds)
+    for label, summary in (("tuned", two_d), ("tuned3d", three_d)):
+        (validation / f"push-{label}" / "validation.json").write_text(json.dumps(summary))
+    _main(module, monkeypatch, *SMALL, "--out", str(out), "--report-only")
+    page = (out / "results.md").read_text()
+    section = page.split("## Three weights: the step-margin cost")[1].split("\n## ")[0]
+    assert "Case (b) push tuned again over (beta, gamma, delta), each in [0, 1000]" in section
+    w = weights["tuned3d"]
+    values = f"beta {w['beta']:.1f}, gamma {w['gamma']:.1f}, delta {w['delta']:.1f}"
+    assert f"| 3-D tuned | {values} |" in section
+    assert "| 0 / 4 | 0.00 [0.01, 0.50] | 25.75 [1.00, 2.00] |" in section  # 3-D
+    assert "| 1 / 4 | 0.25 [0.01, 0.50] | 190.00 [1.00, 2.00] |" in section  # 2-D
+    paired = paired_difference(three_d["records"], two_d["records"], 1000)
+    assert paired["cost_difference_mean"] == pytest.approx((2 - 2 + 3 - 660) / 4)
+    low, high = paired["cost_difference_ci95"]
+    assert low < -164.25 < high
+    assert (
+        "3-D minus 2-D tuned: mean J difference -164.25 (95% bootstrap interval "
+        f"[{low:.2f}, {high:.2f}]); trials where only the 3-D weights fell: 0, only the 2-D "
+        "ones: 1, both: 0."
+    ) in section
+    # Validated on other draws than the 2-D weights: no pairing, said so.
+    other = _hand_validation(weights["tuned3d"], [12.0, 18.0, 33.0, 40.0], [False] * 4,
+                             [11, 12, 13, 15])  # fmt: skip
+    (validation / "push-tuned3d" / "validation.json").write_text(json.dumps(other))
+    _main(module, monkeypatch, *SMALL, "--out", str(out), "--report-only")
+    page = (out / "results.md").read_text()
+    assert "Case (b) push: not run yet (the 3-D tuned weights of push were validated on " in page
+    assert "push-3d" in capsys.readouterr().out.splitlines()[-1]  # listed as not run yet
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--delta-case", "walk"], "--delta-case: unknown case 'walk'"),
+        (["--delta-case", "none"], "--delta-case 'none' randomises nothing"),
+        (["--delta-case", "friction"], "--delta-case 'friction' must be one of --scenarios"),
+    ],
+)
+def test_a_bad_delta_case_is_one_line_and_exit_status_2(monkeypatch, capsys, extra, message):
+    module = _reproduce_paper_module()
+    monkeypatch.setattr(module, "measure_robustness", _no_simulation)
+    monkeypatch.setattr(module, "tune", _no_simulation)
+    with pytest.raises(SystemExit) as exit_info:
+        _main(module, monkeypatch, "--scenarios", "none,push", *extra)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and err.startswith("reproduce_paper.py: error: ")
+    assert message in err
+
+
+def test_the_delta_case_defaults_to_push_where_the_scenarios_have_it():
+    module = _reproduce_paper_module()
+    parser = module._parser()
+    for scenarios, expected in (("none,push", "push"), ("none,friction", "")):
+        args = module._checked(parser, parser.parse_args(["--scenarios", scenarios]))
+        assert args.delta_case == expected
+    args = module._checked(parser, parser.parse_args(["--delta-case", ""]))
+    assert args.delta_case == "" and module._extras(args) == []
