@@ -987,7 +987,7 @@ def _map_cells(
     if not cells:
         return [], "no fall-rate map of this case yet"
     if any(p.get("experiment_sha256") != at_one.get("experiment_sha256") for p in points):
-        return [], "its fall-rate map ran on other ranges than these validations"
+        return [], "map not shown: its walks and these validations ran on other configurations"
     # The map's own count (the draws all its cells have), else the file's.
     draws = at_one.get("draws", maps.get("draws"))
     return cells, f"{draws} held-out draw{'' if draws == 1 else 's'} each"

@@ -223,7 +223,7 @@ def test_a_small_run_validates_the_corners_and_the_tuned_weights_and_judges_the_
     _main(module, monkeypatch, *two_d, "--out", str(out), "--fall-maps", str(maps))
     push = drawn[-1][0]
     assert push["cells"] == [] and push["map_note"] == (
-        "its fall-rate map ran on other ranges than these validations"
+        "map not shown: its walks and these validations ran on other configurations"
     )
 
 
