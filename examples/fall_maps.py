@@ -42,6 +42,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 
+from rwalk_drake.cli.options import OneLineParser
 from rwalk_drake.common.errors import ConfigError, RwalkError
 from rwalk_drake.common.json_safe import write_json
 from rwalk_drake.experiment.evaluation import (
@@ -79,16 +80,8 @@ PAGE_NAME = "fall_maps.md"
 PROG = "fall_maps.py"
 
 
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line and exit status 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        print(f"{PROG}: error: {message}", file=sys.stderr)
-        sys.exit(2)
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = OneLineParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     add = parser.add_argument

@@ -99,6 +99,7 @@ import pathlib
 import sys
 import time
 
+from rwalk_drake.cli.options import OneLineParser
 from rwalk_drake.common.errors import RwalkError
 from rwalk_drake.experiment.evaluation import experiment_fingerprint
 from rwalk_drake.experiment.scenarios import PAPER_SCENARIOS, load_experiment, packaged_scenarios
@@ -1439,16 +1440,8 @@ def _write_results(args, cases, timings, extras: list[dict], tradeoff) -> None:
     print(f"wrote {page}", flush=True)
 
 
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr and exit status 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        print(f"{PROG}: error: {message}", file=sys.stderr)
-        sys.exit(2)
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = OneLineParser(
         prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
     add = parser.add_argument

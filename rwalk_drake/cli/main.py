@@ -14,6 +14,7 @@ import time
 from collections.abc import Callable, Sequence
 
 from rwalk_drake.cli import options
+from rwalk_drake.cli.options import EXIT_BAD_INPUT, OneLineParser
 from rwalk_drake.cli.viewer import (
     MESHCAT_HELP,
     keep_viewer,
@@ -22,8 +23,6 @@ from rwalk_drake.cli.viewer import (
 )
 from rwalk_drake.common.errors import RwalkError
 from rwalk_drake.common.runtime import configure_process
-
-EXIT_BAD_INPUT = 2
 
 
 def _write_json(path: pathlib.Path, data: dict) -> None:
@@ -128,16 +127,9 @@ def _cmd_walk(args: argparse.Namespace) -> int:
     return 0
 
 
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line on stderr (exit status 2)."""
-
-    def error(self, message: str):
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``rwalk`` with all its sub-commands."""
-    parser = _Parser(
+    parser = OneLineParser(
         prog="rwalk",
         description="Robust humanoid walking in Drake: LIPM pattern generator, iLQG, "
         "Bayesian optimisation of the planner weights.",

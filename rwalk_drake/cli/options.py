@@ -70,6 +70,18 @@ def _weight_assignment(text: str) -> tuple[str, float]:
     return name.strip(), finite_float(value)
 
 
+#: Exit status of bad input (a usage error), before any simulation starts.
+EXIT_BAD_INPUT = 2
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr, ``PROG: error: ...``
+    (exit status :data:`EXIT_BAD_INPUT`): ``rwalk`` and the example scripts."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
+
+
 def add_experiment_options(parser: argparse.ArgumentParser) -> None:
     """``--config FILE.yaml`` and ``--set YAML`` (repeatable)."""
     parser.add_argument(
