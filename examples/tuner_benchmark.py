@@ -17,19 +17,24 @@ disturbance, the paper's objective. The methods:
 - ``random_log``: uniform random points in u;
 - ``optuna_tpe_log``: Optuna's TPE sampler (seeded) directly on u, each u in
   [0, log10(1001)] (the same search as ``log=True`` on 1 + w over [1, 1001]);
-- ``optuna_cmaes_log``: Optuna's ``CmaEsSampler`` (seeded, needs the small
-  ``cmaes`` package) on u: the model-based third peer. Optuna's ``GPSampler``
-  would be the closer peer, but it needs torch, and no CPU-only torch is
-  installable here: the PyTorch CPU index is not reachable from this
-  machine, and the torch the reachable index serves is the CUDA build
-  (a 555 MB wheel that pulls about 2 GB of nvidia-* wheels);
+- ``optuna_gp_log``: Optuna's ``GPSampler`` (seeded, on its defaults: 10
+  random startup trials, then a Gaussian process with log expected improvement)
+  on u: the model-based third peer, the closest to the tuner. It needs torch,
+  which the ``gp`` extra pins to the CPU build of this machine's wheel
+  (``torch==2.13.0``: a 192 MB wheel, 745 MB installed; elsewhere install it
+  from PyTorch's CPU index, since PyPI's Linux torch pulls gigabytes of CUDA
+  libraries);
+- ``optuna_cmaes_log``: Optuna's ``CmaEsSampler`` (seeded, with the small
+  ``cmaes`` package) on u: a model-free evolution strategy, not run by default
+  (``--methods`` takes it);
 - ``random`` and ``optuna``: the same two on the linear w, as a default
   user gets them;
 - ``grid``: the 25 points {0, 10, 100, 400, 1000}^2, scored on the same
   objective (its own evaluations, per seed).
 
-Optuna's samplers need ``pip install "rwalk-drake[bench]"``; a method whose
-package is missing is skipped. ``--methods`` also takes the tuner's other
+Optuna's samplers need ``pip install "rwalk-drake[bench]"`` (and the GP's
+torch ``"rwalk-drake[bench,gp]"``); a method whose package is missing is
+skipped, with a line saying so. ``--methods`` also takes the tuner's other
 variants (``tuner_linear_raw``, the paper's linear space and raw J;
 ``tuner_log_raw``, ``tuner_log_capped``, ``tuner_linear_log``), which separate
 the effect of the search space from that of the cost transform.
@@ -69,7 +74,7 @@ The full benchmark is the defaults, one command (resumable: run it again after a
 stop): 2 cases x 3 seeds x (6 methods x 30 calls + the grid's 25, less the common
 first point counted once) x K = 4 = 4,776 walks of 5 s, about 14.6 h of wall time
 at 22 s per walk on each of 2 workers (the sitting prints its own estimate first);
-``--methods tuner,random_log,optuna_tpe_log,optuna_cmaes_log,grid`` (the issue's
+``--methods tuner,random_log,optuna_tpe_log,optuna_gp_log,grid`` (the issue's
 peers in the tuner's space) is 3,384 walks, about 10.3 h.
 
     python examples/tuner_benchmark.py                          # the full benchmark
@@ -106,7 +111,7 @@ METHODS = (
     "tuner",
     "random_log",
     "optuna_tpe_log",
-    "optuna_cmaes_log",
+    "optuna_gp_log",
     "random",
     "optuna",
     "grid",
@@ -123,6 +128,7 @@ TUNER_VARIANTS = {
 PEERS = {
     "random_log": ("log", "random"),
     "optuna_tpe_log": ("log", "tpe"),
+    "optuna_gp_log": ("log", "gp"),
     "optuna_cmaes_log": ("log", "cmaes"),
     "random": ("linear", "random"),
     "optuna": ("linear", "tpe"),
@@ -305,7 +311,7 @@ def proposer(method: str, config: TuningConfig) -> FixedPoints | OptunaPoints:
     """What proposes the calls of peer ``method`` (one of PEERS) at ``config.seed``.
 
     Raises:
-        ImportError: Optuna (or, for CMA-ES, ``cmaes``) is not installed.
+        ImportError: Optuna (or, for the GP, torch; for CMA-ES, ``cmaes``) is not installed.
     """
     kind = PEERS[method][1]
     bounds = _search_bounds(config)
@@ -321,6 +327,10 @@ def proposer(method: str, config: TuningConfig) -> FixedPoints | OptunaPoints:
 
     if kind == "tpe":
         return OptunaPoints(config, optuna.samplers.TPESampler(seed=config.seed))
+    if kind == "gp":
+        import torch  # noqa: F401  (GPSampler imports it only when it first fits)
+
+        return OptunaPoints(config, optuna.samplers.GPSampler(seed=config.seed))
     import cmaes  # noqa: F401  (CmaEsSampler imports it only when it first samples)
 
     sampler = optuna.samplers.CmaEsSampler(seed=config.seed, warn_independent_sampling=False)

@@ -43,7 +43,9 @@ def _pool():
     return tb.MemoExecutor(InlineExecutor())
 
 
-@pytest.mark.parametrize("method", ["random_log", "optuna_tpe_log", "optuna_cmaes_log"])
+@pytest.mark.parametrize(
+    "method", ["random_log", "optuna_tpe_log", "optuna_gp_log", "optuna_cmaes_log"]
+)
 def test_a_log_space_peer_proposes_points_in_the_bounds_that_map_back_to_w_exactly(
     tmp_path, method
 ):
@@ -92,21 +94,31 @@ def _points_and_costs(journal):
     return [(r["call"], r["batch"], r["beta"], r["gamma"], r["cost"]) for r in records]
 
 
-@pytest.mark.parametrize(
-    "method", ["tuner", "random_log", "optuna_tpe_log", "optuna_cmaes_log", "random", "optuna"]
-)
+#: Calls of the resume test per method: the GP's run goes past its 10 random startup
+#: trials, so that its resumed fits are checked too.
+RESUME_CALLS = {"optuna_gp_log": 13}
+
+
+SEEDED = ["tuner", "random_log", "optuna_tpe_log", "optuna_gp_log", "optuna_cmaes_log"]
+
+
+@pytest.mark.parametrize("method", [*SEEDED, "random", "optuna"])
 def test_a_seeded_method_proposes_the_same_points_after_a_resume(tmp_path, method):
-    whole = _args(tmp_path / "whole", "--calls", "9", "--disturbances", "2")
-    cut = _args(tmp_path / "cut", "--calls", "9", "--disturbances", "2")
+    calls = RESUME_CALLS.get(method, 9)
+    whole = _args(tmp_path / "whole", "--calls", str(calls), "--disturbances", "2")
+    cut = _args(tmp_path / "cut", "--calls", str(calls), "--disturbances", "2")
     run = tb._run_tuner if method == "tuner" else tb.run_peer
     run("push_friction", method, 1, whole, _pool(), tb.valley)
-    # Stopped at the first rollout of call 6 (K = 2): calls 1-5 are in the journal.
+    # Stopped at the first rollout of call ``calls - 3`` (K = 2): the calls before it are logged.
+    kept = calls - 4
     with pytest.raises(TuningError, match="stopped"):
-        run("push_friction", method, 1, cut, _pool(), _interrupted(11))
+        run("push_friction", method, 1, cut, _pool(), _interrupted(2 * kept + 1))
     journal = tb._folder(cut, "push_friction", method, 1) / LOG_NAME
-    assert sorted(r["call"] for r in read_log(journal, ("beta", "gamma"))) == [1, 2, 3, 4, 5]
+    assert sorted(r["call"] for r in read_log(journal, ("beta", "gamma"))) == list(
+        range(1, kept + 1)
+    )
     records = run("push_friction", method, 1, cut, _pool(), tb.valley)
-    assert [r["call"] for r in records] == list(range(1, 10))
+    assert [r["call"] for r in records] == list(range(1, calls + 1))
     expected = _points_and_costs(tb._folder(whole, "push_friction", method, 1) / LOG_NAME)
     assert _points_and_costs(journal) == expected
     assert len({(b, g) for _, _, b, g, _ in expected}) > 5  # not one point over again
@@ -149,7 +161,7 @@ def test_every_method_runs_on_the_stand_in_from_the_upper_corner_and_resumes(tmp
     best = min(_valley_score(w, disturbance_plan(config), template) for w in weights)
     assert data["push_friction"]["methods"]["grid"]["best_after"]["25"] == [pytest.approx(best)]
     page = (tmp_path / "tuner_benchmark_valley.md").read_text()
-    assert "| optuna_cmaes_log |" in page and "plant step" in page
+    assert "| optuna_gp_log |" in page and "plant step" in page
     assert (tmp_path / "tuner_benchmark_valley.png").stat().st_size > 1000
 
 
