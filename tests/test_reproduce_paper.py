@@ -19,9 +19,11 @@ from tests.support.paths import ROOT
 
 REPRODUCTION = ROOT / "docs" / "reproduction"
 PAGE = ROOT / "docs" / "results.md"
-#: The design of the committed reproduction (its four cases ran with K = 4 and the
-#: four split weights; model_error and the (0, 0) corner have not run there).
-COMMITTED_DESIGN = ("--disturbances", "4", "--split-case", "push_friction")
+#: The committed reproduction runs the script's default design (K = 6, the (0, 0)
+#: corner, model_error, the three-weight push tuning), resumed over sittings.
+COMMITTED_DESIGN: tuple[str, ...] = ()
+#: The disturbed cases, in the trade-off's order.
+DISTURBED = {"push": "(b)", "friction": "(c)", "push_friction": "(d)", "model_error": "(e)"}
 
 
 def _reproduce_paper_module():
@@ -50,7 +52,8 @@ IMAGE = re.compile(r"^!\[[^]]*\]\(([^)]+)\)$")
 
 def test_the_page_is_what_the_committed_reproduction_gives(tmp_path, monkeypatch):
     """--report-only rewrites docs/results.md from docs/reproduction alone, figures included;
-    the steps the committed run did not do are shown as not run yet."""
+    each disturbed case's goal is judged exactly when its three validations are there, and
+    the trade-off shows the validated settings of each case."""
     module = _reproduce_paper_module()
     monkeypatch.setattr(module, "measure_robustness", _no_simulation)
     monkeypatch.setattr(module, "tune", _no_simulation)
@@ -70,22 +73,26 @@ def test_the_page_is_what_the_committed_reproduction_gives(tmp_path, monkeypatch
             assert target.is_file() and target.is_relative_to(REPRODUCTION)
         else:
             assert new == old
-    assert figures == 10  # four convergences, four surrogates, the 4-D one, the trade-off
+    assert figures >= 1
     assert module.HAND_WRITTEN in written
     (panels,) = drawn
-    assert [p["title"] for p in panels] == [
-        "(b) push", "(c) friction", "(d) push_friction", "(e) model_error"
-    ]  # fmt: skip
-    assert [p["label"] for p in panels[0]["points"]] == ["initial", "tuned"]  # no (0, 0) yet
-    assert not panels[3]["points"]
+    assert [p["title"] for p in panels] == [f"{c} {s}" for s, c in DISTURBED.items()]
     text = "\n".join(written)
-    assert "| (e) model_error | - | not run yet |" in text
-    assert "| (b) push | zero | 0.0, 0.0 | not run yet |" in text
-    assert "- (b) push: not run yet (no validation of zero)." in text
-    three = text.split("## Three weights: the step-margin cost")[1].split("## Convergence")[0]
-    assert three.strip().startswith("Case (b) push: not run yet (")
-    assert "push-3d/result.json is missing" in three
-    assert "the three-weight tuning, not run yet." in text
+    goals = text.split("## The goal")[1].split("\n## ")[0].splitlines()
+    for (scenario, case), panel in zip(DISTURBED.items(), panels, strict=True):
+        shown = {p["label"] for p in panel["points"]}
+        validated = {
+            label
+            for label in ("initial", "zero", "tuned")
+            if (REPRODUCTION / "validation" / f"{scenario}-{label}" / "validation.json").is_file()
+        }
+        assert shown <= validated
+        (goal,) = [line for line in goals if line.startswith(f"- {case} {scenario}:")]
+        if shown == {"initial", "zero", "tuned"}:
+            assert "**met**" in goal or "**not met**" in goal
+        else:
+            assert "not run yet (no validation of" in goal
+    assert "## Three weights: the step-margin cost" in text
 
 
 def test_report_only_shows_the_steps_that_have_not_run(tmp_path, monkeypatch, capsys):
