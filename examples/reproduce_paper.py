@@ -74,7 +74,8 @@ estimate of the walks to run and their wall time, and a warning for each
 tuning folder holding a journal of another K or design of the draws (which the
 run would refuse to resume: move it away, or choose another --out). At the end it writes the
 page (``--page``; default docs/results.md for OUT = docs/reproduction, else
-OUT/results.md): the tables beside the paper's numbers, the goal, links to the
+OUT/results.md): the tables beside the paper's numbers, the goal, the K disturbances each
+tuning met (with J at (1000, 1000) and at the tuned weights under each), links to the
 figures in OUT, and the wall times; a step that has not run (or ran with other
 settings) is shown as "not run yet". The page's text from the line
 ``HAND_WRITTEN`` on is written by hand and kept. ``--report-only`` writes the
@@ -780,6 +781,9 @@ def _row(scenario: str, tuning: dict) -> dict:
         "initial_cost": first["cost"],
         "initial_fell": first["fell"],
         "falls": sum(1 for r in tuning["history"] if r["fell"]),
+        # The K rollouts of the first call and of the tuned one, each with its disturbance.
+        "initial_rollouts": first.get("disturbances", []),
+        "tuned_rollouts": tuning["history"][tuned - 1].get("disturbances", []),
     }
 
 
@@ -1365,6 +1369,74 @@ def _goal_lines(cases: list[dict], tradeoff: list[str]) -> list[str]:
     ]
 
 
+def _push_words(push: dict) -> str:
+    """A push as the draws table shows it: start, size and direction in the ground plane."""
+    fx, fy = push["force"][0], push["force"][1]
+    angle = math.degrees(math.atan2(fy, fx))
+    return f"{push['start']:.2f} s, {math.hypot(fx, fy):.0f} N, {angle:.0f} deg"
+
+
+def _model_error_words(errors: dict) -> str:
+    """A draw's model errors in short (docs/scenarios.md has every field)."""
+    return (
+        f"payload {errors['payload_mass']:.2f} kg, delay {errors['actuation_delay'] * 1e3:.0f} "
+        f"ms, damping {errors['joint_damping']:.2f} N m s/rad, friction "
+        f"{errors['coulomb_friction']:.2f} N m, torque noise {errors['torque_noise']:.2f} N m"
+    )
+
+
+def _rollout_cost(rollout: dict) -> str:
+    return f"{rollout['cost']:.1f}" + (" (fell)" if rollout["fell"] else "")
+
+
+def _draws_lines(args, cases: list[dict]) -> list[str]:
+    """The K disturbances each randomised tuning scored every call on, from its journal,
+    with the J of (1000, 1000) and of the tuned weights under each."""
+    tables = [
+        c
+        for c in cases
+        if c["row"] is not None and c["row"]["initial_rollouts"] and args.disturbances > 1
+        and _has_disturbance(c["scenario"])
+    ]  # fmt: skip
+    if not tables:
+        return []
+    lines = [
+        "",
+        f"## The {args.disturbances} disturbances of each tuning",
+        "",
+        "Every call of a case's tuning met these, in this order (draw 0 is the joint worst "
+        "corner under the corner design); J under each at (1000, 1000) and at the tuned "
+        "weights, from the journal.",
+    ]
+    for case in tables:
+        row = case["row"]
+        first, tuned = row["initial_rollouts"], row["tuned_rollouts"]
+        disturbances = [r["disturbance"] for r in first]
+        pushes = max(len(d["pushes"]) for d in disturbances)
+        errors = any("model_errors" in d for d in disturbances)
+        head = ["draw", "friction"] + [f"push {k + 1}: start, size, direction" for k in
+                                       range(pushes)]  # fmt: skip
+        head += ["model errors"] if errors else []
+        head += ["J at (1000, 1000)", "J at the tuned weights"]
+        lines += [
+            "",
+            f"{CASE[case['scenario']]} {case['scenario']}, tuned "
+            f"{_values({k: v for k, v in row['tuned'].items() if k != 'alpha'})}:",
+            "",
+            "| " + " | ".join(head) + " |",
+            "|" + "---|" * len(head),
+        ]
+        for k, (a, t) in enumerate(zip(first, tuned, strict=True)):
+            d = a["disturbance"]
+            cells = [str(k), f"{d['friction']:g}"]
+            cells += [_push_words(p) for p in d["pushes"]] + ["-"] * (pushes - len(d["pushes"]))
+            if errors:
+                cells.append(_model_error_words(d["model_errors"]) if "model_errors" in d else "-")
+            cells += [_rollout_cost(a), _rollout_cost(t)]
+            lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def _tuning_figure_lines(args, cases: list[dict]) -> list[str]:
     lines = []
     for heading, caption, name in (
@@ -1429,6 +1501,7 @@ def _write_results(args, cases, timings, extras: list[dict], tradeoff) -> None:
     lines = _intro_lines(args) + _tuned_lines(args, cases) + _validation_lines(args, cases)
     lines += _paired_lines(cases)
     lines += _goal_lines(cases, tradeoff)
+    lines += _draws_lines(args, cases)
     lines += _confirmation_lines(args, rows, extras)
     for extra in extras:
         lines += _extra_lines(args, rows, extra)

@@ -439,3 +439,36 @@ def test_the_delta_case_defaults_to_push_where_the_scenarios_have_it():
         assert args.delta_case == expected
     args = module._checked(parser, parser.parse_args(["--delta-case", ""]))
     assert args.delta_case == "" and module._extras(args) == []
+
+
+def test_the_draws_table_shows_each_draw_and_the_j_of_both_settings_under_it():
+    module = _reproduce_paper_module()
+    errors = {"payload_mass": 3.25, "actuation_delay": 0.004, "joint_damping": 0.5,
+              "coulomb_friction": 0.75, "torque_noise": 1.0}  # fmt: skip
+
+    def rollout(cost, fell, pushes, with_errors=False):
+        disturbance = {"friction": 0.12, "pushes": pushes}
+        if with_errors:
+            disturbance["model_errors"] = errors
+        return {"cost": cost, "fell": fell, "disturbance": disturbance}
+
+    backward = {"start": 1.25, "duration": 0.1, "force": [-60.0, 0.0, 0.0]}
+    left = {"start": 3.5, "duration": 0.1, "force": [0.0, 40.0, 0.0]}
+    first = [rollout(50.0, False, [backward, left]), rollout(700.25, True, [left], True)]
+    tuned = [rollout(30.0, False, [backward, left]), rollout(31.04, False, [left], True)]
+    row = {"tuned": {"alpha": 1.0, "beta": 10.0, "gamma": 400.0},
+           "initial_rollouts": first, "tuned_rollouts": tuned}  # fmt: skip
+    cases = [{"scenario": "push_friction", "row": row}]
+    args = argparse.Namespace(disturbances=2)
+    lines = module._draws_lines(args, cases)
+    assert "## The 2 disturbances of each tuning" in lines
+    assert "(d) push_friction, tuned (10, 400):" in lines
+    assert lines[-2] == (
+        "| 0 | 0.12 | 1.25 s, 60 N, 180 deg | 3.50 s, 40 N, 90 deg | - | 50.0 | 30.0 |"
+    )
+    assert lines[-1] == (
+        "| 1 | 0.12 | 3.50 s, 40 N, 90 deg | - | payload 3.25 kg, delay 4 ms, damping 0.50 "
+        "N m s/rad, friction 0.75 N m, torque noise 1.00 N m | 700.2 (fell) | 31.0 |"
+    )
+    # K = 1 is the nominal disturbance: no table.
+    assert module._draws_lines(argparse.Namespace(disturbances=1), cases) == []
