@@ -1395,8 +1395,10 @@ def _draws_lines(args, cases: list[dict]) -> list[str]:
     tables = [
         c
         for c in cases
-        if c["row"] is not None and c["row"]["initial_rollouts"] and args.disturbances > 1
-        and _has_disturbance(c["scenario"])
+        if c["row"] is not None and args.disturbances > 1 and _has_disturbance(c["scenario"])
+        # An evaluator that records no disturbance (a stand-in) has no table.
+        and c["row"]["initial_rollouts"]
+        and all("disturbance" in r for r in c["row"]["initial_rollouts"])
     ]  # fmt: skip
     if not tables:
         return []
