@@ -2,7 +2,8 @@
 
 For each disturbed case (``--cases``) and strength (``--strengths``: ``1``, the
 case's own ranges, and ``stronger``: pushes 1.4 times as strong, friction 0.7
-times as high, model errors 1.5 times as large, see
+times as high, model errors 1.5 times as large; or ``between``: x1.2, x0.85
+and x1.25, the calibration's try between the two; see
 ``rwalk_drake/experiment/stronger.py``), every setting of ``--grid`` squared
 walks ``--draws`` randomised disturbances. The draws are those ``rwalk
 validate --seed SEED`` holds out (the held-out stream of ``--seed``,
@@ -52,7 +53,7 @@ from rwalk_drake.experiment.evaluation import (
     experiment_fingerprint,
 )
 from rwalk_drake.experiment.scenarios import ExperimentConfig, ScenarioConfig, load_experiment
-from rwalk_drake.experiment.stronger import STRONGER, stronger
+from rwalk_drake.experiment.stronger import BETWEEN, STRONGER, StrengthFactors, stronger
 from rwalk_drake.plotting.fall_maps import plot_fall_map
 from rwalk_drake.tuning.dispatch import cost_and_fall
 from rwalk_drake.tuning.seeds import held_out_seeds
@@ -61,6 +62,12 @@ from rwalk_drake.tuning.statistics import wilson_ci95
 
 DISTURBED_CASES = ("push", "friction", "push_friction", "model_error")
 STRENGTHS = ("1", "stronger")
+#: Every strength a map can have, by name: its factors (None: the case as it is).
+STRENGTH_FACTORS: dict[str, StrengthFactors | None] = {
+    "1": None,
+    "between": BETWEEN,
+    "stronger": STRONGER,
+}
 DEFAULT_GRID = "0,10,100,400,1000"
 DEFAULT_DRAWS = 8
 #: The seed whose held-out stream the draws come from: the reproduction's
@@ -86,7 +93,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     add = parser.add_argument
     add("--cases", default=",".join(DISTURBED_CASES), help="comma-separated disturbed cases")
-    add("--strengths", default=",".join(STRENGTHS), help="comma-separated: 1, stronger")
+    add("--strengths", default=",".join(STRENGTHS), help="comma-separated: 1, between, stronger")
     add("--grid", default=DEFAULT_GRID, help="weights of beta and gamma, in [0, 1000]")
     add("--draws", type=int, default=DEFAULT_DRAWS, help="held-out draws per setting, >= 1")
     add("--seed", type=int, default=DEFAULT_SEED, help="seed of the held-out stream, >= 0")
@@ -127,8 +134,8 @@ def _check(args: argparse.Namespace, experiment: ExperimentConfig) -> None:
             raise ConfigError(f"unknown or undisturbed case '{case}'; valid cases: {disturbed}")
     args.strengths = [s for s in args.strengths.split(",") if s]
     for strength in args.strengths:
-        if strength not in STRENGTHS:
-            raise ConfigError(f"unknown strength '{strength}'; valid: {list(STRENGTHS)}")
+        if strength not in STRENGTH_FACTORS:
+            raise ConfigError(f"unknown strength '{strength}'; valid: {list(STRENGTH_FACTORS)}")
     if not args.cases or not args.strengths:
         raise ConfigError("--cases and --strengths must name at least one each")
     args.grid = _grid(args.grid)
@@ -149,8 +156,9 @@ def scenario_name(case: str, strength: str) -> str:
 def map_experiment(experiment: ExperimentConfig, case: str, strength: str) -> ExperimentConfig:
     """The experiment of the walks of ``case`` at ``strength``: the walk and that one scenario."""
     scenario: ScenarioConfig = experiment.scenario(case)
-    if strength == "stronger":
-        scenario = stronger(scenario, STRONGER, experiment.walk.plant.time_step)
+    factors = STRENGTH_FACTORS[strength]
+    if factors is not None:
+        scenario = stronger(scenario, factors, experiment.walk.plant.time_step)
     return ExperimentConfig(
         walk=experiment.walk, scenarios={scenario_name(case, strength): scenario}
     )
@@ -395,14 +403,29 @@ def randomised_ranges(scenario: ScenarioConfig) -> str:
     return "randomised: " + ", ".join(parts)
 
 
+def _strengths_sentence(strengths: list[str]) -> str:
+    """What each strength other than 1 among ``strengths`` multiplies, as a sentence."""
+    parts = []
+    for name in [s for s in STRENGTH_FACTORS if s in strengths and s != "1"]:
+        f = STRENGTH_FACTORS[name]
+        parts.append(
+            f"`{name}`: pushes x{f.push:g}, friction x{f.friction:g}, "
+            f"model errors x{f.model_error:g}"
+        )
+    return f"Strength {'; '.join(parts)}." if parts else ""
+
+
 def _draws(n: int) -> str:
     return f"{n} held-out draw{'' if n == 1 else 's'}"
 
 
 def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> None:
     """OUT/fall_maps.json, OUT/fall_maps.md and the heat maps."""
-    factors = {"push": STRONGER.push, "friction": STRONGER.friction}
-    factors["model_error"] = STRONGER.model_error
+    factors = {
+        name: {"push": f.push, "friction": f.friction, "model_error": f.model_error}
+        for name, f in STRENGTH_FACTORS.items()
+        if f is not None
+    }
     for case, by_strength in maps.items():  # What each map's walks depended on.
         for strength, m in by_strength.items():
             m["experiment_sha256"] = experiment_fingerprint(plan["experiments"][(case, strength)])
@@ -411,7 +434,8 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
         {
             "grid": args.grid, "draws": args.draws, "seed": args.seed, "seeds": plan["seeds"],
             "duration": args.duration, "config": args.config, "overrides": args.overrides,
-            "stronger_factors": factors, "tuned": tuned, "maps": maps,
+            "stronger_factors": factors["stronger"], "strength_factors": factors,
+            "tuned": tuned, "maps": maps,
         },
     )  # fmt: skip
     page = [
@@ -420,8 +444,7 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
         "Each cell: its falls among the map's held-out draws (randomised; the first seeds of "
         f"the held-out stream of {args.seed}, the same for every cell) and their mean J, "
         f"{args.duration:g} s "
-        f"walks. Strength `stronger`: pushes x{STRONGER.push:g}, friction x{STRONGER.friction:g}, "
-        f"model errors x{STRONGER.model_error:g}.",
+        f"walks. {_strengths_sentence(args.strengths)}",
         "",
         f"Calibration: a setting falling at most {100 * CALIBRATION_LOW:.0f} % of the time and "
         f"one at least {100 * CALIBRATION_HIGH:.0f} %?",

@@ -128,6 +128,19 @@ def test_the_stronger_strength_walks_the_stronger_case(tmp_path):
     assert friction_range == pytest.approx((0.056, 0.105))
 
 
+def test_the_between_strength_walks_the_case_between_it_and_the_stronger(tmp_path):
+    module = _module()
+    calls = _run(module, tmp_path, "--cases", "push", "--strengths", "between")
+    (between_range,) = {tuple(c["magnitude_range"]) for c in calls}
+    assert {c["scenario"] for c in calls} == {"push_between"}
+    assert between_range == pytest.approx((100.8, 168.0))
+    summary = json.loads((tmp_path / "fall_maps.json").read_text())
+    assert summary["strength_factors"]["between"]["push"] == pytest.approx(1.2)
+    page = (tmp_path / "fall_maps.md").read_text()
+    assert "Strength `between`: pushes x1.2, friction x0.85, model errors x1.25." in page
+    assert "## push, strength between (3 held-out draws per cell)" in page
+
+
 def test_the_summary_the_page_and_the_figures(tmp_path):
     module = _module()
     result = tmp_path / "tuning" / "friction" / "result.json"

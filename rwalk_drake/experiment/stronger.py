@@ -65,6 +65,11 @@ class StrengthFactors:
 #: times as high, model errors 1.5 times as large.
 STRONGER = StrengthFactors(push=1.4, friction=0.7, model_error=1.5)
 
+#: Between a case and :data:`STRONGER` (the calibration's next try when the
+#: case falls too rarely and the stronger one too often): pushes 1.2 times as
+#: strong, friction 0.85 times as high, model errors 1.25 times as large.
+BETWEEN = StrengthFactors(push=1.2, friction=0.85, model_error=1.25)
+
 #: The model-error fields :func:`stronger` scales with their ranges (or jitters).
 SCALED_MODEL_ERRORS: tuple[str, ...] = (
     *(name for name, _, _ in SCALAR_ERRORS),
