@@ -61,7 +61,11 @@ and ``OUT/tuner_benchmark.png`` (best J so far against calls, one panel per
 case). The page states this sitting's wall time and the time of one plant step
 (``benchmarks/plant_step.py``) measured at its start. Before starting, it
 prints how many walks the sitting has left and their wall time at about
-:data:`WALK_WALL_S` s per 5 s walk on each of the 2 workers.
+:data:`WALK_WALL_S` s per 5 s walk on each of the 2 workers. The tables count the
+complete runs only (a method's seeds 0, 1, ... up to its first incomplete one);
+``--report-only`` walks nothing and writes the page from the runs complete so
+far, saying it is partial and which runs are missing (``missing_runs`` in the
+JSON), so a benchmark that spans several sittings can be read as it goes.
 
 ``--evaluator valley`` replaces the walk by an analytic stand-in of its
 shape (a valley of J = 5 at beta = gamma = 5 in log10(1 + w), falls costing
@@ -78,6 +82,7 @@ at 22 s per walk on each of 2 workers (the sitting prints its own estimate first
 peers in the tuner's space) is 3,384 walks, about 10.3 h.
 
     python examples/tuner_benchmark.py                          # the full benchmark
+    python examples/tuner_benchmark.py --report-only            # the page from the runs so far
     python examples/tuner_benchmark.py --calls 3 --seeds 1 --duration 0.5 --disturbances 2 \\
         --cases push --out /tmp/bench --work /tmp/bench/work     # a smoke test
 """
@@ -509,19 +514,42 @@ def checkpoints(calls: int) -> list[int]:
 
 
 def read_runs(args, methods: Sequence[str]) -> dict[str, dict[str, list[list[dict]]]]:
-    """case -> method -> the records of each seed, from the journals under ``args.work``
-    (the seeds 0..seeds-1 that have one; a method without any is left out)."""
+    """case -> method -> the records of each seed, from the journals under ``args.work``:
+    the complete runs (every call of the budget logged) of the seeds 0, 1, ... up to the
+    first seed not complete; a method without any is left out (see :func:`missing_runs`)."""
     runs: dict = {}
     for case in args.cases:
         for method in methods:
             for seed in range(args.seeds):
-                journal = _folder(args, case, method, seed) / LOG_NAME
-                budget = GRID_CALLS if method == "grid" else args.calls
-                records = [r for r in read_log(journal, ("beta", "gamma")) if r["call"] <= budget]
-                records.sort(key=lambda r: r["call"])
-                if records:
-                    runs.setdefault(case, {}).setdefault(method, []).append(records)
+                records = _records(args, case, method, seed)
+                if len(records) < _budget(args, method):
+                    break
+                runs.setdefault(case, {}).setdefault(method, []).append(records)
     return runs
+
+
+def _budget(args, method: str) -> int:
+    return GRID_CALLS if method == "grid" else args.calls
+
+
+def _records(args, case: str, method: str, seed: int) -> list[dict]:
+    """The logged calls of one run within its budget, in call order."""
+    journal = _folder(args, case, method, seed) / LOG_NAME
+    budget = _budget(args, method)
+    records = [r for r in read_log(journal, ("beta", "gamma")) if r["call"] <= budget]
+    return sorted(records, key=lambda r: r["call"])
+
+
+def missing_runs(args, methods: Sequence[str]) -> list[str]:
+    """The runs :func:`read_runs` leaves out, each ``case method seed k (n of N calls)``."""
+    missing = []
+    for case in args.cases:
+        for method in methods:
+            for seed in range(args.seeds):
+                logged, budget = len(_records(args, case, method, seed)), _budget(args, method)
+                if logged < budget:
+                    missing.append(f"{case} {method} seed {seed} ({logged} of {budget} calls)")
+    return missing
 
 
 def _logged_calls(journal: pathlib.Path) -> int:
@@ -584,7 +612,12 @@ def _command(args) -> str:
     return line + (" --evaluator valley" if args.evaluator == "valley" else "")
 
 
-def _header(args, wall: float, step_ms: float) -> list[str]:
+def _header(args, wall: float | None, step_ms: float) -> list[str]:
+    sitting = (
+        "This page was written from the journals (`--report-only`)"
+        if wall is None
+        else f"This sitting took {wall / 60:.1f} min of wall time (resuming what was logged)"
+    )
     what = (
         "the analytic stand-in `valley` (not the walk)"
         if args.evaluator == "valley"
@@ -600,11 +633,11 @@ def _header(args, wall: float, step_ms: float) -> list[str]:
         "# The tuner against its peers",
         "",
         f"Written by `{_command(args)}` on {what}, every call scored on {scored}; "
-        f"{args.workers} rollouts at once. This sitting took {wall / 60:.1f} min of wall time "
-        f"(resuming what was logged); one plant step (`benchmarks/plant_step.py`, median of "
-        f"{PLANT_STEPS}) took {step_ms:.3f} ms at its start. Best J after n calls: the median "
-        "over the seeds, [min, max] in brackets; calls to within 5 %: the calls until the "
-        f"best J is within {100 * WITHIN:g} % of the lowest J any method found at that seed "
+        f"{args.workers} rollouts at once. {sitting}; one plant step "
+        f"(`benchmarks/plant_step.py`, median of {PLANT_STEPS}) took {step_ms:.3f} ms at its "
+        "start. Best J after n calls: the median over the seeds, [min, max] in brackets; "
+        f"calls to within 5 %: the calls until the best J is within {100 * WITHIN:g} % of "
+        "the lowest J any method found at that seed "
         "(median [min, max]); fell: the share of calls that fell (any of their rollouts).",
         "",
     ]
@@ -658,12 +691,32 @@ def _verdicts(methods: dict, calls: int) -> list[str]:
     return lines
 
 
-def write_page(args, runs: dict, suffix: str, wall: float, step_ms: float) -> None:
-    """``OUT/tuner_benchmark{suffix}.md``, ``.json`` and ``.png`` from the runs."""
+def write_page(
+    args, runs: dict, suffix: str, wall: float | None, step_ms: float, missing: Sequence[str] = ()
+) -> None:
+    """``OUT/tuner_benchmark{suffix}.md``, ``.json`` and ``.png`` from the complete runs.
+
+    Args:
+        wall: The sitting's wall time, s (None: the page is written from the
+            journals alone, ``--report-only``).
+        missing: The runs not complete yet (:func:`missing_runs`): the page
+            then says it is partial and names them.
+    """
     data = {case: summarise(methods, args.calls) for case, methods in runs.items()}
-    write_json(args.out / f"tuner_benchmark{suffix}.json", data)
+    write_json(
+        args.out / f"tuner_benchmark{suffix}.json",
+        {**data, "missing_runs": list(missing)} if missing else data,
+    )
     _plot(args, runs, args.out / f"tuner_benchmark{suffix}.png")
     lines = _header(args, wall, step_ms)
+    if missing:
+        lines += [
+            f"**Partial.** {len(missing)} run(s) are not complete yet; the tables count only "
+            "the complete runs (a method's seeds 0, 1, ... up to its first incomplete one), so a "
+            "method may stand on fewer seeds than another. Not complete: "
+            + "; ".join(missing) + ". Run the command above again to go on.",
+            "",
+        ]  # fmt: skip
     for case, summary in data.items():
         lines += _table(case, summary, args)
     lines.append(f"![best J so far against calls](tuner_benchmark{suffix}.png)")
@@ -715,6 +768,11 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     parser.add_argument("--disturbances", type=int, default=4, help="K rollouts per call")
     parser.add_argument("--workers", type=int, default=2, help="rollouts at once")
     parser.add_argument("--evaluator", choices=("walk", "valley"), default="walk")
+    parser.add_argument(
+        "--report-only",
+        action="store_true",
+        help="walk nothing: write the page from the complete runs logged so far",
+    )
     parser.add_argument("--out", type=pathlib.Path, default=ROOT / "docs")
     parser.add_argument(
         "--work",
@@ -769,6 +827,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     evaluator = valley if args.evaluator == "valley" else evaluate
     args.experiment = load_experiment(None)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.report_only:
+        runs, missing = read_runs(args, args.methods), missing_runs(args, args.methods)
+        if not runs:
+            raise SystemExit(f"tuner_benchmark.py: no complete run under {args.work} yet")
+        write_page(args, runs, suffix, None, plant_step_ms(), missing)
+        print(f"wrote {args.out / f'tuner_benchmark{suffix}.md'} ({len(missing)} runs missing)")
+        return
     rollouts, seconds = estimate(args, args.methods)
     line = (
         f"this sitting: about {rollouts} rollouts ({args.disturbances} per call not yet "
@@ -791,7 +856,14 @@ def main(argv: Sequence[str] | None = None) -> None:
         raise
     processes.shutdown(wait=True)
     print(f"{pool.hits} rollouts answered from memory", flush=True)
-    write_page(args, read_runs(args, args.methods), suffix, time.perf_counter() - start, step_ms)
+    write_page(
+        args,
+        read_runs(args, args.methods),
+        suffix,
+        time.perf_counter() - start,
+        step_ms,
+        missing_runs(args, args.methods),
+    )
     print(f"wrote {args.out / f'tuner_benchmark{suffix}.md'}", flush=True)
 
 

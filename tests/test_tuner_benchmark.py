@@ -231,3 +231,30 @@ def test_a_peer_refuses_a_journal_scored_on_another_objective(tmp_path, change):
     other = _args(tmp_path, "--calls", "3", *change)
     with pytest.raises(SystemExit, match="other disturbances or another duration"):
         tb.run_peer("friction", "random_log", 0, other, _pool(), tb.valley)
+
+
+def test_report_only_writes_a_partial_page_from_the_complete_runs_alone(tmp_path, monkeypatch):
+    _journal(tmp_path, "tuner", 0, [50, 40] + [30] * 9 + [10])
+    _journal(tmp_path, "tuner", 1, [60, 9, 8])  # cut after 3 of 12 calls
+    _journal(tmp_path, "random_log", 0, [50, 20] + [50] * 10)
+    monkeypatch.setattr(tb, "plant_step_ms", lambda: 0.125)
+    out = tmp_path / "page"
+    common = ["--evaluator", "valley", "--work", str(tmp_path), "--out", str(out)]
+    common += ["--calls", "12", "--seeds", "2", "--cases", "push_friction"]
+    tb.main([*common, "--methods", "tuner,random_log", "--report-only"])
+    data = json.loads((out / "tuner_benchmark_valley.json").read_text())
+    methods = data["push_friction"]["methods"]
+    assert methods["tuner"]["calls"] == [12] and methods["random_log"]["calls"] == [12]
+    assert data["push_friction"]["best_reference"] == [10.0]
+    assert data["missing_runs"] == [
+        "push_friction tuner seed 1 (3 of 12 calls)",
+        "push_friction random_log seed 1 (0 of 12 calls)",
+    ]
+    page = (out / "tuner_benchmark_valley.md").read_text()
+    assert "**Partial.** 2 run(s) are not complete yet" in page
+    assert "written from the journals (`--report-only`)" in page and "0.125 ms" in page
+    assert "| tuner | 30 [30, 30] | 10 [10, 10] |" in page
+    # Nothing walked: the journals are as they were.
+    assert len(read_log(tmp_path / "push_friction/tuner/seed1" / LOG_NAME, ())) == 3
+    with pytest.raises(SystemExit, match="no complete run"):
+        tb.main([*common, "--methods", "optuna_tpe_log", "--report-only"])
