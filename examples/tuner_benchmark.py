@@ -358,7 +358,7 @@ def _run_tuner(case, method, seed, args, pool, evaluator) -> list[dict]:
         experiment=args.experiment,
         resume=resume,
         executor=pool,
-        progress=None,
+        progress=lambda line: print(f"{case} {method} seed {seed}: {line}", flush=True),
         plots=False,
     )
     return result.history
@@ -385,6 +385,7 @@ def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
     template = RequestTemplate.of_tuning(config, args.experiment)
     calls = GRID_CALLS if method == "grid" else args.calls
     records: dict[int, dict] = {}
+    started = time.perf_counter()
     with EvaluationService(evaluator, pool) as service:
         for batch, first in enumerate(range(1, calls + 1, args.workers)):
             numbers = list(range(first, min(first + args.workers, calls + 1)))
@@ -395,8 +396,21 @@ def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
             for record in _score(config, template, plan, service, asked, pending, batch):
                 append_record(journal, record)
                 records[int(record["call"])] = record
+                _say_call(f"{case} {method} seed {seed}", record, records, calls, started)
             points.tell([asked[n] for n in numbers], [records[n]["cost"] for n in numbers])
     return [records[n] for n in sorted(records)]
+
+
+def _say_call(run: str, record: dict, records: dict, calls: int, started: float) -> None:
+    """One progress line for a peer's call just journaled: its point, J, the best so far."""
+    best = min(float(r["cost"]) for r in records.values())
+    fell = "  FELL" if record["fell"] else ""
+    print(
+        f"{run}: [{len(records):2d}/{calls}] call {record['call']}  beta={record['beta']:8.2f}  "
+        f"gamma={record['gamma']:8.2f}  J={record['cost']:.4g}{fell}  best={best:.4g}  "
+        f"elapsed {time.perf_counter() - started:.0f} s",
+        flush=True,
+    )
 
 
 def _check_logged(journal: pathlib.Path, logged: dict, plan: list[Disturbance], duration) -> None:

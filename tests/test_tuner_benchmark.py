@@ -258,3 +258,17 @@ def test_report_only_writes_a_partial_page_from_the_complete_runs_alone(tmp_path
     assert len(read_log(tmp_path / "push_friction/tuner/seed1" / LOG_NAME, ())) == 3
     with pytest.raises(SystemExit, match="no complete run"):
         tb.main([*common, "--methods", "optuna_tpe_log", "--report-only"])
+
+
+def test_every_call_of_every_method_says_one_progress_line(tmp_path, capsys):
+    args = _args(tmp_path, "--calls", "3")
+    tb.run_peer("friction", "random_log", 0, args, _pool(), tb.valley)
+    lines = [line for line in capsys.readouterr().out.splitlines() if line.strip()]
+    assert [line.split(": ")[0] for line in lines] == ["friction random_log seed 0"] * 3
+    assert [line.split("]")[0].split("[")[1] for line in lines] == [" 1/3", " 2/3", " 3/3"]
+    assert lines[0].split("call ")[1].startswith("1  beta= 1000.00  gamma= 1000.00")
+    tb._run_tuner("friction", "tuner", 0, args, _pool(), tb.valley)
+    tuner = capsys.readouterr().out.splitlines()
+    assert all(line.startswith("friction tuner seed 0: ") for line in tuner)
+    counters = [line.split("[")[1].split("]")[0] for line in tuner if ": [" in line]
+    assert counters == ["1/3", "2/3", "3/3"]
