@@ -139,7 +139,11 @@ PEERS = {
     "optuna": ("linear", "tpe"),
     "grid": ("linear", "grid"),
 }
-#: The default cases: push with low friction, and one more disturbed case.
+#: The default cases: push with low friction (the issue's), and the case in which the
+#: weights decide falls most on the fall-rate maps at the cases' own ranges
+#: (docs/fall_maps/fall_maps.md, 8 draws): friction, with 12 of 25 settings that never
+#: fell and 9 that fell at least half the time (push_friction: 11 and 9; model_error: 2
+#: and 1; push: 10 and 0).
 ROBUST_CASES = ("push_friction", "friction")
 #: The best J after this many calls is in the table (and after the last call).
 CHECKPOINTS = (10, 15, 30)
