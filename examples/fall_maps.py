@@ -444,7 +444,7 @@ def _write(args: argparse.Namespace, plan: dict, maps: dict, tuned: dict) -> Non
         "Each cell: its falls among the map's held-out draws (randomised; the first seeds of "
         f"the held-out stream of {args.seed}, the same for every cell) and their mean J, "
         f"{args.duration:g} s "
-        f"walks. {_strengths_sentence(args.strengths)}",
+        " ".join(filter(None, ("walks.", _strengths_sentence(args.strengths)))),
         "",
         f"Calibration: a setting falling at most {100 * CALIBRATION_LOW:.0f} % of the time and "
         f"one at least {100 * CALIBRATION_HIGH:.0f} %?",

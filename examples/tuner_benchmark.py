@@ -92,10 +92,11 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import importlib.util
+import json
 import math
 import pathlib
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 
 import numpy as np
 
@@ -316,6 +317,18 @@ class OptunaPoints:
             self._study.tell(trial, float(cost))
 
 
+#: The package each optional peer's sampler needs (beside Optuna for all of them).
+NEEDS: dict[str, tuple[str, ...]] = {"optuna_gp_log": ("torch",), "optuna_cmaes_log": ("cmaes",)}
+
+
+def installed(method: str) -> bool:
+    """Whether ``method``'s packages are installed (a tuner variant needs none)."""
+    if method in TUNER_VARIANTS or PEERS[method][1] in ("random", "grid"):
+        return True
+    needs = ("optuna", *NEEDS.get(method, ()))
+    return all(importlib.util.find_spec(name) is not None for name in needs)
+
+
 def proposer(method: str, config: TuningConfig) -> FixedPoints | OptunaPoints:
     """What proposes the calls of peer ``method`` (one of PEERS) at ``config.seed``.
 
@@ -406,7 +419,11 @@ def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
 
 
 def _say_call(run: str, record: dict, records: dict, calls: int, started: float) -> None:
-    """One progress line for a peer's call just journaled: its point, J, the best so far."""
+    """One progress line for a peer's call just journaled: its point, J, the best so far.
+
+    Args:
+        started: When the run's sitting began, s (``time.perf_counter()``).
+    """
     best = min(float(r["cost"]) for r in records.values())
     fell = "  FELL" if record["fell"] else ""
     print(
@@ -532,18 +549,71 @@ def checkpoints(calls: int) -> list[int]:
 
 
 def read_runs(args, methods: Sequence[str]) -> dict[str, dict[str, list[list[dict]]]]:
-    """case -> method -> the records of each seed, from the journals under ``args.work``:
-    the complete runs (every call of the budget logged) of the seeds 0, 1, ... up to the
-    first seed not complete; a method without any is left out (see :func:`missing_runs`)."""
+    """case -> method -> the records of each seed: the runs :func:`sort_runs` counts."""
+    return sort_runs(args, methods)[0]
+
+
+def missing_runs(args, methods: Sequence[str], skipped: Iterable[str] = ()) -> list[str]:
+    """The runs :func:`sort_runs` does not count, each with why."""
+    return sort_runs(args, methods, skipped)[1]
+
+
+def sort_runs(
+    args, methods: Sequence[str], skipped: Iterable[str] = ()
+) -> tuple[dict[str, dict[str, list[list[dict]]]], list[str]]:
+    """The runs the page counts, and the others, from the journals under ``args.work``
+    (each read once, without changing it: a sitting may be writing it).
+
+    A case counts, for every method with at least one complete run (every call of its
+    budget logged), the seeds 0 .. n-1, n the fewest complete seeds in a row from 0 among
+    those methods: so that every method in a case's table stands on the same seeds (the
+    same disturbances) and each seed's reference is the best of all of them.
+
+    Args:
+        skipped: Methods whose package is not installed (said so, not as unfinished).
+
+    Returns:
+        (case -> method -> the records of each counted seed; the runs not counted, each
+        ``case method seed k (n of N calls)``, ``... (complete; held back ...)`` or
+        ``case method: not installed``).
+    """
+    skipped = set(skipped)
     runs: dict = {}
+    missing: list[str] = []
     for case in args.cases:
+        logged = {
+            m: [_records(args, case, m, seed) for seed in range(args.seeds)]
+            for m in methods
+            if m not in skipped
+        }
+        prefix = {m: _complete_prefix(per_seed, _budget(args, m)) for m, per_seed in logged.items()}
+        common = min((k for k in prefix.values() if k > 0), default=0)
         for method in methods:
-            for seed in range(args.seeds):
-                records = _records(args, case, method, seed)
-                if len(records) < _budget(args, method):
-                    break
-                runs.setdefault(case, {}).setdefault(method, []).append(records)
-    return runs
+            if method in skipped:
+                missing.append(f"{case} {method}: not installed")
+                continue
+            if prefix[method] > 0:
+                runs.setdefault(case, {})[method] = logged[method][:common]
+            budget = _budget(args, method)
+            for seed, records in enumerate(logged[method]):
+                if len(records) < budget:
+                    missing.append(
+                        f"{case} {method} seed {seed} ({len(records)} of {budget} calls)"
+                    )
+                elif seed >= common:
+                    missing.append(
+                        f"{case} {method} seed {seed} (complete; held back until every method "
+                        f"in the table has seed {seed})"
+                    )
+    return runs, missing
+
+
+def _complete_prefix(per_seed: list[list[dict]], budget: int) -> int:
+    """How many seeds from 0 on have a complete run, in a row."""
+    n = 0
+    while n < len(per_seed) and len(per_seed[n]) >= budget:
+        n += 1
+    return n
 
 
 def _budget(args, method: str) -> int:
@@ -551,23 +621,34 @@ def _budget(args, method: str) -> int:
 
 
 def _records(args, case: str, method: str, seed: int) -> list[dict]:
-    """The logged calls of one run within its budget, in call order."""
+    """The logged calls of one run within its budget, in call order, read without
+    changing the journal (a line still being written is left out).
+
+    Raises:
+        SystemExit: A call was scored on another number of disturbances or on walks of
+            another duration than ``args`` gives.
+    """
     journal = _folder(args, case, method, seed) / LOG_NAME
+    if not journal.is_file():
+        return []
+    pieces = journal.read_bytes().split(b"\n")[:-1]  # the last piece: "" or unfinished
+    records = []
+    for number, piece in enumerate(pieces, start=1):
+        try:
+            records.append(json.loads(piece))
+        except ValueError:
+            raise SystemExit(f"{journal}: line {number} is not a record; repair it") from None
+    expected = args.disturbances if args.disturbances > 1 else 0
+    for record in records:
+        other_k = len(record.get("disturbances") or []) != expected
+        if other_k or record.get("duration", args.duration) != args.duration:
+            raise SystemExit(
+                f"{journal}: call {record['call']} was scored on other disturbances or another "
+                f"duration than --disturbances {args.disturbances} --duration "
+                f"{args.duration:g}; give the options it ran with, or another --work."
+            )
     budget = _budget(args, method)
-    records = [r for r in read_log(journal, ("beta", "gamma")) if r["call"] <= budget]
-    return sorted(records, key=lambda r: r["call"])
-
-
-def missing_runs(args, methods: Sequence[str]) -> list[str]:
-    """The runs :func:`read_runs` leaves out, each ``case method seed k (n of N calls)``."""
-    missing = []
-    for case in args.cases:
-        for method in methods:
-            for seed in range(args.seeds):
-                logged, budget = len(_records(args, case, method, seed)), _budget(args, method)
-                if logged < budget:
-                    missing.append(f"{case} {method} seed {seed} ({logged} of {budget} calls)")
-    return missing
+    return sorted((r for r in records if r["call"] <= budget), key=lambda r: r["call"])
 
 
 def _logged_calls(journal: pathlib.Path) -> int:
@@ -631,10 +712,13 @@ def _command(args) -> str:
 
 
 def _header(args, wall: float | None, step_ms: float) -> list[str]:
-    sitting = (
-        "This page was written from the journals (`--report-only`)"
+    sitting, when = (
+        ("This page was written from the journals (`--report-only`)", "as the page was written")
         if wall is None
-        else f"This sitting took {wall / 60:.1f} min of wall time (resuming what was logged)"
+        else (
+            f"This sitting took {wall / 60:.1f} min of wall time (resuming what was logged)",
+            "at its start",
+        )
     )
     what = (
         "the analytic stand-in `valley` (not the walk)"
@@ -652,8 +736,8 @@ def _header(args, wall: float | None, step_ms: float) -> list[str]:
         "",
         f"Written by `{_command(args)}` on {what}, every call scored on {scored}; "
         f"{args.workers} rollouts at once. {sitting}; one plant step "
-        f"(`benchmarks/plant_step.py`, median of {PLANT_STEPS}) took {step_ms:.3f} ms at its "
-        "start. Best J after n calls: the median over the seeds, [min, max] in brackets; "
+        f"(`benchmarks/plant_step.py`, median of {PLANT_STEPS}) took {step_ms:.3f} ms {when}. "
+        "Best J after n calls: the median over the seeds, [min, max] in brackets; "
         f"calls to within 5 %: the calls until the best J is within {100 * WITHIN:g} % of "
         "the lowest J any method found at that seed "
         "(median [min, max]); fell: the share of calls that fell (any of their rollouts).",
@@ -815,9 +899,10 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
     return args
 
 
-def run_all(args, pool: cf.Executor, evaluator: Callable) -> None:
+def run_all(args, pool: cf.Executor, evaluator: Callable) -> set[str]:
     """Every method on every case, seed by seed (so that an interrupted benchmark has
-    whole seeds of every method to report)."""
+    whole seeds of every method to report); returns the methods skipped, their package
+    not installed."""
     skipped: set[str] = set()
     for seed in range(args.seeds):
         for case in args.cases:
@@ -837,6 +922,7 @@ def run_all(args, pool: cf.Executor, evaluator: Callable) -> None:
                     f"({time.perf_counter() - t0:.0f} s)",
                     flush=True,
                 )
+    return skipped
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -846,7 +932,8 @@ def main(argv: Sequence[str] | None = None) -> None:
     args.experiment = load_experiment(None)
     args.out.mkdir(parents=True, exist_ok=True)
     if args.report_only:
-        runs, missing = read_runs(args, args.methods), missing_runs(args, args.methods)
+        skipped = [m for m in args.methods if not installed(m)]
+        runs, missing = sort_runs(args, args.methods, skipped)
         if not runs:
             raise SystemExit(f"tuner_benchmark.py: no complete run under {args.work} yet")
         write_page(args, runs, suffix, None, plant_step_ms(), missing)
@@ -868,20 +955,14 @@ def main(argv: Sequence[str] | None = None) -> None:
     processes = make_executor("local", args.workers)
     pool = MemoExecutor(processes)
     try:
-        run_all(args, pool, evaluator)
+        skipped = run_all(args, pool, evaluator)
     except BaseException:
         stop_executor(processes)
         raise
     processes.shutdown(wait=True)
     print(f"{pool.hits} rollouts answered from memory", flush=True)
-    write_page(
-        args,
-        read_runs(args, args.methods),
-        suffix,
-        time.perf_counter() - start,
-        step_ms,
-        missing_runs(args, args.methods),
-    )
+    runs, missing = sort_runs(args, args.methods, skipped)
+    write_page(args, runs, suffix, time.perf_counter() - start, step_ms, missing)
     print(f"wrote {args.out / f'tuner_benchmark{suffix}.md'}", flush=True)
 
 

@@ -194,6 +194,7 @@ def test_the_table_on_a_hand_made_journal(tmp_path):
     _journal(tmp_path, "grid", 0, [15] * 25, fell=(1,))
     _journal(tmp_path, "grid", 1, [8] + [20] * 24)
     args = _args(tmp_path, "--calls", "12", "--seeds", "2", "--cases", "push_friction")
+    args.disturbances = 1  # the hand-made calls record no disturbances
     runs = tb.read_runs(args, ["tuner", "random_log", "grid"])
     summary = tb.summarise(runs["push_friction"], 12)
     assert summary["best_reference"] == [10.0, 8.0]
@@ -240,7 +241,7 @@ def test_report_only_writes_a_partial_page_from_the_complete_runs_alone(tmp_path
     monkeypatch.setattr(tb, "plant_step_ms", lambda: 0.125)
     out = tmp_path / "page"
     common = ["--evaluator", "valley", "--work", str(tmp_path), "--out", str(out)]
-    common += ["--calls", "12", "--seeds", "2", "--cases", "push_friction"]
+    common += ["--calls", "12", "--seeds", "2", "--cases", "push_friction", "--disturbances", "1"]
     tb.main([*common, "--methods", "tuner,random_log", "--report-only"])
     data = json.loads((out / "tuner_benchmark_valley.json").read_text())
     methods = data["push_friction"]["methods"]
@@ -272,3 +273,41 @@ def test_every_call_of_every_method_says_one_progress_line(tmp_path, capsys):
     assert all(line.startswith("friction tuner seed 0: ") for line in tuner)
     counters = [line.split("[")[1].split("]")[0] for line in tuner if ": [" in line]
     assert counters == ["1/3", "2/3", "3/3"]
+
+
+def test_a_case_counts_every_method_on_the_same_seeds_and_says_why_a_run_is_left_out(tmp_path):
+    _journal(tmp_path, "tuner", 0, [30] * 11 + [10])
+    _journal(tmp_path, "tuner", 1, [9] * 12)  # complete, but random_log has no seed 1
+    _journal(tmp_path, "random_log", 0, [20] * 12)
+    _journal(tmp_path, "random_log", 1, [20] * 5)
+    journal = tmp_path / "push_friction" / "random_log" / "seed1" / LOG_NAME
+    journal.write_bytes(journal.read_bytes() + b'{"call": 6, "co')  # a line being written
+    before = journal.read_bytes()
+    args = _args(tmp_path, "--calls", "12", "--seeds", "2", "--cases", "push_friction")
+    args.disturbances = 1
+    runs, missing = tb.sort_runs(args, ["tuner", "random_log", "optuna_gp_log"], ["optuna_gp_log"])
+    assert {m: len(per_seed) for m, per_seed in runs["push_friction"].items()} == {
+        "tuner": 1,
+        "random_log": 1,
+    }
+    assert tb.summarise(runs["push_friction"], 12)["best_reference"] == [10.0]
+    assert missing == [
+        "push_friction tuner seed 1 (complete; held back until every method in the table has "
+        "seed 1)",
+        "push_friction random_log seed 1 (5 of 12 calls)",
+        "push_friction optuna_gp_log: not installed",
+    ]
+    assert journal.read_bytes() == before  # read, not repaired: a sitting may be writing it
+    args.disturbances = 4
+    with pytest.raises(SystemExit, match="scored on other disturbances"):
+        tb.sort_runs(args, ["tuner"])
+
+
+def test_a_method_is_installed_when_its_sampler_packages_are(monkeypatch):
+    assert tb.installed("tuner") and tb.installed("random_log") and tb.installed("grid")
+    real = tb.importlib.util.find_spec
+    monkeypatch.setattr(
+        tb.importlib.util, "find_spec", lambda name: None if name == "torch" else real(name)
+    )
+    assert not tb.installed("optuna_gp_log")
+    assert tb.installed("optuna_tpe_log") == (real("optuna") is not None)
