@@ -813,9 +813,9 @@ def write_page(
     lines = _header(args, wall, step_ms)
     if missing:
         lines += [
-            f"**Partial.** {len(missing)} run(s) are not complete yet; the tables count only "
-            "the complete runs (a method's seeds 0, 1, ... up to its first incomplete one), so a "
-            "method may stand on fewer seeds than another. Not complete: "
+            f"**Partial.** {len(missing)} run(s) are not counted yet; the tables count only "
+            "the complete runs, every method of a case on the same seeds (0 .. n-1, n the "
+            "fewest complete seeds in a row of the methods shown). Not counted: "
             + "; ".join(missing) + ". Run the command above again to go on.",
             "",
         ]  # fmt: skip

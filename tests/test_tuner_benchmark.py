@@ -252,7 +252,7 @@ def test_report_only_writes_a_partial_page_from_the_complete_runs_alone(tmp_path
         "push_friction random_log seed 1 (0 of 12 calls)",
     ]
     page = (out / "tuner_benchmark_valley.md").read_text()
-    assert "**Partial.** 2 run(s) are not complete yet" in page
+    assert "**Partial.** 2 run(s) are not counted yet" in page
     assert "written from the journals (`--report-only`)" in page and "0.125 ms" in page
     assert "| tuner | 30 [30, 30] | 10 [10, 10] |" in page
     # Nothing walked: the journals are as they were.
