@@ -62,7 +62,8 @@ case). The page states this sitting's wall time and the time of one plant step
 (``benchmarks/plant_step.py``) measured at its start. Before starting, it
 prints how many walks the sitting has left and their wall time at about
 :data:`WALK_WALL_S` s per 5 s walk on each of the 2 workers. The tables count the
-complete runs only (a method's seeds 0, 1, ... up to its first incomplete one);
+complete runs only, every method of a case on the same seeds (0 .. n-1, n the
+fewest complete seeds in a row of the methods shown);
 ``--report-only`` walks nothing and writes the page from the runs complete so
 far, saying it is partial and which runs are missing (``missing_runs`` in the
 JSON), so a benchmark that spans several sittings can be read as it goes.
@@ -400,7 +401,7 @@ def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
     logged = {int(r["call"]): r for r in read_log(journal, config.names)}
     _check_logged(journal, logged, plan, config.duration)
     template = RequestTemplate.of_tuning(config, args.experiment)
-    calls = GRID_CALLS if method == "grid" else args.calls
+    calls = _budget(args, method)
     records: dict[int, dict] = {}
     started = time.perf_counter()
     with EvaluationService(evaluator, pool) as service:
@@ -553,11 +554,6 @@ def read_runs(args, methods: Sequence[str]) -> dict[str, dict[str, list[list[dic
     return sort_runs(args, methods)[0]
 
 
-def missing_runs(args, methods: Sequence[str], skipped: Iterable[str] = ()) -> list[str]:
-    """The runs :func:`sort_runs` does not count, each with why."""
-    return sort_runs(args, methods, skipped)[1]
-
-
 def sort_runs(
     args, methods: Sequence[str], skipped: Iterable[str] = ()
 ) -> tuple[dict[str, dict[str, list[list[dict]]]], list[str]]:
@@ -667,7 +663,7 @@ def estimate(args, methods: Sequence[str]) -> tuple[int, float]:
         for seed in range(args.seeds):
             firsts = 0
             for method in methods:
-                budget = GRID_CALLS if method == "grid" else args.calls
+                budget = _budget(args, method)
                 logged = _logged_calls(_folder(args, case, method, seed) / LOG_NAME)
                 calls += max(budget - logged, 0)
                 firsts += logged == 0
@@ -801,7 +797,7 @@ def write_page(
     Args:
         wall: The sitting's wall time, s (None: the page is written from the
             journals alone, ``--report-only``).
-        missing: The runs not complete yet (:func:`missing_runs`): the page
+        missing: The runs not complete yet (:func:`sort_runs`): the page
             then says it is partial and names them.
     """
     data = {case: summarise(methods, args.calls) for case, methods in runs.items()}
