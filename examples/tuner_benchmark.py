@@ -93,7 +93,6 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import importlib.util
-import json
 import math
 import pathlib
 import time
@@ -621,19 +620,17 @@ def _records(args, case: str, method: str, seed: int) -> list[dict]:
     changing the journal (a line still being written is left out).
 
     Raises:
-        SystemExit: A call was scored on another number of disturbances or on walks of
-            another duration than ``args`` gives.
+        SystemExit: A line before the last is not a record, or a call was scored on
+            another number of disturbances or on walks of another duration than
+            ``args`` gives.
     """
     journal = _folder(args, case, method, seed) / LOG_NAME
     if not journal.is_file():
         return []
-    pieces = journal.read_bytes().split(b"\n")[:-1]  # the last piece: "" or unfinished
-    records = []
-    for number, piece in enumerate(pieces, start=1):
-        try:
-            records.append(json.loads(piece))
-        except ValueError:
-            raise SystemExit(f"{journal}: line {number} is not a record; repair it") from None
+    try:
+        records = read_log(journal, (), repair=False)
+    except TuningError as err:
+        raise SystemExit(str(err)) from None
     expected = args.disturbances if args.disturbances > 1 else 0
     for record in records:
         other_k = len(record.get("disturbances") or []) != expected

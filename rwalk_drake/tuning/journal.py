@@ -117,17 +117,22 @@ def fingerprint_differences(earlier: dict, fingerprint: dict) -> list[str]:
     return differences
 
 
-def read_log(path: Path, names: Sequence[str]) -> list[dict]:
-    """Reads evaluations.jsonl, repairing a truncated last line (TuningWarning).
+def read_log(path: Path, names: Sequence[str], repair: bool = True) -> list[dict]:
+    """Reads evaluations.jsonl, by default repairing a truncated last line (TuningWarning).
 
-    A last line cut short by a kill is removed from the file (its point will be
-    evaluated again); a complete last line missing only its newline gets one.
-    Any other unreadable line raises TuningError.
+    With ``repair`` (a run about to append to the log), a last line cut short by
+    a kill is removed from the file (its point will be evaluated again) and a
+    complete last line missing only its newline gets one. Without it (a reader
+    beside a run that may be writing), the file is not changed and a last line
+    without its newline, finished or not, is left out. Any other unreadable line
+    raises TuningError.
     """
     if not path.exists():
         return []
     data = path.read_bytes()
     lines = data.split(b"\n")
+    if not repair:
+        lines[-1] = b""  # "" after the last newline, or a line still being written
     records: list[dict] = []
     good_bytes = 0
     for index, line in enumerate(lines):
