@@ -108,7 +108,7 @@ from rwalk_drake.tuning.disturbances import Disturbance, disturbance_plan
 from rwalk_drake.tuning.errors import TuningError
 from rwalk_drake.tuning.executors import make_executor, stop_executor
 from rwalk_drake.tuning.journal import LOG_NAME, append_record, call_record, outcome, read_log
-from rwalk_drake.tuning.optimizer import from_search, to_search
+from rwalk_drake.tuning.optimizer import from_search, surrogate_at, to_search
 from rwalk_drake.tuning.service import EvaluationService, RequestTemplate, WeightSetting
 from rwalk_drake.tuning.tuner import tune
 
@@ -123,6 +123,9 @@ METHODS = (
     "grid",
 )
 #: Variants of the tuner that ``--methods`` also accepts: (search space, cost transform).
+#: The chance of beating the tuner's best below which its surrogate is said to
+#: have steered away from a point: one sigma's tail, Phi(-1).
+ONE_SIGMA_TAIL = 0.1587
 TUNER_VARIANTS = {
     "tuner": ("log", "log"),
     "tuner_linear_raw": ("linear", "raw"),
@@ -786,6 +789,91 @@ def _verdicts(methods: dict, calls: int) -> list[str]:
     return lines
 
 
+def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dict]:
+    """Per seed at which the tuner's best J is more than 5 % above the lowest any
+    method found: that point (``point``, ``by``, ``cost``), the tuner's best
+    (``tuner_point``, ``tuner_cost``), and what the tuner's surrogate, fitted on its
+    own calls, says at the point (``surrogate_cost`` and its one-sigma band
+    ``surrogate_band``, J; ``chance_below``: its probability that J there beats the
+    tuner's best; the kernel's ``length_scales``, u) with the distance in u of the
+    tuner's nearest call (``nearest_call_u``).
+
+    ``ruled_out``: the chance is below one sigma's (15.9 %), so what the surrogate
+    had learnt steered it away from the point (its length scales, the points it
+    had); otherwise it left the point open and its acquisition did not try it (its
+    exploration).
+    """
+    if "tuner" not in runs:
+        return []
+    misses = []
+    for seed, tuner in enumerate(runs["tuner"]):
+        candidates = [(r, m) for m, per_seed in runs.items() if seed < len(per_seed)
+                      for r in per_seed[seed]]  # fmt: skip
+        best, by = min(candidates, key=lambda pair: float(pair[0]["cost"]))
+        own = min(tuner, key=lambda r: float(r["cost"]))
+        if float(own["cost"]) <= 1.05 * float(best["cost"]):
+            continue
+        config = method_config(case, seed, args, *TUNER_VARIANTS["tuner"])
+        point = [float(best[name]) for name in config.names]
+        at = surrogate_at(config, tuner, [point])
+        chance = float(at.chance_below(config, float(own["cost"]))[0])
+        target = np.array(to_search(config, point))
+        nearest = min(
+            float(
+                np.linalg.norm(np.array(to_search(config, [r[n] for n in config.names])) - target)
+            )
+            for r in tuner
+        )
+        misses.append(
+            {
+                "seed": seed,
+                "by": by,
+                "point": point,
+                "cost": float(best["cost"]),
+                "tuner_point": [float(own[name]) for name in config.names],
+                "tuner_cost": float(own["cost"]),
+                "surrogate_cost": float(at.mean[0]),
+                "surrogate_band": [float(at.low[0]), float(at.high[0])],
+                "chance_below": chance,
+                "ruled_out": chance < ONE_SIGMA_TAIL,
+                "length_scales": at.length_scales,
+                "nearest_call_u": nearest,
+            }
+        )
+    return misses
+
+
+def _miss_lines(misses: Sequence[dict]) -> list[str]:
+    """The page's account of :func:`tuner_misses`."""
+    if not misses:
+        return []
+    lines = [
+        "Where the tuner missed (its surrogate refitted on its own calls, read at the "
+        "lowest-J point any method found at that seed):",
+        "",
+    ]
+    for miss in misses:
+        point = ", ".join(f"{w:.3g}" for w in miss["point"])
+        own = ", ".join(f"{w:.3g}" for w in miss["tuner_point"])
+        low, high = miss["surrogate_band"]
+        scales = ", ".join(f"{n} {u:.2f}" for n, u in miss["length_scales"].items())
+        why = (
+            "the model steered away from the point"
+            if miss["ruled_out"]
+            else "the model left the point open and the acquisition did not try it (its "
+            "exploration)"
+        )
+        lines.append(
+            f"- seed {miss['seed']}: {miss['by']} found J {miss['cost']:.3g} at ({point}); the "
+            f"tuner's best was {miss['tuner_cost']:.3g}, at ({own}). Its surrogate predicted J "
+            f"{miss['surrogate_cost']:.3g} there (one sigma: {low:.3g} to {high:.3g}), a chance of "
+            f"{100 * miss['chance_below']:.0f} % of beating {miss['tuner_cost']:.3g}: "
+            f"{why}. The tuner's nearest call was {miss['nearest_call_u']:.2f} away in u; "
+            f"the kernel's length scales in u: {scales}."
+        )
+    return [*lines, ""]
+
+
 def write_page(
     args, runs: dict, suffix: str, wall: float | None, step_ms: float, missing: Sequence[str] = ()
 ) -> None:
@@ -798,6 +886,8 @@ def write_page(
             then says it is partial and names them.
     """
     data = {case: summarise(methods, args.calls) for case, methods in runs.items()}
+    for case, methods in runs.items():
+        data[case]["tuner_misses"] = tuner_misses(case, methods, args)
     write_json(
         args.out / f"tuner_benchmark{suffix}.json",
         {**data, "missing_runs": list(missing)} if missing else data,
@@ -813,7 +903,7 @@ def write_page(
             "",
         ]  # fmt: skip
     for case, summary in data.items():
-        lines += _table(case, summary, args)
+        lines += _table(case, summary, args) + _miss_lines(summary["tuner_misses"])
     lines.append(f"![best J so far against calls](tuner_benchmark{suffix}.png)")
     (args.out / f"tuner_benchmark{suffix}.md").write_text("\n".join(lines) + "\n")
 

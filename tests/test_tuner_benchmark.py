@@ -311,3 +311,30 @@ def test_a_method_is_installed_when_its_sampler_packages_are(monkeypatch):
     )
     assert not tb.installed("optuna_gp_log")
     assert tb.installed("optuna_tpe_log") == (real("optuna") is not None)
+
+
+def _walk(beta, gamma, cost, call):
+    return {"call": call, "beta": beta, "gamma": gamma, "cost": cost, "fell": cost > 100}
+
+
+def test_the_page_says_where_the_tuner_missed_and_what_its_surrogate_said_there(tmp_path):
+    args = _args(tmp_path, "--calls", "8")
+    levels = [(1000.0, 1000.0), (100.0, 100.0), (300.0, 30.0), (30.0, 300.0)]
+    tuner = [_walk(b, g, 20.0 + b / 100 + g / 100, n) for n, (b, g) in enumerate(levels, 1)]
+    peer = [_walk(1000.0, 1000.0, 30.0, 1), _walk(3.0, 3.0, 5.0, 2)]
+    misses = tb.tuner_misses("push_friction", {"tuner": [tuner], "random_log": [peer]}, args)
+    assert len(misses) == 1
+    miss = misses[0]
+    assert (miss["seed"], miss["by"], miss["point"], miss["cost"]) == (0, "random_log", [3, 3], 5)
+    assert (miss["tuner_point"], miss["tuner_cost"]) == ([100.0, 100.0], 22.0)
+    assert 0.0 <= miss["chance_below"] <= 1.0
+    assert miss["ruled_out"] == (miss["chance_below"] < tb.ONE_SIGMA_TAIL)
+    low, high = miss["surrogate_band"]
+    assert low < miss["surrogate_cost"] < high
+    assert miss["nearest_call_u"] == pytest.approx(math.sqrt(2) * math.log10(101 / 4))
+    lines = "\n".join(tb._miss_lines(misses))
+    assert "seed 0: random_log found J 5 at (3, 3); the tuner's best was 22, at (100, 100)" in lines
+    # Within 5 % of the best any method found is no miss.
+    close = [_walk(1000.0, 1000.0, 30.0, 1), _walk(3.0, 3.0, 21.5, 2)]
+    assert tb.tuner_misses("push_friction", {"tuner": [tuner], "random_log": [close]}, args) == []
+    assert tb.tuner_misses("push_friction", {"random_log": [peer]}, args) == []

@@ -33,6 +33,7 @@ itself and counts it (:attr:`WeightOptimizer.repeats`), so the tuning can say
 it once in its own words; the points asked are the same.
 """
 
+import dataclasses
 import math
 import warnings
 from collections.abc import Callable, Sequence
@@ -155,6 +156,16 @@ class WeightOptimizer:
         return mean
 
 
+def _fitted(config: TuningConfig, history: Sequence[dict]) -> WeightOptimizer:
+    """A WeightOptimizer whose GP is fitted afresh on the whole history."""
+    optimizer = WeightOptimizer(config, n_initial_points=1)
+    optimizer.tell(
+        [[float(r[name]) for name in config.names] for r in history],
+        [float(r["cost"]) for r in history],
+    )
+    return optimizer
+
+
 def surrogate_mean(
     config: TuningConfig, history: Sequence[dict]
 ) -> Callable[[np.ndarray], np.ndarray]:
@@ -163,9 +174,65 @@ def surrogate_mean(
     The GP is fitted afresh on the whole history with the run's settings and
     seed, so the same journal gives the same surrogate, resumed run or not.
     """
-    optimizer = WeightOptimizer(config, n_initial_points=1)
-    optimizer.tell(
-        [[float(r[name]) for name in config.names] for r in history],
-        [float(r["cost"]) for r in history],
+    return _fitted(config, history).mean()
+
+
+@dataclasses.dataclass(frozen=True)
+class SurrogateAt:
+    """What the surrogate of a history says at some points.
+
+    Attributes:
+        mean: its mean cost at each point, in units of J, (n,).
+        low: J one standard deviation below the mean, (n,); the band is taken
+            on the modelled (transformed) cost, so under the default log(1 + J)
+            it is a factor, not a difference.
+        high: J one standard deviation above the mean, (n,).
+        length_scales: the fitted kernel's length scale of each weight, in the
+            surrogate's coordinates u (for the log space, decades of 1 + w).
+        modelled_mean: the GP's mean of the modelled cost (log(1 + J) by
+            default), (n,).
+        modelled_std: the GP's standard deviation of the modelled cost, (n,).
+    """
+
+    mean: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+    length_scales: dict[str, float]
+    modelled_mean: np.ndarray
+    modelled_std: np.ndarray
+
+    def chance_below(self, config: TuningConfig, cost: float) -> np.ndarray:
+        """The surrogate's probability that J lies below ``cost`` at each point (n,):
+        scikit-optimize's probability of improvement on ``cost``."""
+        z = (transform_cost(config, cost) - self.modelled_mean) / self.modelled_std
+        return 0.5 * (1.0 + np.vectorize(math.erf)(z / math.sqrt(2.0)))
+
+
+def surrogate_at(
+    config: TuningConfig, history: Sequence[dict], points: Sequence[Sequence[float]]
+) -> SurrogateAt:
+    """The surrogate fitted afresh on the whole history (as :func:`surrogate_mean`),
+    read at ``points`` (n, d) in weight units: its mean, its one-sigma band and its
+    length scales, which tell a point the model ruled out from one it left open."""
+    optimizer = _fitted(config, history)
+    model = optimizer._optimizer.models[-1]
+    space = optimizer._optimizer.space
+    u = space.transform([to_search(config, p) for p in points])
+    mean, std = model.predict(u, return_std=True)
+    # scikit-optimize normalises each dimension of u to [0, 1] for its GP, so a
+    # fitted length scale times the dimension's span in u is in units of u.
+    params = model.kernel_.get_params()
+    (key,) = [k for k in params if k.endswith("length_scale")]
+    scales = np.broadcast_to(np.asarray(params[key], dtype=float), (len(config.names),))
+    spans = [np.subtract(*to_search(config, [d.high, d.low])) for d in config.dimensions]
+    return SurrogateAt(
+        mean=untransform_cost(config, mean),
+        low=untransform_cost(config, mean - std),
+        high=untransform_cost(config, mean + std),
+        length_scales={
+            name: float(scale * span)
+            for name, scale, span in zip(config.names, scales, spans, strict=True)
+        },
+        modelled_mean=np.asarray(mean, dtype=float),
+        modelled_std=np.asarray(std, dtype=float),
     )
-    return optimizer.mean()

@@ -1,0 +1,59 @@
+"""The surrogate of a finished history, read at chosen points (no simulation)."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.optimizer import surrogate_at, surrogate_mean
+
+LEVELS = [0.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0]
+
+
+def _bowl(beta: float, gamma: float) -> float:
+    """J = 5 at (9, 30), rising with the squared distance in log10(1 + w)."""
+    ub, ug = math.log10(1 + beta), math.log10(1 + gamma)
+    return 5.0 + 20.0 * (ub - 1.0) ** 2 + 20.0 * (ug - math.log10(31.0)) ** 2
+
+
+@pytest.fixture(scope="module")
+def history():
+    return [
+        {"beta": b, "gamma": g, "cost": _bowl(b, g)} for b, g in itertools.product(LEVELS, LEVELS)
+    ]
+
+
+def test_its_mean_is_surrogate_mean_and_its_band_brackets_it(history):
+    config = TuningConfig()
+    points = [[9.0, 30.0], [0.0, 1000.0], [500.0, 2.0]]
+    at = surrogate_at(config, history, points)
+    assert np.array_equal(at.mean, surrogate_mean(config, history)(np.array(points)))
+    assert np.all(at.low < at.mean) and np.all(at.mean < at.high)
+    # log(1 + J) is modelled, so the band is a factor on 1 + J, the same both ways.
+    np.testing.assert_allclose((1 + at.high) / (1 + at.mean), (1 + at.mean) / (1 + at.low))
+
+
+def test_the_chance_of_beating_a_cost_is_a_probability_that_grows_with_it(history):
+    config = TuningConfig()
+    at = surrogate_at(config, history, [[9.0, 30.0], [1000.0, 0.0]])
+    chances = [at.chance_below(config, cost) for cost in (1.0, 10.0, 100.0, 1e4)]
+    for lower, higher in itertools.pairwise(chances):
+        assert np.all(lower <= higher)
+    assert np.all(chances[-1] > 0.99)
+    # At the bowl's bottom (J = 5) beating 10 is near certain; at a far corner
+    # (J about 100) near impossible.
+    assert chances[1][0] > 0.9 and chances[1][1] < 0.1
+
+
+def test_its_length_scales_are_in_decades_of_each_weight(history):
+    config = TuningConfig()
+    scales = surrogate_at(config, history, [[9.0, 30.0]]).length_scales
+    assert list(scales) == ["beta", "gamma"]
+    # The bowl is isotropic in u, and spans 3 decades: the fitted scales agree
+    # with each other and lie well inside the decades searched.
+    assert 0.2 < scales["beta"] < 3.0 and 0.2 < scales["gamma"] < 3.0
+    assert scales["beta"] == pytest.approx(scales["gamma"], rel=0.25)
