@@ -56,13 +56,15 @@ as an uninterrupted run.
 At the end it writes ``OUT/tuner_benchmark.md``, ``OUT/tuner_benchmark.json``
 (case -> ``best_reference``: the lowest J any method found at each seed, and
 ``methods`` -> method -> ``best_after``: call count -> best J of each seed,
-``calls_to_within_5pct`` of each seed (null: never), ``fell_share``, ``calls``)
-and ``OUT/tuner_benchmark.png`` (best J so far against calls, one panel per
-case). The page states this sitting's wall time and the time of one plant step
-(``benchmarks/plant_step.py``) measured at its start. Before starting, it
-prints how many walks the sitting has left and their wall time at about
-:data:`WALK_WALL_S` s per 5 s walk on each of the 2 workers. The tables count the
-complete runs only, every method of a case on the same seeds (0 .. n-1, n the
+``calls_to_within_5pct`` of each seed (null: never), ``fell_share``, ``calls``;
+``tuner_misses``: the seeds at which the tuner ended more than 5 % above that
+lowest J, with what its surrogate, refitted on its calls, gives at the point
+that reached it, :func:`tuner_misses`) and ``OUT/tuner_benchmark.png`` (best J so
+far against calls, one panel per case). The page states this sitting's wall time
+and the time of one plant step (``benchmarks/plant_step.py``) measured at its
+start. Before starting, it prints how many walks the sitting has left and their
+wall time at about :data:`WALK_WALL_S` s per 5 s walk on each of the 2 workers.
+The tables count the complete runs only, every method of a case on the same seeds (0 .. n-1, n the
 fewest complete seeds in a row of the methods shown);
 ``--report-only`` walks nothing and writes the page from the runs complete so
 far, saying it is partial and which runs are missing (``missing_runs`` in the
@@ -123,9 +125,6 @@ METHODS = (
     "grid",
 )
 #: Variants of the tuner that ``--methods`` also accepts: (search space, cost transform).
-#: The chance of beating the tuner's best below which its surrogate is said to
-#: have steered away from a point: one sigma's tail, Phi(-1).
-ONE_SIGMA_TAIL = 0.1587
 TUNER_VARIANTS = {
     "tuner": ("log", "log"),
     "tuner_linear_raw": ("linear", "raw"),
@@ -153,6 +152,11 @@ ROBUST_CASES = ("push_friction", "friction")
 CHECKPOINTS = (10, 15, 30)
 #: "Within 5 %": best J <= (1 + WITHIN) times the lowest J any method found at the seed.
 WITHIN = 0.05
+#: The chance of beating the tuner's best below which its surrogate, refitted on its
+#: calls, is said to rule a point out: one sigma's tail, Phi(-1).
+ONE_SIGMA_TAIL = 0.1587
+#: The searched weights, the keys every journal line has.
+NAMES = ("beta", "gamma")
 #: The 25-point grid, per weight; the grid's first call is (1000, 1000).
 GRID = (1000.0, 400.0, 100.0, 10.0, 0.0)
 GRID_CALLS = len(GRID) ** 2
@@ -623,15 +627,16 @@ def _records(args, case: str, method: str, seed: int) -> list[dict]:
     changing the journal (a line still being written is left out).
 
     Raises:
-        SystemExit: A line before the last is not a record, or a call was scored on
-            another number of disturbances or on walks of another duration than
-            ``args`` gives.
+        SystemExit: A line before the last is not a record (not JSON, or without a
+            call, its batch, cost, fall or weights), a call appears twice, or a call
+            was scored on another number of disturbances or on walks of another
+            duration than ``args`` gives.
     """
     journal = _folder(args, case, method, seed) / LOG_NAME
     if not journal.is_file():
         return []
     try:
-        records = read_log(journal, (), repair=False)
+        records = read_log(journal, NAMES, repair=False)
     except TuningError as err:
         raise SystemExit(str(err)) from None
     expected = args.disturbances if args.disturbances > 1 else 0
@@ -764,8 +769,8 @@ def _table(case: str, summary: dict, args) -> list[str]:
 
 def _verdicts(methods: dict, calls: int) -> list[str]:
     """Whether the tuner's median best J after 15 and after the last call is below
-    every other method's (the grid: its best of 25)."""
-    if "tuner" not in methods:
+    every other method's (the grid: its best of 25); none without the tuner or a peer."""
+    if "tuner" not in methods or len(methods) < 2:
         return []
     lines = []
     for count in sorted({c for c in (15, calls) if c <= calls}):
@@ -790,18 +795,20 @@ def _verdicts(methods: dict, calls: int) -> list[str]:
 
 
 def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dict]:
-    """Per seed at which the tuner's best J is more than 5 % above the lowest any
-    method found: that point (``point``, ``by``, ``cost``), the tuner's best
-    (``tuner_point``, ``tuner_cost``), and what the tuner's surrogate, fitted on its
-    own calls, says at the point (``surrogate_cost`` and its one-sigma band
-    ``surrogate_band``, J; ``chance_below``: its probability that J there beats the
-    tuner's best; the kernel's ``length_scales``, u) with the distance in u of the
-    tuner's nearest call (``nearest_call_u``).
+    """Per seed at which the tuner's best J is more than 5 % (:data:`WITHIN`) above the
+    lowest any method found: that point (``point``, found ``by`` a method at
+    ``cost``), the tuner's best (``tuner_point``, ``tuner_cost``), and what the
+    tuner's surrogate, refitted after the run on all its calls, gives at the point:
+    ``surrogate_cost`` and its one-sigma band ``surrogate_band`` (J),
+    ``chance_below`` (its probability that J there beats the tuner's best), the
+    kernel's ``length_scales`` (u), and the distance of the tuner's nearest call, in
+    u (``nearest_call_u``) and in length scales (``nearest_call_scales``).
 
-    ``ruled_out``: the chance is below one sigma's (15.9 %), so what the surrogate
-    had learnt steered it away from the point (its length scales, the points it
-    had); otherwise it left the point open and its acquisition did not try it (its
-    exploration).
+    ``ruled_out``: the chance is below :data:`ONE_SIGMA_TAIL`, so by the end of its
+    run the surrogate judged the point unlikely to beat its best (what its calls
+    and length scales made of the region); otherwise it left the point open and its
+    calls never came near it. The refit is not the acquisition the run acted on,
+    batch by batch; it says what the run had learnt at its end.
     """
     if "tuner" not in runs:
         return []
@@ -811,19 +818,17 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
                       for r in per_seed[seed]]  # fmt: skip
         best, by = min(candidates, key=lambda pair: float(pair[0]["cost"]))
         own = min(tuner, key=lambda r: float(r["cost"]))
-        if float(own["cost"]) <= 1.05 * float(best["cost"]):
+        if float(own["cost"]) <= (1.0 + WITHIN) * float(best["cost"]):
             continue
         config = method_config(case, seed, args, *TUNER_VARIANTS["tuner"])
         point = [float(best[name]) for name in config.names]
         at = surrogate_at(config, tuner, [point])
-        chance = float(at.chance_below(config, float(own["cost"]))[0])
-        target = np.array(to_search(config, point))
-        nearest = min(
-            float(
-                np.linalg.norm(np.array(to_search(config, [r[n] for n in config.names])) - target)
-            )
-            for r in tuner
-        )
+        chance = float(at.chance_below(float(own["cost"]))[0])
+        scales = np.array([at.length_scales[name] for name in config.names])
+        offsets = np.array(
+            [np.subtract(to_search(config, [r[n] for n in config.names]), to_search(config, point))
+             for r in tuner]
+        )  # fmt: skip
         misses.append(
             {
                 "seed": seed,
@@ -837,7 +842,8 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
                 "chance_below": chance,
                 "ruled_out": chance < ONE_SIGMA_TAIL,
                 "length_scales": at.length_scales,
-                "nearest_call_u": nearest,
+                "nearest_call_u": float(np.linalg.norm(offsets, axis=1).min()),
+                "nearest_call_scales": float(np.linalg.norm(offsets / scales, axis=1).min()),
             }
         )
     return misses
@@ -848,8 +854,9 @@ def _miss_lines(misses: Sequence[dict]) -> list[str]:
     if not misses:
         return []
     lines = [
-        "Where the tuner missed (its surrogate refitted on its own calls, read at the "
-        "lowest-J point any method found at that seed):",
+        "Where the tuner missed: its surrogate, refitted after the run on all its calls, "
+        "read at the lowest-J point any method found at that seed (not the acquisition "
+        "the run acted on, batch by batch, but what it had learnt by its end):",
         "",
     ]
     for miss in misses:
@@ -857,19 +864,19 @@ def _miss_lines(misses: Sequence[dict]) -> list[str]:
         own = ", ".join(f"{w:.3g}" for w in miss["tuner_point"])
         low, high = miss["surrogate_band"]
         scales = ", ".join(f"{n} {u:.2f}" for n, u in miss["length_scales"].items())
+        chance = f"{100 * miss['chance_below']:.0f} %"
         why = (
-            "the model steered away from the point"
+            f"it had ruled the point out ({chance} < {100 * ONE_SIGMA_TAIL:.0f} %)"
             if miss["ruled_out"]
-            else "the model left the point open and the acquisition did not try it (its "
-            "exploration)"
+            else f"it had left the point open ({chance}), and the tuner's calls never came near it"
         )
         lines.append(
             f"- seed {miss['seed']}: {miss['by']} found J {miss['cost']:.3g} at ({point}); the "
-            f"tuner's best was {miss['tuner_cost']:.3g}, at ({own}). Its surrogate predicted J "
-            f"{miss['surrogate_cost']:.3g} there (one sigma: {low:.3g} to {high:.3g}), a chance of "
-            f"{100 * miss['chance_below']:.0f} % of beating {miss['tuner_cost']:.3g}: "
-            f"{why}. The tuner's nearest call was {miss['nearest_call_u']:.2f} away in u; "
-            f"the kernel's length scales in u: {scales}."
+            f"tuner's best was {miss['tuner_cost']:.3g}, at ({own}). The refitted surrogate "
+            f"gives J {miss['surrogate_cost']:.3g} at ({point}) (one sigma: {low:.3g} to "
+            f"{high:.3g}) and a chance of {chance} of beating {miss['tuner_cost']:.3g} there: "
+            f"{why}. The tuner's nearest call was {miss['nearest_call_u']:.2f} away in u, "
+            f"{miss['nearest_call_scales']:.1f} length scales (in u: {scales})."
         )
     return [*lines, ""]
 

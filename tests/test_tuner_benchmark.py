@@ -327,14 +327,62 @@ def test_the_page_says_where_the_tuner_missed_and_what_its_surrogate_said_there(
     miss = misses[0]
     assert (miss["seed"], miss["by"], miss["point"], miss["cost"]) == (0, "random_log", [3, 3], 5)
     assert (miss["tuner_point"], miss["tuner_cost"]) == ([100.0, 100.0], 22.0)
-    assert 0.0 <= miss["chance_below"] <= 1.0
-    assert miss["ruled_out"] == (miss["chance_below"] < tb.ONE_SIGMA_TAIL)
     low, high = miss["surrogate_band"]
     assert low < miss["surrogate_cost"] < high
     assert miss["nearest_call_u"] == pytest.approx(math.sqrt(2) * math.log10(101 / 4))
     lines = "\n".join(tb._miss_lines(misses))
     assert "seed 0: random_log found J 5 at (3, 3); the tuner's best was 22, at (100, 100)" in lines
-    # Within 5 % of the best any method found is no miss.
+    # Within 5 % of the best any method found is no miss, nor a case without the tuner.
     close = [_walk(1000.0, 1000.0, 30.0, 1), _walk(3.0, 3.0, 21.5, 2)]
     assert tb.tuner_misses("push_friction", {"tuner": [tuner], "random_log": [close]}, args) == []
     assert tb.tuner_misses("push_friction", {"random_log": [peer]}, args) == []
+
+
+def test_a_point_the_tuner_fell_around_is_ruled_out_and_a_far_one_left_open(tmp_path):
+    args = _args(tmp_path, "--calls", "12")
+    far = [(1000.0, 1000.0), (300.0, 1000.0), (1000.0, 300.0), (300.0, 300.0), (100.0, 1000.0),
+           (1000.0, 100.0), (100.0, 300.0), (300.0, 100.0), (100.0, 100.0)]  # fmt: skip
+    walks = [_walk(b, g, 20.0 + (b + g) / 200, n) for n, (b, g) in enumerate(far, 1)]
+    # Falls all around (3, 3): the surrogate has seen the region, and it is bad.
+    around = [(1.0, 3.0), (3.0, 1.0), (9.0, 3.0), (3.0, 9.0), (3.0, 3.5)]
+    fell = [_walk(b, g, 700.0, 10 + n) for n, (b, g) in enumerate(around)]
+    peer = [_walk(1000.0, 1000.0, 30.0, 1), _walk(3.0, 3.0, 5.0, 2)]
+    ruled_out, left_open = (
+        tb.tuner_misses("push_friction", {"tuner": [tuner], "random_log": [peer]}, args)[0]
+        for tuner in (walks + fell, walks)
+    )
+    assert ruled_out["ruled_out"] and ruled_out["chance_below"] < 0.01
+    assert ruled_out["nearest_call_u"] == pytest.approx(math.log10(4.5 / 4))
+    assert not left_open["ruled_out"] and left_open["chance_below"] > tb.ONE_SIGMA_TAIL
+    assert left_open["nearest_call_scales"] > ruled_out["nearest_call_scales"]
+    assert "it had ruled the point out" in tb._miss_lines([ruled_out])[-2]
+    assert "the tuner's calls never came near it" in tb._miss_lines([left_open])[-2]
+
+
+def test_the_misses_of_a_seed_only_some_methods_ran_compare_those_methods(tmp_path):
+    args = _args(tmp_path, "--calls", "8")
+    tuner = [[_walk(1000.0, 1000.0, 30.0, 1), _walk(100.0, 100.0, 20.0, 2)]] * 2
+    peer = [[_walk(1000.0, 1000.0, 30.0, 1), _walk(3.0, 3.0, 5.0, 2)]]
+    misses = tb.tuner_misses("push_friction", {"tuner": tuner, "random_log": peer}, args)
+    assert [m["seed"] for m in misses] == [0]
+
+
+def test_the_verdicts_compare_the_tuner_with_every_peer_and_the_grid_at_its_25():
+    def run(*costs):
+        return [{"cost": c, "fell": False} for c in costs]
+
+    tuner = run(*[30.0] * 14, 12.0, *[30.0] * 15)  # best 12 after 15 calls
+    peer = run(*[30.0] * 14, 15.0, *[30.0] * 14, 10.0)  # 15 after 15, 10 after 30
+    grid = run(*[40.0] * 24, 11.0)
+    summary = tb.summarise({"tuner": [tuner], "random_log": [peer], "grid": [grid]}, 30)
+    after_15, after_30 = tb._verdicts(summary["methods"], 30)
+    assert after_15 == (
+        "After 15 calls the tuner's median best J, 12, is below random_log (15), NOT below "
+        "grid (11; 9 % above)."
+    )
+    assert after_30 == (
+        "After 30 calls the tuner's median best J, 12, is NOT below random_log (10; 20 % above), "
+        "NOT below grid (11; 9 % above)."
+    )
+    alone = tb.summarise({"tuner": [tuner]}, 30)
+    assert tb._verdicts(alone["methods"], 30) == []

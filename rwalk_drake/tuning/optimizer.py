@@ -177,23 +177,25 @@ def surrogate_mean(
     return _fitted(config, history).mean()
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True, eq=False)
 class SurrogateAt:
     """What the surrogate of a history says at some points.
 
     Attributes:
-        mean: its mean cost at each point, in units of J, (n,).
-        low: J one standard deviation below the mean, (n,); the band is taken
-            on the modelled (transformed) cost, so under the default log(1 + J)
-            it is a factor, not a difference.
-        high: J one standard deviation above the mean, (n,).
+        config: the settings it was fitted with (its cost transform reads ``mean``).
+        mean: the GP's mean of the modelled cost mapped back to J, (n,): under
+            the default log(1 + J), expm1 of the mean of log(1 + J), a median of
+            J rather than its mean.
+        low: J at the modelled cost's mean less one standard deviation, (n,);
+            under log(1 + J) the band is a factor on 1 + J, not a difference.
+        high: J at the modelled cost's mean plus one standard deviation, (n,).
         length_scales: the fitted kernel's length scale of each weight, in the
             surrogate's coordinates u (for the log space, decades of 1 + w).
-        modelled_mean: the GP's mean of the modelled cost (log(1 + J) by
-            default), (n,).
+        modelled_mean: the GP's mean of the modelled cost, (n,).
         modelled_std: the GP's standard deviation of the modelled cost, (n,).
     """
 
+    config: TuningConfig
     mean: np.ndarray
     low: np.ndarray
     high: np.ndarray
@@ -201,19 +203,27 @@ class SurrogateAt:
     modelled_mean: np.ndarray
     modelled_std: np.ndarray
 
-    def chance_below(self, config: TuningConfig, cost: float) -> np.ndarray:
+    def chance_below(self, cost: float) -> np.ndarray:
         """The surrogate's probability that J lies below ``cost`` at each point (n,):
-        scikit-optimize's probability of improvement on ``cost``."""
-        z = (transform_cost(config, cost) - self.modelled_mean) / self.modelled_std
-        return 0.5 * (1.0 + np.vectorize(math.erf)(z / math.sqrt(2.0)))
+        the probability of improvement on ``cost`` with no margin (scikit-optimize's
+        PI with xi = 0). Where the standard deviation is 0, 1 if the mean is below
+        ``cost``, else 0. Under ``capped``, a cost at or above the cap gives the
+        chance of lying below the cap."""
+        from scipy.special import ndtr
+
+        target = transform_cost(self.config, cost)
+        std = self.modelled_std
+        z = (target - self.modelled_mean) / np.where(std > 0, std, 1.0)
+        return np.where(std > 0, ndtr(z), (self.modelled_mean < target).astype(float))
 
 
 def surrogate_at(
     config: TuningConfig, history: Sequence[dict], points: Sequence[Sequence[float]]
 ) -> SurrogateAt:
     """The surrogate fitted afresh on the whole history (as :func:`surrogate_mean`),
-    read at ``points`` (n, d) in weight units: its mean, its one-sigma band and its
-    length scales, which tell a point the model ruled out from one it left open."""
+    read at ``points`` (n, d) in weight units: its mean, its one-sigma band, its
+    length scales and (:meth:`SurrogateAt.chance_below`) its chance of beating a
+    cost there, which tells a point the model ruled out from one it left open."""
     optimizer = _fitted(config, history)
     model = optimizer._optimizer.models[-1]
     space = optimizer._optimizer.space
@@ -226,6 +236,7 @@ def surrogate_at(
     scales = np.broadcast_to(np.asarray(params[key], dtype=float), (len(config.names),))
     spans = [np.subtract(*to_search(config, [d.high, d.low])) for d in config.dimensions]
     return SurrogateAt(
+        config=config,
         mean=untransform_cost(config, mean),
         low=untransform_cost(config, mean - std),
         high=untransform_cost(config, mean + std),
