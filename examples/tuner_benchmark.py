@@ -155,6 +155,9 @@ WITHIN = 0.05
 #: The chance of beating the tuner's best below which its surrogate, refitted on its
 #: calls, is said to rule a point out: one sigma's tail, Phi(-1).
 ONE_SIGMA_TAIL = 0.1587
+#: scikit-optimize's default kappa of its LCB acquisition (one of gp_hedge's three):
+#: the point is rated at the surrogate's mean less LCB_KAPPA standard deviations.
+LCB_KAPPA = 1.96
 #: The searched weights, the keys every journal line has.
 NAMES = ("beta", "gamma")
 #: The 25-point grid, per weight; the grid's first call is (1000, 1000).
@@ -800,9 +803,11 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
     ``cost``), the tuner's best (``tuner_point``, ``tuner_cost``), and what the
     tuner's surrogate, refitted after the run on all its calls, gives at the point:
     ``surrogate_cost`` and its one-sigma band ``surrogate_band`` (J),
-    ``chance_below`` (its probability that J there beats the tuner's best), the
-    kernel's ``length_scales`` (u), and the distance of the tuner's nearest call, in
-    u (``nearest_call_u``) and in length scales (``nearest_call_scales``).
+    ``chance_below`` (its probability that J there beats the tuner's best),
+    ``lcb_cost`` (J at its mean less :data:`LCB_KAPPA` standard deviations, what its
+    LCB acquisition rates the point), the kernel's ``length_scales`` (u), and the
+    distance of the tuner's nearest call, in u (``nearest_call_u``) and in length
+    scales (``nearest_call_scales``).
 
     ``ruled_out``: the chance is below :data:`ONE_SIGMA_TAIL`, so by the end of its
     run the surrogate judged the point unlikely to beat its best (what its calls
@@ -841,6 +846,7 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
                 "surrogate_band": [float(at.low[0]), float(at.high[0])],
                 "chance_below": chance,
                 "ruled_out": chance < ONE_SIGMA_TAIL,
+                "lcb_cost": float(at.at_sigmas(-LCB_KAPPA)[0]),
                 "length_scales": at.length_scales,
                 "nearest_call_u": float(np.linalg.norm(offsets, axis=1).min()),
                 "nearest_call_scales": float(np.linalg.norm(offsets / scales, axis=1).min()),
@@ -875,7 +881,9 @@ def _miss_lines(misses: Sequence[dict]) -> list[str]:
             f"tuner's best was {miss['tuner_cost']:.3g}, at ({own}). The refitted surrogate "
             f"gives J {miss['surrogate_cost']:.3g} at ({point}) (one sigma: {low:.3g} to "
             f"{high:.3g}) and a chance of {chance} of beating {miss['tuner_cost']:.3g} there: "
-            f"{why}. The tuner's nearest call was {miss['nearest_call_u']:.2f} away in u, "
+            f"{why}; its LCB (mean less {LCB_KAPPA:g} sigma) rates it J {miss['lcb_cost']:.3g}, "
+            f"{'below' if miss['lcb_cost'] < miss['tuner_cost'] else 'not below'} the tuner's "
+            f"best. The tuner's nearest call was {miss['nearest_call_u']:.2f} away in u, "
             f"{miss['nearest_call_scales']:.1f} length scales (in u: {scales})."
         )
     return [*lines, ""]

@@ -355,7 +355,10 @@ def test_a_point_the_tuner_fell_around_is_ruled_out_and_a_far_one_left_open(tmp_
     assert ruled_out["nearest_call_u"] == pytest.approx(math.log10(4.5 / 4))
     assert not left_open["ruled_out"] and left_open["chance_below"] > tb.ONE_SIGMA_TAIL
     assert left_open["nearest_call_scales"] > ruled_out["nearest_call_scales"]
+    assert ruled_out["lcb_cost"] > ruled_out["tuner_cost"] > left_open["lcb_cost"]
     assert "it had ruled the point out" in tb._miss_lines([ruled_out])[-2]
+    assert "; its LCB (mean less 1.96 sigma) rates it J" in tb._miss_lines([ruled_out])[-2]
+    assert "not below the tuner's best" in tb._miss_lines([ruled_out])[-2]
     assert "the tuner's calls never came near it" in tb._miss_lines([left_open])[-2]
 
 

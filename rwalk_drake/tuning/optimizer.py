@@ -203,6 +203,11 @@ class SurrogateAt:
     modelled_mean: np.ndarray
     modelled_std: np.ndarray
 
+    def at_sigmas(self, sigmas: float) -> np.ndarray:
+        """J at the modelled cost's mean plus ``sigmas`` standard deviations (n,):
+        ``at_sigmas(-1.96)`` is scikit-optimize's LCB at its default kappa, in J."""
+        return untransform_cost(self.config, self.modelled_mean + sigmas * self.modelled_std)
+
     def chance_below(self, cost: float) -> np.ndarray:
         """The surrogate's probability that J lies below ``cost`` at each point (n,):
         the probability of improvement on ``cost`` with no margin (scikit-optimize's

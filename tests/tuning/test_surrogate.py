@@ -36,6 +36,11 @@ def test_its_mean_is_surrogate_mean_and_its_band_brackets_it(history):
     assert np.all(at.low < at.mean) and np.all(at.mean < at.high)
     # log(1 + J) is modelled, so the band is a factor on 1 + J, the same both ways.
     np.testing.assert_allclose((1 + at.high) / (1 + at.mean), (1 + at.mean) / (1 + at.low))
+    np.testing.assert_allclose(at.at_sigmas(-1.0), at.low)
+    np.testing.assert_allclose(at.at_sigmas(0.0), at.mean)
+    lcb = at.at_sigmas(-1.96)
+    assert np.all(lcb < at.low)
+    np.testing.assert_allclose(np.log1p(lcb), np.log1p(at.mean) - 1.96 * at.modelled_std)
 
 
 def test_the_chance_of_beating_a_cost_is_a_probability_that_grows_with_it(history):
