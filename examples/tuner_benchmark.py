@@ -95,6 +95,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import importlib.util
+import itertools
 import math
 import pathlib
 import time
@@ -805,9 +806,11 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
     ``surrogate_cost`` and its one-sigma band ``surrogate_band`` (J),
     ``chance_below`` (its probability that J there beats the tuner's best),
     ``lcb_cost`` (J at its mean less :data:`LCB_KAPPA` standard deviations, what its
-    LCB acquisition rates the point), the kernel's ``length_scales`` (u), and the
-    distance of the tuner's nearest call, in u (``nearest_call_u``) and in length
-    scales (``nearest_call_scales``).
+    LCB acquisition rates the point) and where on a 41 x 41 lattice in u that LCB is
+    lowest (``lcb_lowest_point``, ``lcb_lowest_cost``: where its exploration would
+    go next), the kernel's ``length_scales`` (u), and the distance of the tuner's
+    nearest call, in u (``nearest_call_u``) and in length scales
+    (``nearest_call_scales``).
 
     ``ruled_out``: the chance is below :data:`ONE_SIGMA_TAIL`, so by the end of its
     run the surrogate judged the point unlikely to beat its best (what its calls
@@ -827,7 +830,12 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
             continue
         config = method_config(case, seed, args, *TUNER_VARIANTS["tuner"])
         point = [float(best[name]) for name in config.names]
-        at = surrogate_at(config, tuner, [point])
+        lattice = list(
+            itertools.product(*(np.linspace(lo, hi, 41) for lo, hi in _search_bounds(config)))
+        )
+        lattice_w = [from_search(config, u) for u in lattice]
+        at = surrogate_at(config, tuner, [point, *lattice_w])
+        lowest = 1 + int(np.argmin(at.at_sigmas(-LCB_KAPPA)[1:]))
         chance = float(at.chance_below(float(own["cost"]))[0])
         scales = np.array([at.length_scales[name] for name in config.names])
         offsets = np.array(
@@ -847,6 +855,8 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
                 "chance_below": chance,
                 "ruled_out": chance < ONE_SIGMA_TAIL,
                 "lcb_cost": float(at.at_sigmas(-LCB_KAPPA)[0]),
+                "lcb_lowest_point": lattice_w[lowest - 1],
+                "lcb_lowest_cost": float(at.at_sigmas(-LCB_KAPPA)[lowest]),
                 "length_scales": at.length_scales,
                 "nearest_call_u": float(np.linalg.norm(offsets, axis=1).min()),
                 "nearest_call_scales": float(np.linalg.norm(offsets / scales, axis=1).min()),
@@ -866,8 +876,10 @@ def _miss_lines(misses: Sequence[dict]) -> list[str]:
         "",
     ]
     for miss in misses:
-        point = ", ".join(f"{w:.3g}" for w in miss["point"])
-        own = ", ".join(f"{w:.3g}" for w in miss["tuner_point"])
+        point, own, lowest = (
+            ", ".join(f"{w:.3g}" for w in miss[key])
+            for key in ("point", "tuner_point", "lcb_lowest_point")
+        )
         low, high = miss["surrogate_band"]
         scales = ", ".join(f"{n} {u:.2f}" for n, u in miss["length_scales"].items())
         chance = f"{100 * miss['chance_below']:.0f} %"
@@ -876,15 +888,17 @@ def _miss_lines(misses: Sequence[dict]) -> list[str]:
             if miss["ruled_out"]
             else f"it had left the point open ({chance}), and the tuner's calls never came near it"
         )
+        lcb = "below" if miss["lcb_cost"] < miss["tuner_cost"] else "not below"
         lines.append(
             f"- seed {miss['seed']}: {miss['by']} found J {miss['cost']:.3g} at ({point}); the "
             f"tuner's best was {miss['tuner_cost']:.3g}, at ({own}). The refitted surrogate "
             f"gives J {miss['surrogate_cost']:.3g} at ({point}) (one sigma: {low:.3g} to "
             f"{high:.3g}) and a chance of {chance} of beating {miss['tuner_cost']:.3g} there: "
-            f"{why}; its LCB (mean less {LCB_KAPPA:g} sigma) rates it J {miss['lcb_cost']:.3g}, "
-            f"{'below' if miss['lcb_cost'] < miss['tuner_cost'] else 'not below'} the tuner's "
-            f"best. The tuner's nearest call was {miss['nearest_call_u']:.2f} away in u, "
-            f"{miss['nearest_call_scales']:.1f} length scales (in u: {scales})."
+            f"{why}. Its LCB (mean less {LCB_KAPPA:g} sigma) rates the point J "
+            f"{miss['lcb_cost']:.3g}, {lcb} the tuner's best, and is lowest at ({lowest}) "
+            f"(J {miss['lcb_lowest_cost']:.3g}). The tuner's nearest call was "
+            f"{miss['nearest_call_u']:.2f} away in u, {miss['nearest_call_scales']:.1f} length "
+            f"scales (in u: {scales})."
         )
     return [*lines, ""]
 

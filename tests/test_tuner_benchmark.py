@@ -356,9 +356,16 @@ def test_a_point_the_tuner_fell_around_is_ruled_out_and_a_far_one_left_open(tmp_
     assert not left_open["ruled_out"] and left_open["chance_below"] > tb.ONE_SIGMA_TAIL
     assert left_open["nearest_call_scales"] > ruled_out["nearest_call_scales"]
     assert ruled_out["lcb_cost"] > ruled_out["tuner_cost"] > left_open["lcb_cost"]
+    # The LCB is lowest on the lattice far from the calls, where the surrogate knows
+    # least: below w = 100 in both weights (the calls are all at 100 or more), and
+    # away from the falls around (3, 3) when it has them.
+    for miss in (ruled_out, left_open):
+        assert miss["lcb_lowest_cost"] <= miss["lcb_cost"]
+        assert min(miss["lcb_lowest_point"]) < 100.0
+    assert ruled_out["lcb_lowest_cost"] > left_open["lcb_lowest_cost"]
     assert "it had ruled the point out" in tb._miss_lines([ruled_out])[-2]
-    assert "; its LCB (mean less 1.96 sigma) rates it J" in tb._miss_lines([ruled_out])[-2]
-    assert "not below the tuner's best" in tb._miss_lines([ruled_out])[-2]
+    assert "Its LCB (mean less 1.96 sigma) rates the point J" in tb._miss_lines([ruled_out])[-2]
+    assert "not below the tuner's best, and is lowest at (" in tb._miss_lines([ruled_out])[-2]
     assert "the tuner's calls never came near it" in tb._miss_lines([left_open])[-2]
 
 
