@@ -42,6 +42,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from rwalk_drake.common.json_safe import write_json
+from rwalk_drake.experiment.evaluation import EvaluationRequest
 from rwalk_drake.tuning.config import TuningConfig
 from rwalk_drake.tuning.optimizer import WeightOptimizer
 
@@ -61,6 +62,8 @@ VARIANTS: dict[str, tuple[dict, str]] = {
 }
 #: The benchmark's peers run on the emulator beside the variants.
 SCREEN_PEERS = ("random_log", "optuna_tpe_log")
+#: The case name of the analytic stand-in (``--cases ...,valley``): no emulator, no journals.
+STAND_IN = "valley"
 #: Points per weight of the lattice in u on which the emulator's lowest J is sought.
 LATTICE = 201
 
@@ -215,22 +218,26 @@ def best_after(costs: Sequence[float], calls: int) -> float:
     return float(min(costs[:calls]))
 
 
-def screen_case(args, case: str) -> dict:
-    """The emulator of ``case`` and every method's runs against it."""
-    points, costs, methods = benchmark_calls(args, case, args.from_seed)
-    emulator = Emulator(points, costs)
-    lowest_point, lowest = lattice_lowest(emulator)
-    print(
-        f"{case}: emulator of {len(costs)} calls ({', '.join(methods)}), lowest J "
-        f"{lowest:.3g} at {np.round(lowest_point, 1).tolist()}, walks' lowest {costs.min():.3g}",
-        flush=True,
+def stand_in(points: np.ndarray) -> np.ndarray:
+    """J of the benchmark's analytic stand-in (``tuner_benchmark.valley``, nominal) at (n, 2) w."""
+    return np.array(
+        [
+            tb.valley(EvaluationRequest({"beta": float(b), "gamma": float(g)}))["cost"]
+            for b, g in np.atleast_2d(points)
+        ]
     )
+
+
+def method_runs(
+    args, case: str, emulator: Callable[[np.ndarray], np.ndarray]
+) -> dict[str, list[list[float]]]:
+    """Per method, J of each call against ``emulator`` at each of the tuner's seeds."""
     runs: dict[str, list[list[float]]] = {}
     for method in args.methods:
         started = time.perf_counter()
         runs[method] = []
         for seed in range(args.seeds):
-            config = tb.method_config(case, seed, args)
+            config = tb.method_config("push" if case == STAND_IN else case, seed, args)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 runs[method].append(run_method(method, config, emulator))
@@ -240,6 +247,26 @@ def screen_case(args, case: str) -> dict:
             f"{[round(m, 3) for m in medians]} ({time.perf_counter() - started:.0f} s)",
             flush=True,
         )
+    return runs
+
+
+def screen_case(args, case: str) -> dict:
+    """The emulator of ``case`` (or the stand-in) and every method's runs against it."""
+    if case == STAND_IN:
+        return {
+            "emulator": "the analytic stand-in tuner_benchmark.valley, nominal (J = 5 at w = 5)",
+            "runs": method_runs(args, case, stand_in),
+            "_emulator": stand_in,
+            "_points": np.empty((0, 2)),
+        }
+    points, costs, methods = benchmark_calls(args, case, args.from_seed)
+    emulator = Emulator(points, costs)
+    lowest_point, lowest = lattice_lowest(emulator)
+    print(
+        f"{case}: emulator of {len(costs)} calls ({', '.join(methods)}), lowest J "
+        f"{lowest:.3g} at {np.round(lowest_point, 1).tolist()}, walks' lowest {costs.min():.3g}",
+        flush=True,
+    )
     return {
         "from_seed": args.from_seed,
         "benchmark_methods": methods,
@@ -250,10 +277,9 @@ def screen_case(args, case: str) -> dict:
         "emulator_cv_rmse_log1p": cross_validated_error(points, costs),
         "emulator_lowest_point": lowest_point,
         "emulator_lowest_cost": lowest,
-        "runs": runs,
+        "runs": method_runs(args, case, emulator),
         "_emulator": emulator,
         "_points": points,
-        "_costs": costs,
     }
 
 
@@ -271,6 +297,19 @@ def summary(case_result: dict) -> dict:
     return table
 
 
+def _emulator_line(result: dict) -> str:
+    """What a case's emulator is, and how well it fits the walks' calls."""
+    if "emulated_calls" not in result:
+        return f"Emulator: {result['emulator']}."
+    low, walks = result["emulator_lowest_point"], result["walks_lowest_point"]
+    return (
+        f"Emulator: {result['emulated_calls']} calls, cross-validated error "
+        f"{result['emulator_cv_rmse_log1p']:.2f} in log(1 + J); its lowest J "
+        f"{result['emulator_lowest_cost']:.3g} at (beta, gamma) = ({low[0]:.3g}, {low[1]:.3g}); "
+        f"the walks' lowest {result['walks_lowest_cost']:.3g} at ({walks[0]:.3g}, {walks[1]:.3g})."
+    )
+
+
 def page(results: dict, args) -> str:
     """The markdown tables of the screen."""
     lines = [
@@ -280,22 +319,14 @@ def page(results: dict, args) -> str:
         f"--seeds {args.seeds} --variants {','.join(m for m in args.methods if m in VARIANTS)}"
         f" --cases {','.join(args.cases)}`: each method against an emulator of the case's "
         "J (log(1 + J) interpolated by inverse distance between every call of the robust "
-        "benchmark at that seed), at the "
+        f"benchmark at seed {args.from_seed}; `{STAND_IN}`: the benchmark's analytic stand-in "
+        "itself), at the "
         f"tuner's seeds 0 .. {args.seeds - 1}. Not a walk: a candidate change for the "
         "benchmark, not a result. Median best J after n calls [min, max].",
     ]
     for case, result in results.items():
+        lines += ["", f"## {case}", "", _emulator_line(result), ""]
         lines += [
-            "",
-            f"## {case}",
-            "",
-            f"Emulator: {result['emulated_calls']} calls, cross-validated error "
-            f"{result['emulator_cv_rmse_log1p']:.2f} in log(1 + J); its lowest J "
-            f"{result['emulator_lowest_cost']:.3g} at (beta, gamma) = "
-            f"({result['emulator_lowest_point'][0]:.3g}, {result['emulator_lowest_point'][1]:.3g});"
-            f" the walks' lowest {result['walks_lowest_cost']:.3g} at "
-            f"({result['walks_lowest_point'][0]:.3g}, {result['walks_lowest_point'][1]:.3g}).",
-            "",
             "| method | " + " | ".join(f"after {n}" for n in tb.CHECKPOINTS) + " |",
             "|---|" + "---|" * len(tb.CHECKPOINTS),
         ]
@@ -353,6 +384,9 @@ def _parse(argv: Sequence[str] | None) -> argparse.Namespace:
             else f"--seeds must be >= 1 and --calls >= {max(tb.CHECKPOINTS)}"
         )
     args.cases = args.cases.split(",")
+    known = (*tb.SCENARIOS, STAND_IN)
+    if any(case not in known for case in args.cases):
+        parser.error(f"unknown cases in {args.cases} (choose from {', '.join(known)})")
     args.methods = [*args.variants.split(","), *SCREEN_PEERS]
     # What the benchmark's helpers read: its walks' duration and K, 2 workers.
     args.duration, args.disturbances, args.workers = 5.0, 4, 2

@@ -87,3 +87,23 @@ def test_an_unknown_variant_is_a_one_line_error_that_names_the_choices():
     assert done.returncode != 0
     assert "unknown variants ['sobol']" in done.stderr
     assert "sobol_6" in done.stderr
+
+
+def test_the_stand_in_case_scores_the_methods_on_the_analytic_valley_and_no_journal(tmp_path):
+    assert screen.stand_in(np.array([[5.0, 5.0], [1000.0, 0.0]])).tolist() == [5.0, 800.0]
+    args = screen._parse(["--cases", "valley", "--seeds", "2", "--work", str(tmp_path)])
+    args.methods = ["random_log"]
+    result = screen.screen_case(args, "valley")
+    runs = result["runs"]["random_log"]
+    assert [len(r) for r in runs] == [30, 30]
+    assert runs[0] != runs[1]  # the seeds draw other points
+    assert all(min(r) >= 5.0 for r in runs)
+    assert "J = 5" in screen._emulator_line(result)
+
+
+def test_an_unknown_case_is_an_error_that_names_the_choices(capsys):
+    with pytest.raises(SystemExit) as stopped:
+        screen._parse(["--cases", "push_friction,vally"])
+    assert stopped.value.code != 0
+    message = capsys.readouterr().err
+    assert "unknown cases" in message and "valley" in message and "friction" in message
