@@ -37,7 +37,9 @@ torch ``"rwalk-drake[bench,gp]"``); a method whose package is missing is
 skipped, with a line saying so. ``--methods`` also takes the tuner's other
 variants (``tuner_linear_raw``, the paper's linear space and raw J;
 ``tuner_log_raw``, ``tuner_log_capped``, ``tuner_linear_log``), which separate
-the effect of the search space from that of the cost transform.
+the effect of the search space from that of the cost transform, and
+``tuner_lcb``, the tuner with the LCB acquisition instead of gp_hedge (the
+candidate default of ``examples/tuner_defaults_screen.py``).
 
 Every method's first call is (1000, 1000), where the paper begins (Optuna's:
 ``study.enqueue_trial``), and every method evaluates ``--workers`` calls at
@@ -125,13 +127,16 @@ METHODS = (
     "optuna",
     "grid",
 )
-#: Variants of the tuner that ``--methods`` also accepts: (search space, cost transform).
-TUNER_VARIANTS = {
-    "tuner": ("log", "log"),
-    "tuner_linear_raw": ("linear", "raw"),
-    "tuner_log_raw": ("log", "raw"),
-    "tuner_log_capped": ("log", "capped"),
-    "tuner_linear_log": ("linear", "log"),
+#: Variants of the tuner that ``--methods`` also accepts: (search space, cost transform,
+#: acquisition function; None: ``rwalk tune``'s default). ``tuner_lcb`` is the candidate
+#: of the defaults screen (``examples/tuner_defaults_screen.py``).
+TUNER_VARIANTS: dict[str, tuple[str, str, str | None]] = {
+    "tuner": ("log", "log", None),
+    "tuner_linear_raw": ("linear", "raw", None),
+    "tuner_log_raw": ("log", "raw", None),
+    "tuner_log_capped": ("log", "capped", None),
+    "tuner_linear_log": ("linear", "log", None),
+    "tuner_lcb": ("log", "log", "LCB"),
 }
 #: The other methods: (search space, how they propose).
 PEERS = {
@@ -237,9 +242,17 @@ class MemoExecutor(cf.Executor):
         return future
 
 
-def method_config(case: str, seed: int, args, space: str = "log", transform: str = "log"):
+def method_config(
+    case: str,
+    seed: int,
+    args,
+    space: str = "log",
+    transform: str = "log",
+    acq_func: str | None = None,
+):
     """The :class:`TuningConfig` of one method's run: its case, seed, calls, workers,
-    duration, K and search space (``rwalk tune``'s defaults otherwise)."""
+    duration, K, search space, cost transform and acquisition function (None:
+    ``rwalk tune``'s; its defaults otherwise)."""
     config = TuningConfig(
         scenario=case,
         calls=args.calls,
@@ -250,6 +263,8 @@ def method_config(case: str, seed: int, args, space: str = "log", transform: str
         cost_transform=transform,
         disturbances=args.disturbances,
     )
+    if acq_func is not None:
+        config.acq_func = acq_func
     config.validate()
     return config
 

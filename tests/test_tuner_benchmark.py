@@ -396,3 +396,20 @@ def test_the_verdicts_compare_the_tuner_with_every_peer_and_the_grid_at_its_25()
     )
     alone = tb.summarise({"tuner": [tuner]}, 30)
     assert tb._verdicts(alone["methods"], 30) == []
+
+
+def test_the_lcb_variant_runs_the_tuner_with_lcb_and_departs_from_it_after_the_initial_points(
+    tmp_path,
+):
+    args = _args(tmp_path, "--calls", "10", "--disturbances", "2")
+    runs = {
+        method: tb._run_tuner("push_friction", method, 0, args, _pool(), tb.valley)
+        for method in ("tuner", "tuner_lcb")
+    }
+    for method, acq_func in (("tuner", "gp_hedge"), ("tuner_lcb", "LCB")):
+        run = json.loads((tb._folder(args, "push_friction", method, 0) / "run.json").read_text())
+        assert f'"acq_func": "{acq_func}"' in json.dumps(run)
+    points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
+    # The same first point and initial design (the seed's), then the acquisitions' own points.
+    assert points["tuner"][:6] == points["tuner_lcb"][:6]
+    assert points["tuner"][6:] != points["tuner_lcb"][6:]
