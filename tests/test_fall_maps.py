@@ -1,13 +1,12 @@
 """examples/fall_maps.py with a fake walk: resume, common draws, stronger cases, page, bad input."""
 
-import importlib.util
 import json
 
 import pytest
 
 from rwalk_drake.tuning.seeds import held_out_seeds
 from rwalk_drake.tuning.statistics import wilson_ci95
-from tests.support.paths import ROOT
+from tests.support.examples import load_example
 
 #: Every request the fake walk received, in order.
 CALLS: list[dict] = []
@@ -36,11 +35,7 @@ def fake_walk(request):
 
 
 def _module():
-    path = ROOT / "examples" / "fall_maps.py"
-    spec = importlib.util.spec_from_file_location("fall_maps_under_test", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("fall_maps")
 
 
 ARGS = ["--cases", "push,friction", "--strengths", "1,stronger", "--grid", "0,1000"]

@@ -3,7 +3,6 @@ cheap evaluator, its goal and trade-off, its resume, estimate and errors."""
 
 import argparse
 import functools
-import importlib.util
 import json
 import re
 import shutil
@@ -15,6 +14,7 @@ import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.robustness import measure_robustness, paired_difference
 from rwalk_drake.tuning.tuner import tune
+from tests.support.examples import load_example
 from tests.support.paths import ROOT
 
 REPRODUCTION = ROOT / "docs" / "reproduction"
@@ -27,11 +27,7 @@ DISTURBED = {"push": "(b)", "friction": "(c)", "push_friction": "(d)", "model_er
 
 
 def _reproduce_paper_module():
-    path = ROOT / "examples" / "reproduce_paper.py"
-    spec = importlib.util.spec_from_file_location("reproduce_paper_under_test", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("reproduce_paper")
 
 
 def _main(module, monkeypatch, *argv: str) -> None:

@@ -2,7 +2,6 @@
 resuming, the table's numbers and the sitting's estimate (no walk)."""
 
 import functools
-import importlib.util
 import json
 import math
 import os
@@ -18,19 +17,13 @@ from rwalk_drake.tuning.errors import TuningError
 from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.journal import LOG_NAME, append_record, read_log
 from rwalk_drake.tuning.seeds import tuning_seeds
+from tests.support.examples import load_example
 from tests.support.paths import ROOT
 
 SCRIPT = ROOT / "examples" / "tuner_benchmark.py"
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("tuner_benchmark_under_test", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-tb = _module()
+tb = load_example("tuner_benchmark")
 
 
 def _args(work, *options):

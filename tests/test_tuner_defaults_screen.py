@@ -1,6 +1,5 @@
 """examples/tuner_defaults_screen.py: its emulator, its tuner variants, its errors (no walk)."""
 
-import importlib.util
 import subprocess
 import sys
 
@@ -9,19 +8,13 @@ import pytest
 
 from rwalk_drake.experiment.scenarios import load_experiment
 from rwalk_drake.tuning.executors import InlineExecutor
+from tests.support.examples import load_example
 from tests.support.paths import ROOT
 
 SCRIPT = ROOT / "examples" / "tuner_defaults_screen.py"
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("tuner_defaults_screen_under_test", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-screen = _module()
+screen = load_example("tuner_defaults_screen")
 tb = screen.tb
 
 
