@@ -38,8 +38,10 @@ skipped, with a line saying so. ``--methods`` also takes the tuner's other
 variants (``tuner_linear_raw``, the paper's linear space and raw J;
 ``tuner_log_raw``, ``tuner_log_capped``, ``tuner_linear_log``), which separate
 the effect of the search space from that of the cost transform, and
-``tuner_lcb``, the tuner with the LCB acquisition instead of gp_hedge (the
-candidate default of ``examples/tuner_defaults_screen.py``).
+``tuner_lcb``, the tuner with the LCB acquisition instead of gp_hedge, and
+``tuner_lcb_sobol``, LCB after a Sobol initial design (``initial_design:
+sobol``) instead of random initial points (the candidate defaults of
+``examples/tuner_defaults_screen.py``).
 
 Every method's first call is (1000, 1000), where the paper begins (Optuna's:
 ``study.enqueue_trial``), and every method evaluates ``--workers`` calls at
@@ -96,6 +98,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import dataclasses
 import importlib.util
 import itertools
 import math
@@ -127,16 +130,17 @@ METHODS = (
     "optuna",
     "grid",
 )
-#: Variants of the tuner that ``--methods`` also accepts: (search space, cost transform,
-#: acquisition function; None: ``rwalk tune``'s default). ``tuner_lcb`` is the candidate
-#: of the defaults screen (``examples/tuner_defaults_screen.py``).
-TUNER_VARIANTS: dict[str, tuple[str, str, str | None]] = {
-    "tuner": ("log", "log", None),
-    "tuner_linear_raw": ("linear", "raw", None),
-    "tuner_log_raw": ("log", "raw", None),
-    "tuner_log_capped": ("log", "capped", None),
-    "tuner_linear_log": ("linear", "log", None),
-    "tuner_lcb": ("log", "log", "LCB"),
+#: Variants of the tuner that ``--methods`` also accepts: the TuningConfig fields each
+#: sets ({}: ``rwalk tune``'s defaults). ``tuner_lcb`` and ``tuner_lcb_sobol`` are the
+#: candidates of the defaults screen (``examples/tuner_defaults_screen.py``).
+TUNER_VARIANTS: dict[str, dict[str, str]] = {
+    "tuner": {},
+    "tuner_linear_raw": {"search_space": "linear", "cost_transform": "raw"},
+    "tuner_log_raw": {"cost_transform": "raw"},
+    "tuner_log_capped": {"cost_transform": "capped"},
+    "tuner_linear_log": {"search_space": "linear"},
+    "tuner_lcb": {"acq_func": "LCB"},
+    "tuner_lcb_sobol": {"acq_func": "LCB", "initial_design": "sobol"},
 }
 #: The other methods: (search space, how they propose).
 PEERS = {
@@ -242,29 +246,19 @@ class MemoExecutor(cf.Executor):
         return future
 
 
-def method_config(
-    case: str,
-    seed: int,
-    args,
-    space: str = "log",
-    transform: str = "log",
-    acq_func: str | None = None,
-):
+def method_config(case: str, seed: int, args, **fields: str) -> TuningConfig:
     """The :class:`TuningConfig` of one method's run: its case, seed, calls, workers,
-    duration, K, search space, cost transform and acquisition function (None:
-    ``rwalk tune``'s; its defaults otherwise)."""
+    duration and K from ``args``, the other ``fields`` (search_space, cost_transform,
+    acq_func, initial_design, ...) given, ``rwalk tune``'s defaults otherwise."""
     config = TuningConfig(
         scenario=case,
         calls=args.calls,
         seed=seed,
         workers=args.workers,
         duration=args.duration,
-        search_space=space,
-        cost_transform=transform,
         disturbances=args.disturbances,
     )
-    if acq_func is not None:
-        config.acq_func = acq_func
+    config = dataclasses.replace(config, **fields)
     config.validate()
     return config
 
@@ -392,7 +386,7 @@ def _folder(args, case: str, method: str, seed: int) -> pathlib.Path:
 def _run_tuner(case, method, seed, args, pool, evaluator) -> list[dict]:
     """The records of a tuner variant's run (resumed if its folder holds one)."""
     folder = _folder(args, case, method, seed)
-    config = method_config(case, seed, args, *TUNER_VARIANTS[method])
+    config = method_config(case, seed, args, **TUNER_VARIANTS[method])
     resume = (folder / LOG_NAME).is_file()
     result = tune(
         config,
@@ -415,7 +409,7 @@ def run_peer(case, method, seed, args, pool, evaluator) -> list[dict] | None:
     each, journaled as each call finishes), tell it the batch's costs in call
     order. None: the method's package is not installed.
     """
-    config = method_config(case, seed, args, PEERS[method][0])
+    config = method_config(case, seed, args, search_space=PEERS[method][0])
     try:
         points = proposer(method, config)
     except ImportError:
@@ -843,7 +837,7 @@ def tuner_misses(case: str, runs: dict[str, list[list[dict]]], args) -> list[dic
         own = min(tuner, key=lambda r: float(r["cost"]))
         if float(own["cost"]) <= (1.0 + WITHIN) * float(best["cost"]):
             continue
-        config = method_config(case, seed, args, *TUNER_VARIANTS["tuner"])
+        config = method_config(case, seed, args, **TUNER_VARIANTS["tuner"])
         point = [float(best[name]) for name in config.names]
         lattice = list(
             itertools.product(*(np.linspace(lo, hi, 41) for lo, hi in _search_bounds(config)))

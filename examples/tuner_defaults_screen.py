@@ -49,16 +49,16 @@ from rwalk_drake.tuning.optimizer import WeightOptimizer
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import tuner_benchmark as tb  # the benchmark's journals, peers and checkpoints
 
-#: The tuner's variants: the TuningConfig fields each changes, and the initial
-#: design of scikit-optimize's Optimizer (``initial_point_generator``).
-VARIANTS: dict[str, tuple[dict, str]] = {
-    "default": ({}, "random"),
-    "initial_10": ({"initial_points": 10}, "random"),
-    "sobol_6": ({}, "sobol"),
-    "sobol_10": ({"initial_points": 10}, "sobol"),
-    "ei": ({"acq_func": "EI"}, "random"),
-    "lcb": ({"acq_func": "LCB"}, "random"),
-    "capped": ({"cost_transform": "capped"}, "random"),
+#: The tuner's variants: the TuningConfig fields each changes.
+VARIANTS: dict[str, dict] = {
+    "default": {},
+    "initial_10": {"initial_points": 10},
+    "sobol_6": {"initial_design": "sobol"},
+    "sobol_10": {"initial_points": 10, "initial_design": "sobol"},
+    "ei": {"acq_func": "EI"},
+    "lcb": {"acq_func": "LCB"},
+    "lcb_sobol_6": {"acq_func": "LCB", "initial_design": "sobol"},
+    "capped": {"cost_transform": "capped"},
 }
 #: The benchmark's peers run on the emulator beside the variants.
 SCREEN_PEERS = ("random_log", "optuna_tpe_log")
@@ -160,26 +160,10 @@ class TunerPoints:
 
     Args:
         config: the variant's settings.
-        design: scikit-optimize's ``initial_point_generator`` for the initial points.
     """
 
-    def __init__(self, config: TuningConfig, design: str = "random") -> None:
+    def __init__(self, config: TuningConfig) -> None:
         self._optimizer = WeightOptimizer(config)
-        if design != "random":
-            # WeightOptimizer has no initial-design option: rebuild its Optimizer
-            # with the same settings and the given design.
-            from skopt import Optimizer
-
-            inner = self._optimizer._optimizer
-            self._optimizer._optimizer = Optimizer(
-                inner.space.dimensions,
-                base_estimator="GP",
-                n_initial_points=config.initial_points,
-                initial_point_generator=design,
-                acq_func=config.acq_func,
-                acq_optimizer=config.acq_optimizer,
-                random_state=int(config.seed),
-            )
         self._batch = 0
 
     def ask(self, size: int) -> list[list[float]]:
@@ -198,10 +182,9 @@ def run_method(
 ) -> list[float]:
     """J of each call of ``method`` (a variant or a peer) against the emulator, in call order."""
     if method in VARIANTS:
-        fields, design = VARIANTS[method]
-        variant = dataclasses.replace(config, **fields)
+        variant = dataclasses.replace(config, **VARIANTS[method])
         variant.validate()
-        proposer = TunerPoints(variant, design)
+        proposer = TunerPoints(variant)
     else:
         proposer = tb.proposer(method, config)
     costs: list[float] = []

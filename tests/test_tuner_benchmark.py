@@ -43,7 +43,7 @@ def test_a_log_space_peer_proposes_points_in_the_bounds_that_map_back_to_w_exact
     tmp_path, method
 ):
     args = _args(tmp_path, "--calls", "20")
-    config = tb.method_config("push_friction", 3, args, "log")
+    config = tb.method_config("push_friction", 3, args, search_space="log")
     points = tb.proposer(method, config)
     top = math.log10(1001.0)
     weights = []
@@ -406,3 +406,17 @@ def test_the_lcb_variant_runs_the_tuner_with_lcb_and_departs_from_it_after_the_i
     # The same first point and initial design (the seed's), then the acquisitions' own points.
     assert points["tuner"][:6] == points["tuner_lcb"][:6]
     assert points["tuner"][6:] != points["tuner_lcb"][6:]
+
+
+def test_the_lcb_sobol_variant_draws_its_initial_points_from_a_sobol_design(tmp_path):
+    args = _args(tmp_path, "--calls", "6", "--disturbances", "2")
+    runs = {
+        method: tb._run_tuner("push_friction", method, 0, args, _pool(), tb.valley)
+        for method in ("tuner_lcb", "tuner_lcb_sobol")
+    }
+    folder = tb._folder(args, "push_friction", "tuner_lcb_sobol", 0)
+    fingerprint = json.loads((folder / "run.json").read_text())["fingerprint"]
+    assert (fingerprint["acq_func"], fingerprint["initial_design"]) == ("LCB", "sobol")
+    points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
+    assert points["tuner_lcb_sobol"][0] == points["tuner_lcb"][0] == (1000.0, 1000.0)
+    assert all(a != b for a, b in zip(points["tuner_lcb_sobol"][1:], points["tuner_lcb"][1:]))

@@ -1,5 +1,6 @@
 """examples/tuner_defaults_screen.py: its emulator, its tuner variants, its errors (no walk)."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -48,8 +49,7 @@ def test_a_variant_starts_at_the_upper_bounds_and_the_sobol_design_moves_the_ini
     config = tb.method_config("push_friction", 2, args)
     points, costs = _calls()
     emulator = screen.Emulator(points, costs)
-    _, design = screen.VARIANTS[variant]
-    proposer = screen.TunerPoints(config, design)
+    proposer = screen.TunerPoints(dataclasses.replace(config, **screen.VARIANTS[variant]))
     first = proposer.ask(2)
     proposer.tell(first, list(emulator(np.array(first))))
     assert first[0] == [1000.0, 1000.0]

@@ -25,6 +25,11 @@ SPLIT_DIMENSIONS = WEIGHTS.split
 
 ACQ_FUNCS = ("gp_hedge", "EI", "PI", "LCB")
 ACQ_OPTIMIZERS = ("lbfgs", "sampling")
+#: How the initial points after the first are drawn (scikit-optimize's
+#: ``initial_point_generator``): independently at random, or a low-discrepancy
+#: design that spreads them over the space (Sobol, Halton, Hammersley, a Latin
+#: hypercube).
+INITIAL_DESIGNS = ("random", "sobol", "halton", "hammersly", "lhs")
 #: Coordinates of the surrogate: u = log10(1 + w) per weight, or u = w.
 SEARCH_SPACES = ("log", "linear")
 #: What the surrogate models: log(1 + J), min(J, cost_cap), or J.
@@ -90,7 +95,10 @@ class TuningConfig:
         dimensions: the searched weights and their bounds; the default is the
             paper's beta, gamma in [0, 1000].
         initial_points: evaluations before the surrogate is used, counting the
-            first one at the upper bounds (the rest are random), >= 1.
+            first one at the upper bounds (the rest drawn by ``initial_design``), >= 1.
+        initial_design: how the initial points after the first are drawn, one
+            of INITIAL_DESIGNS ("random", the default: independently uniform in
+            the search space).
         acq_func: scikit-optimize's acquisition function, one of ACQ_FUNCS.
         acq_optimizer: how the acquisition is minimised, one of ACQ_OPTIMIZERS.
         search_space: the surrogate's coordinates, one of SEARCH_SPACES:
@@ -149,6 +157,7 @@ class TuningConfig:
     alpha: float = 1.0
     dimensions: list[WeightDimension] = dc.field(default_factory=_paper_dimensions)
     initial_points: int = 6
+    initial_design: str = "random"
     acq_func: str = "gp_hedge"
     acq_optimizer: str = "lbfgs"
     search_space: str = "log"
@@ -198,6 +207,7 @@ class TuningConfig:
                 f"Valid names are: {list(ACQ_OPTIMIZERS)}"
             )
         for name, value, choices in (
+            ("initial_design", self.initial_design, INITIAL_DESIGNS),
             ("search_space", self.search_space, SEARCH_SPACES),
             ("cost_transform", self.cost_transform, COST_TRANSFORMS),
             ("disturbance_draws", self.disturbance_draws, DISTURBANCE_DRAWS),

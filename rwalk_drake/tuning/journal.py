@@ -45,7 +45,7 @@ RESULT_NAME = "result.json"
 #: Fingerprint fields a run leaves out when they hold their default (so that the
 #: fingerprint of such a run reads as it did before the field existed), with
 #: the value their absence stands for when two runs are compared.
-ABSENT_MEANS = {"aggregate": "mean"}
+ABSENT_MEANS = {"aggregate": "mean", "initial_design": "random"}
 
 
 def run_fingerprint(
@@ -73,7 +73,8 @@ def run_fingerprint(
     ``confirm_trials``: it comes after the calls) are not part of it. The
     ``aggregate`` is, with its ``cvar_fraction``, when it is "cvar"; a run of
     the mean leaves both out (:data:`ABSENT_MEANS`), as every run did before
-    the aggregate could be chosen.
+    the aggregate could be chosen. The ``initial_design`` is, unless it is
+    "random" (left out, as before it could be chosen).
     """
     fingerprint = {
         "evaluator": evaluator,
@@ -97,6 +98,8 @@ def run_fingerprint(
         if periodic_draws and config.disturbance_draws in ("ends", "corner"):
             # A run drawn on the earlier lattice (no such key) is not resumed on this one.
             fingerprint["lattice_version"] = LATTICE_VERSION
+    if config.initial_design != ABSENT_MEANS["initial_design"]:
+        fingerprint["initial_design"] = config.initial_design
     if config.aggregate != ABSENT_MEANS["aggregate"]:
         fingerprint["aggregate"] = config.aggregate
         fingerprint["cvar_fraction"] = float(config.cvar_fraction)

@@ -44,6 +44,11 @@ from rwalk_drake.tuning.config import TuningConfig
 
 #: How scikit-optimize's warning about a point proposed again begins.
 REPEATED_POINT = "The objective has been evaluated at point"
+#: How scikit-optimize's warning that a Sobol design of other than 2^k points is
+#: unbalanced begins. It is left out: the design holds ``initial_points`` points
+#: and is drawn again each time the constant liar copies the optimiser, so it
+#: would repeat every batch about a size chosen in the configuration.
+SOBOL_BALANCE = "The balance properties of Sobol' points"
 
 
 def to_search(config: TuningConfig, weights: Sequence[float]) -> list[float]:
@@ -101,16 +106,19 @@ class WeightOptimizer:
         for d in config.dimensions:
             low, high = to_search(config, [d.low, d.high])
             space.append(Real(low, high, name=d.name))
-        self._optimizer = Optimizer(
-            space,
-            base_estimator="GP",
-            n_initial_points=(
-                config.initial_points if n_initial_points is None else n_initial_points
-            ),
-            acq_func=config.acq_func,
-            acq_optimizer=config.acq_optimizer,
-            random_state=int(config.seed),
-        )
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=SOBOL_BALANCE)
+            self._optimizer = Optimizer(
+                space,
+                base_estimator="GP",
+                n_initial_points=(
+                    config.initial_points if n_initial_points is None else n_initial_points
+                ),
+                initial_point_generator=config.initial_design,
+                acq_func=config.acq_func,
+                acq_optimizer=config.acq_optimizer,
+                random_state=int(config.seed),
+            )
 
     def ask(self, batch: int, size: int) -> list[list[float]]:
         """The weights of batch ``batch`` (0-based): the upper bounds first, then
@@ -126,7 +134,7 @@ class WeightOptimizer:
             for warning in caught:
                 if str(warning.message).startswith(REPEATED_POINT):
                     self.repeats += 1
-                else:
+                elif not str(warning.message).startswith(SOBOL_BALANCE):
                     warnings.warn_explicit(
                         warning.message, warning.category, warning.filename, warning.lineno
                     )
