@@ -133,7 +133,7 @@ METHODS = (
 #: Variants of the tuner that ``--methods`` also accepts: the TuningConfig fields each
 #: sets ({}: ``rwalk tune``'s defaults). ``tuner_lcb`` and ``tuner_lcb_sobol`` are the
 #: candidates of the defaults screen (``examples/tuner_defaults_screen.py``).
-TUNER_VARIANTS: dict[str, dict[str, str]] = {
+TUNER_VARIANTS: dict[str, dict[str, object]] = {
     "tuner": {},
     "tuner_linear_raw": {"search_space": "linear", "cost_transform": "raw"},
     "tuner_log_raw": {"cost_transform": "raw"},
@@ -246,7 +246,7 @@ class MemoExecutor(cf.Executor):
         return future
 
 
-def method_config(case: str, seed: int, args, **fields: str) -> TuningConfig:
+def method_config(case: str, seed: int, args, **fields: object) -> TuningConfig:
     """The :class:`TuningConfig` of one method's run: its case, seed, calls, workers,
     duration and K from ``args``, the other ``fields`` (search_space, cost_transform,
     acq_func, initial_design, ...) given, ``rwalk tune``'s defaults otherwise."""

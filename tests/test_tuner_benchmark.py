@@ -419,4 +419,5 @@ def test_the_lcb_sobol_variant_draws_its_initial_points_from_a_sobol_design(tmp_
     assert (fingerprint["acq_func"], fingerprint["initial_design"]) == ("LCB", "sobol")
     points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
     assert points["tuner_lcb_sobol"][0] == points["tuner_lcb"][0] == (1000.0, 1000.0)
-    assert all(a != b for a, b in zip(points["tuner_lcb_sobol"][1:], points["tuner_lcb"][1:]))
+    pairs = zip(points["tuner_lcb_sobol"][1:], points["tuner_lcb"][1:], strict=True)
+    assert all(a != b for a, b in pairs)

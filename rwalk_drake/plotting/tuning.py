@@ -134,8 +134,8 @@ def plot_convergence(
         fell: Whether each call's rollout fell (drawn as red crosses).
         path: The PNG to write.
         title: After "Convergence: " (see :func:`tuning_title`).
-        initial_points: Calls before the surrogate guides the search (random
-            initial points); a dashed line marks where they end.
+        initial_points: Calls before the surrogate guides the search (the
+            initial design); a dashed line marks where they end.
     """
     fig = convergence_figure(costs, fell, title, initial_points=initial_points)
     fig.savefig(path, dpi=120)

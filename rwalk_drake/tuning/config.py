@@ -97,8 +97,9 @@ class TuningConfig:
         initial_points: evaluations before the surrogate is used, counting the
             first one at the upper bounds (the rest drawn by ``initial_design``), >= 1.
         initial_design: how the initial points after the first are drawn, one
-            of INITIAL_DESIGNS ("random", the default: independently uniform in
-            the search space).
+            of INITIAL_DESIGNS: "random" (the default) draws them independently
+            and uniformly in the search space; any other gives the upper bounds
+            and ``initial_points - 1`` points of that design.
         acq_func: scikit-optimize's acquisition function, one of ACQ_FUNCS.
         acq_optimizer: how the acquisition is minimised, one of ACQ_OPTIMIZERS.
         search_space: the surrogate's coordinates, one of SEARCH_SPACES:

@@ -45,9 +45,10 @@ from rwalk_drake.tuning.config import TuningConfig
 #: How scikit-optimize's warning about a point proposed again begins.
 REPEATED_POINT = "The objective has been evaluated at point"
 #: How scikit-optimize's warning that a Sobol design of other than 2^k points is
-#: unbalanced begins. It is left out: the design holds ``initial_points`` points
-#: and is drawn again each time the constant liar copies the optimiser, so it
-#: would repeat every batch about a size chosen in the configuration.
+#: unbalanced begins. It is left out: the design's size is set in the
+#: configuration, and each copy the constant liar makes of the optimiser draws
+#: the design again (and discards it for the original's), so the warning would
+#: repeat every batch.
 SOBOL_BALANCE = "The balance properties of Sobol' points"
 
 
@@ -84,12 +85,41 @@ def untransform_cost(config: TuningConfig, value: np.ndarray) -> np.ndarray:
     return np.expm1(value) if config.cost_transform == "log" else value
 
 
+def _design(config: TuningConfig):
+    """scikit-optimize's ``initial_point_generator`` for ``config.initial_design``.
+
+    "random" is scikit-optimize's own (the first point, the upper bounds, is
+    then added to the random ones by :meth:`WeightOptimizer.ask`, as every run
+    did before a design could be chosen). Any other design is one whose first
+    point is the upper bounds, the rest drawn by that design: the upper bounds
+    are then one of the design's points, and every other point of it is asked,
+    whatever the batch size.
+    """
+    if config.initial_design == "random":
+        return "random"
+    from skopt.sampler import InitialPointGenerator
+    from skopt.utils import cook_initial_point_generator
+
+    class UpperBoundsFirst(InitialPointGenerator):
+        def __init__(self) -> None:
+            self.inner = cook_initial_point_generator(config.initial_design)
+            self.upper = [float(u) for u in to_search(config, config.initial_point)]
+
+        def generate(self, dimensions, n_samples, random_state=None):
+            rest = []
+            if n_samples > 1:
+                rest = self.inner.generate(dimensions, n_samples - 1, random_state)
+            return [list(self.upper), *(list(point) for point in rest)]
+
+    return UpperBoundsFirst()
+
+
 class WeightOptimizer:
     """Batches of weights to evaluate, from a GP surrogate of the (transformed) cost.
 
     Args:
         config: the run's settings (dimensions, search space, cost transform,
-            acquisition, seed).
+            acquisition, initial points and their design, seed).
         n_initial_points: evaluations before the surrogate is used
             (default: ``config.initial_points``).
     """
@@ -114,7 +144,7 @@ class WeightOptimizer:
                 n_initial_points=(
                     config.initial_points if n_initial_points is None else n_initial_points
                 ),
-                initial_point_generator=config.initial_design,
+                initial_point_generator=_design(config),
                 acq_func=config.acq_func,
                 acq_optimizer=config.acq_optimizer,
                 random_state=int(config.seed),
@@ -124,7 +154,8 @@ class WeightOptimizer:
         """The weights of batch ``batch`` (0-based): the upper bounds first, then
         ``ask(n_points=...)`` (constant liar)."""
         points: list[list[float]] = []
-        if batch == 0:
+        random = self._config.initial_design == "random"
+        if batch == 0 and random:
             points.append(self._config.initial_point)
             size -= 1
         if size > 0:
@@ -139,6 +170,9 @@ class WeightOptimizer:
                         warning.message, warning.category, warning.filename, warning.lineno
                     )
             points += [from_search(self._config, x) for x in asked]
+        if batch == 0 and not random:
+            # The design's first point is the upper bounds, in u: give them exactly in w.
+            points[0] = self._config.initial_point
         return points
 
     def tell(self, weights: Sequence[Sequence[float]], costs: Sequence[float]) -> None:

@@ -74,3 +74,23 @@ def test_a_resume_with_another_design_is_refused_naming_the_field(tmp_path: Path
     with pytest.raises(ConfigError, match=r"initial_design='random' \(this run: 'sobol'\)"):
         run(sobol, resume=True)
     assert len((tmp_path / LOG_NAME).read_text().splitlines()) == 2
+
+
+@pytest.mark.parametrize("batch_size", [1, 2, 4])
+def test_every_point_of_a_latin_hypercube_is_asked_whatever_the_batch_size(batch_size):
+    """After the upper bounds, the 5 points of a 6-point run are a Latin hypercube of 5
+    in u: one in each fifth of each weight's range."""
+    config = dataclasses.replace(CONFIG, initial_design="lhs", workers=batch_size)
+    optimizer = WeightOptimizer(config)
+    points: list[list[float]] = []
+    batch = 0
+    while len(points) < config.initial_points:
+        asked = optimizer.ask(batch, min(batch_size, config.initial_points - len(points)))
+        optimizer.tell(asked, [math.fsum(p) for p in asked])
+        points += asked
+        batch += 1
+    assert points[0] == config.initial_point
+    top = math.log10(1001.0)
+    for axis in range(2):
+        fifths = sorted(int(math.log10(1.0 + p[axis]) / top * 5) for p in points[1:])
+        assert fifths == [0, 1, 2, 3, 4]
