@@ -141,6 +141,9 @@ TUNER_VARIANTS: dict[str, dict[str, object]] = {
     "tuner_linear_log": {"search_space": "linear"},
     "tuner_lcb": {"acq_func": "LCB"},
     "tuner_lcb_sobol": {"acq_func": "LCB", "initial_design": "sobol"},
+    # log(1 + min(J, 100)): a call that fell is told as little more than the worst walk.
+    "tuner_cap_falls": {"cost_transform": "log_capped"},
+    "tuner_lcb_cap_falls": {"acq_func": "LCB", "cost_transform": "log_capped"},
 }
 #: The other methods: (search space, how they propose).
 PEERS = {

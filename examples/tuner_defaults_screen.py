@@ -59,6 +59,8 @@ VARIANTS: dict[str, dict] = {
     "lcb": {"acq_func": "LCB"},
     "lcb_sobol_6": {"acq_func": "LCB", "initial_design": "sobol"},
     "capped": {"cost_transform": "capped"},
+    "log_capped": {"cost_transform": "log_capped"},
+    "lcb_log_capped": {"acq_func": "LCB", "cost_transform": "log_capped"},
 }
 #: The benchmark's peers run on the emulator beside the variants.
 SCREEN_PEERS = ("random_log", "optuna_tpe_log")

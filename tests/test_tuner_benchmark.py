@@ -421,3 +421,21 @@ def test_the_lcb_sobol_variant_draws_its_initial_points_from_a_sobol_design(tmp_
     assert points["tuner_lcb_sobol"][0] == points["tuner_lcb"][0] == (1000.0, 1000.0)
     pairs = zip(points["tuner_lcb_sobol"][1:], points["tuner_lcb"][1:], strict=True)
     assert all(a != b for a, b in pairs)
+
+
+def test_the_cap_falls_variant_tells_the_surrogate_capped_costs_and_moves_its_later_points(
+    tmp_path,
+):
+    args = _args(tmp_path, "--calls", "10", "--disturbances", "2")
+    runs = {
+        method: tb._run_tuner("push_friction", method, 0, args, _pool(), tb.valley)
+        for method in ("tuner", "tuner_cap_falls")
+    }
+    folder = tb._folder(args, "push_friction", "tuner_cap_falls", 0)
+    fingerprint = json.loads((folder / "run.json").read_text())["fingerprint"]
+    assert (fingerprint["cost_transform"], fingerprint["cost_cap"]) == ("log_capped", 100.0)
+    # The records keep J itself: the cap is only what the surrogate is told.
+    assert max(r["cost"] for r in runs["tuner_cap_falls"]) > 100.0
+    points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
+    assert points["tuner"][:6] == points["tuner_cap_falls"][:6]
+    assert points["tuner"][6:] != points["tuner_cap_falls"][6:]

@@ -237,7 +237,7 @@ def _add_surrogate_arguments(parser: argparse.ArgumentParser) -> None:
         "--cost-transform",
         choices=COST_TRANSFORMS,
         default=None,
-        help="what the surrogate models: log(1 + J), min(J, cap) or J "
+        help="what the surrogate models: log(1 + J), min(J, cap), log(1 + min(J, cap)) or J "
         f"(default: {DEFAULTS.cost_transform})",
     )
 

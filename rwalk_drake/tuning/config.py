@@ -32,8 +32,8 @@ ACQ_OPTIMIZERS = ("lbfgs", "sampling")
 INITIAL_DESIGNS = ("random", "sobol", "halton", "hammersly", "lhs")
 #: Coordinates of the surrogate: u = log10(1 + w) per weight, or u = w.
 SEARCH_SPACES = ("log", "linear")
-#: What the surrogate models: log(1 + J), min(J, cost_cap), or J.
-COST_TRANSFORMS = ("log", "capped", "raw")
+#: What the surrogate models: log(1 + J), min(J, cost_cap), log(1 + min(J, cost_cap)), or J.
+COST_TRANSFORMS = ("log", "capped", "log_capped", "raw")
 #: How the K >= 2 disturbances of a run are drawn: a Latin hypercube over the
 #: scenario's ranges (one draw in each of K bands; or on the lattice that
 #: includes both ends of each range, a whole-turn direction range spaced
@@ -106,9 +106,12 @@ class TuningConfig:
             "log" (u = log10(1 + w), the default) or "linear" (u = w, the
             paper's). Records and results are in w either way.
         cost_transform: what the surrogate models, one of COST_TRANSFORMS:
-            "log" (log(1 + J), the default), "capped" (min(J, cost_cap)) or
+            "log" (log(1 + J), the default), "capped" (min(J, cost_cap)),
+            "log_capped" (log(1 + min(J, cost_cap)): a call that fell, J of
+            hundreds, is told about as much as the worst walk, so the
+            surrogate sees a plateau at the falls instead of a cliff) or
             "raw" (J, the paper's).
-        cost_cap: the cap of "capped", in units of J, > 0.
+        cost_cap: the cap of "capped" and "log_capped", in units of J, > 0.
         disturbances: K, the disturbances every weight setting is scored on,
             >= 1. 1: the scenario's nominal disturbance (the paper's setting);
             K >= 2: K disturbances drawn from the scenario's ranges with seeds

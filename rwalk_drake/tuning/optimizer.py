@@ -9,8 +9,10 @@ surrogate works in
   at weights of 0-100 while the range is [0, 1000]: in the linear space 90% of
   the volume lies above 100, in the log space a third;
 - a transform of J (``cost_transform``): ``log`` models log(1 + J), ``capped``
-  models min(J, cost_cap), ``raw`` models J. A fall costs 700-900 and a walk
-  5-50, so on raw J the walking basin is one flat valley to the surrogate.
+  models min(J, cost_cap), ``log_capped`` models log(1 + min(J, cost_cap)),
+  ``raw`` models J. A fall costs 700-900 and a walk 5-50, so on raw J the
+  walking basin is one flat valley to the surrogate; with the cap (100 by
+  default) a fall is told as little more than the worst walk.
 
 Why these defaults: on an analytic stand-in of the walking cost (a valley of
 J = 5 at w = 5 in log10(1 + w), falls costing 800 far from it;
@@ -74,15 +76,18 @@ def transform_cost(config: TuningConfig, cost: float) -> float:
     """The value the surrogate models for a cost J (see the module's docstring)."""
     if config.cost_transform == "log":
         return math.log1p(max(float(cost), 0.0))
+    if config.cost_transform == "log_capped":
+        return math.log1p(min(max(float(cost), 0.0), float(config.cost_cap)))
     if config.cost_transform == "capped":
         return min(float(cost), float(config.cost_cap))
     return float(cost)
 
 
 def untransform_cost(config: TuningConfig, value: np.ndarray) -> np.ndarray:
-    """The inverse of :func:`transform_cost` (for the surrogate's figure), in units of J."""
+    """The inverse of :func:`transform_cost` (for the surrogate's figure), in units of J
+    (below the cap of "capped" and "log_capped")."""
     value = np.asarray(value, dtype=float)
-    return np.expm1(value) if config.cost_transform == "log" else value
+    return np.expm1(value) if config.cost_transform in ("log", "log_capped") else value
 
 
 def _design(config: TuningConfig):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import re
 import subprocess
 import sys
@@ -583,6 +584,19 @@ def test_the_surrogate_is_in_units_of_j(tmp_path):
     assert mean(np.array(points)) == pytest.approx(costs, rel=0.05)
     records = [{"beta": p[0], "gamma": p[1], "cost": c} for p, c in zip(points, costs, strict=True)]
     assert surrogate_mean(config, records)(np.array(points)) == pytest.approx(costs, rel=0.05)
+
+
+def test_log_capped_tells_a_fall_as_little_more_than_the_worst_walk():
+    from rwalk_drake.tuning.optimizer import transform_cost, untransform_cost
+
+    config = TuningConfig(cost_transform="log_capped", cost_cap=100.0)
+    walk, worst_walk, fall = (transform_cost(config, c) for c in (20.0, 60.0, 800.0))
+    assert walk == pytest.approx(math.log(21.0))
+    assert fall == pytest.approx(math.log(101.0))  # the cap, not log(801)
+    # The step from the worst walk to a fall is smaller than the walks' own spread
+    # (under "log" it is more than twice that spread).
+    assert fall - worst_walk < worst_walk - walk
+    assert untransform_cost(config, np.array([walk])) == pytest.approx([20.0])
 
 
 @pytest.mark.parametrize(
