@@ -144,6 +144,8 @@ TUNER_VARIANTS: dict[str, dict[str, object]] = {
     # log(1 + min(J, 100)): a call that fell is told as little more than the worst walk.
     "tuner_cap_falls": {"cost_transform": "log_capped"},
     "tuner_lcb_cap_falls": {"acq_func": "LCB", "cost_transform": "log_capped"},
+    # LCB exploring less where the surrogate is unsure (scikit-optimize's kappa: 1.96).
+    "tuner_lcb_kappa_1": {"acq_func": "LCB", "acq_kappa": 1.0},
 }
 #: The other methods: (search space, how they propose).
 PEERS = {

@@ -10,7 +10,7 @@ import dataclasses as dc
 import os
 from collections.abc import Sequence
 
-from rwalk_drake.common.checks import in_range, integer_at_least, positive
+from rwalk_drake.common.checks import in_range, integer_at_least, non_negative, positive
 from rwalk_drake.common.errors import ConfigError
 from rwalk_drake.common.weights import WEIGHTS
 from rwalk_drake.experiment.scenarios import SCENARIOS  # noqa: F401  (re-exported)
@@ -101,6 +101,11 @@ class TuningConfig:
             and uniformly in the search space; any other gives the upper bounds
             and ``initial_points - 1`` points of that design.
         acq_func: scikit-optimize's acquisition function, one of ACQ_FUNCS.
+        acq_kappa: the exploration constant kappa of the lower confidence
+            bound (mean - kappa * std in the surrogate's units), used by "LCB"
+            and by the LCB of "gp_hedge", >= 0; scikit-optimize's 1.96 is the
+            default. Smaller values explore less where the surrogate is
+            unsure, such as the edges of the space.
         acq_optimizer: how the acquisition is minimised, one of ACQ_OPTIMIZERS.
         search_space: the surrogate's coordinates, one of SEARCH_SPACES:
             "log" (u = log10(1 + w), the default) or "linear" (u = w, the
@@ -163,6 +168,7 @@ class TuningConfig:
     initial_points: int = 6
     initial_design: str = "random"
     acq_func: str = "gp_hedge"
+    acq_kappa: float = 1.96
     acq_optimizer: str = "lbfgs"
     search_space: str = "log"
     cost_transform: str = "log"
@@ -200,6 +206,7 @@ class TuningConfig:
         if self.duration is not None:
             positive("duration", self.duration, "s")
         positive("cost_cap", self.cost_cap)
+        non_negative("acq_kappa", self.acq_kappa)
         WEIGHTS.check("alpha", self.alpha)
         if self.acq_func not in ACQ_FUNCS:
             raise ConfigError(

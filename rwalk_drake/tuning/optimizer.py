@@ -151,6 +151,7 @@ class WeightOptimizer:
                 ),
                 initial_point_generator=_design(config),
                 acq_func=config.acq_func,
+                acq_func_kwargs={"kappa": float(config.acq_kappa)},
                 acq_optimizer=config.acq_optimizer,
                 random_state=int(config.seed),
             )
