@@ -102,6 +102,7 @@ import dataclasses
 import importlib.util
 import itertools
 import math
+import os
 import pathlib
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
@@ -947,8 +948,25 @@ def write_page(
         ]  # fmt: skip
     for case, summary in data.items():
         lines += _table(case, summary, args) + _miss_lines(summary["tuner_misses"])
+    if args.evaluator == "walk":
+        lines += [_reading_line(args.out), ""]
     lines.append(f"![best J so far against calls](tuner_benchmark{suffix}.png)")
     (args.out / f"tuner_benchmark{suffix}.md").write_text("\n".join(lines) + "\n")
+
+
+#: Where the project reads these figures: which of the tuner's defaults they point to.
+READING = ROOT / "docs" / "tuning.md"
+READING_SECTION = "on-the-robust-objective-the-goal-is-not-met"
+
+
+def _reading_line(out: pathlib.Path) -> str:
+    """The link from a page written in ``out`` to the reading of its figures."""
+    link = pathlib.Path(os.path.relpath(READING, out.resolve())).as_posix()
+    return (
+        "What these figures point to among the tuner's defaults (the acquisition, its "
+        "exploration constant, the initial points, the treatment of falls), and the "
+        f"variants screened and walked: [docs/tuning.md]({link}#{READING_SECTION})."
+    )
 
 
 def _plot(args, runs: dict, path: pathlib.Path) -> None:

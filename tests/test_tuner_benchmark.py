@@ -439,3 +439,13 @@ def test_the_cap_falls_variant_tells_the_surrogate_capped_costs_and_moves_its_la
     points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
     assert points["tuner"][:6] == points["tuner_cap_falls"][:6]
     assert points["tuner"][6:] != points["tuner_cap_falls"][6:]
+
+
+def test_a_walk_page_links_to_the_section_that_reads_its_figures():
+    docs = tb.ROOT / "docs"
+    assert "](tuning.md#on-the-robust-objective-the-goal-is-not-met)" in tb._reading_line(docs)
+    lcb = tb._reading_line(docs / "tuner_benchmark" / "lcb")
+    assert "](../../tuning.md#on-the-robust-objective-the-goal-is-not-met)" in lcb
+    # The anchor is GitHub's for the section's heading, which must exist.
+    headings = tb.READING.read_text().splitlines()
+    assert "### On the robust objective: the goal is not met" in headings
