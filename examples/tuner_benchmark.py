@@ -147,6 +147,9 @@ TUNER_VARIANTS: dict[str, dict[str, object]] = {
     "tuner_lcb_cap_falls": {"acq_func": "LCB", "cost_transform": "log_capped"},
     # LCB exploring less where the surrogate is unsure (scikit-optimize's kappa: 1.96).
     "tuner_lcb_kappa_1": {"acq_func": "LCB", "acq_kappa": 1.0},
+    # A rougher Matern kernel than scikit-optimize's nu = 2.5.
+    "tuner_nu_1.5": {"kernel_nu": 1.5},
+    "tuner_nu_0.5": {"kernel_nu": 0.5},
 }
 #: The other methods: (search space, how they propose).
 PEERS = {

@@ -63,6 +63,8 @@ VARIANTS: dict[str, dict] = {
     "lcb_log_capped": {"acq_func": "LCB", "cost_transform": "log_capped"},
     "lcb_kappa_1": {"acq_func": "LCB", "acq_kappa": 1.0},
     "lcb_kappa_0.5": {"acq_func": "LCB", "acq_kappa": 0.5},
+    "nu_1.5": {"kernel_nu": 1.5},
+    "nu_0.5": {"kernel_nu": 0.5},
 }
 #: The benchmark's peers run on the emulator beside the variants.
 SCREEN_PEERS = ("random_log", "optuna_tpe_log")

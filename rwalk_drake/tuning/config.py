@@ -30,6 +30,9 @@ ACQ_OPTIMIZERS = ("lbfgs", "sampling")
 #: design that spreads them over the space (Sobol, Halton, Hammersley, a Latin
 #: hypercube).
 INITIAL_DESIGNS = ("random", "sobol", "halton", "hammersly", "lhs")
+#: Smoothness nu of the GP's Matern kernel (scikit-optimize's GP: 2.5): 0.5 is the
+#: roughest (an exponential kernel), the values scikit-optimize has gradients for.
+KERNEL_NUS = (0.5, 1.5, 2.5)
 #: Coordinates of the surrogate: u = log10(1 + w) per weight, or u = w.
 SEARCH_SPACES = ("log", "linear")
 #: What the surrogate models: log(1 + J), min(J, cost_cap), log(1 + min(J, cost_cap)), or J.
@@ -107,6 +110,11 @@ class TuningConfig:
             default. Smaller values explore less where the surrogate is
             unsure, such as the edges of the space.
         acq_optimizer: how the acquisition is minimised, one of ACQ_OPTIMIZERS.
+        kernel_nu: the smoothness nu of the GP's Matern kernel, one of
+            KERNEL_NUS; scikit-optimize's 2.5 is the default. A rougher kernel
+            (1.5, 0.5) lets the modelled cost change faster between calls, as
+            it does at the edge of the falls, and reverts to the mean faster
+            away from them.
         search_space: the surrogate's coordinates, one of SEARCH_SPACES:
             "log" (u = log10(1 + w), the default) or "linear" (u = w, the
             paper's). Records and results are in w either way.
@@ -170,6 +178,7 @@ class TuningConfig:
     acq_func: str = "gp_hedge"
     acq_kappa: float = 1.96
     acq_optimizer: str = "lbfgs"
+    kernel_nu: float = 2.5
     search_space: str = "log"
     cost_transform: str = "log"
     cost_cap: float = 100.0
@@ -207,6 +216,10 @@ class TuningConfig:
             positive("duration", self.duration, "s")
         positive("cost_cap", self.cost_cap)
         non_negative("acq_kappa", self.acq_kappa)
+        if self.kernel_nu not in KERNEL_NUS:
+            raise ConfigError(
+                f"kernel_nu {self.kernel_nu!r} not known. Valid values are: {list(KERNEL_NUS)}"
+            )
         WEIGHTS.check("alpha", self.alpha)
         if self.acq_func not in ACQ_FUNCS:
             raise ConfigError(

@@ -45,7 +45,12 @@ RESULT_NAME = "result.json"
 #: Fingerprint fields a run leaves out when they hold their default (so that the
 #: fingerprint of such a run reads as it did before the field existed), with
 #: the value their absence stands for when two runs are compared.
-ABSENT_MEANS = {"aggregate": "mean", "initial_design": "random", "acq_kappa": 1.96}
+ABSENT_MEANS = {
+    "aggregate": "mean",
+    "initial_design": "random",
+    "acq_kappa": 1.96,
+    "kernel_nu": 2.5,
+}
 
 
 def run_fingerprint(
@@ -74,8 +79,8 @@ def run_fingerprint(
     ``aggregate`` is, with its ``cvar_fraction``, when it is "cvar"; a run of
     the mean leaves both out (:data:`ABSENT_MEANS`), as every run did before
     the aggregate could be chosen. The ``initial_design`` is, unless it is
-    "random", and the ``acq_kappa``, unless it is 1.96 (each left out, as
-    before it could be chosen).
+    "random", the ``acq_kappa``, unless it is 1.96, and the ``kernel_nu``,
+    unless it is 2.5 (each left out, as before it could be chosen).
     """
     fingerprint = {
         "evaluator": evaluator,
@@ -101,8 +106,9 @@ def run_fingerprint(
             fingerprint["lattice_version"] = LATTICE_VERSION
     if config.initial_design != ABSENT_MEANS["initial_design"]:
         fingerprint["initial_design"] = config.initial_design
-    if float(config.acq_kappa) != ABSENT_MEANS["acq_kappa"]:
-        fingerprint["acq_kappa"] = float(config.acq_kappa)
+    for key in ("acq_kappa", "kernel_nu"):
+        if float(getattr(config, key)) != ABSENT_MEANS[key]:
+            fingerprint[key] = float(getattr(config, key))
     if config.aggregate != ABSENT_MEANS["aggregate"]:
         fingerprint["aggregate"] = config.aggregate
         fingerprint["cvar_fraction"] = float(config.cvar_fraction)

@@ -23,9 +23,9 @@ space and raw J. log(1 + J) needs no cap to choose; the benchmark on the
 walk itself is ``examples/tuner_benchmark.py``.
 
 The GP is scikit-optimize's default for ``base_estimator="GP"``: a Matern
-kernel times a constant, normalised targets and a learnt white-noise term
-(``noise="gaussian"``), so repeated or noisy costs do not force the surrogate
-through every point.
+kernel (smoothness nu 2.5, or ``kernel_nu``) times a constant, normalised
+targets and a learnt white-noise term (``noise="gaussian"``), so repeated or
+noisy costs do not force the surrogate through every point.
 
 Once the search has converged, scikit-optimize's acquisition keeps proposing
 points it has already evaluated; it then takes a random point instead and
@@ -52,6 +52,8 @@ REPEATED_POINT = "The objective has been evaluated at point"
 #: the design again (and discards it for the original's), so the warning would
 #: repeat every batch.
 SOBOL_BALANCE = "The balance properties of Sobol' points"
+#: The smoothness of scikit-optimize's Matern kernel for ``base_estimator="GP"``.
+DEFAULT_KERNEL_NU = 2.5
 
 
 def to_search(config: TuningConfig, weights: Sequence[float]) -> list[float]:
@@ -155,6 +157,10 @@ class WeightOptimizer:
                 acq_optimizer=config.acq_optimizer,
                 random_state=int(config.seed),
             )
+        if float(config.kernel_nu) != DEFAULT_KERNEL_NU:
+            # scikit-optimize's GP is a constant times a Matern kernel (k2), nu 2.5;
+            # set on the built estimator, the run's random draws stay those of the default.
+            self._optimizer.base_estimator_.set_params(kernel__k2__nu=float(config.kernel_nu))
 
     def ask(self, batch: int, size: int) -> list[list[float]]:
         """The weights of batch ``batch`` (0-based): the upper bounds first, then
