@@ -216,6 +216,11 @@ class TuningConfig:
             positive("duration", self.duration, "s")
         positive("cost_cap", self.cost_cap)
         non_negative("acq_kappa", self.acq_kappa)
+        if self.acq_kappa != 1.96 and self.acq_func not in ("LCB", "gp_hedge"):
+            raise ConfigError(
+                f"acq_kappa is used only by acq_func 'LCB' and 'gp_hedge'; "
+                f"'{self.acq_func}' ignores it: leave it at 1.96."
+            )
         if self.kernel_nu not in KERNEL_NUS:
             raise ConfigError(
                 f"kernel_nu {self.kernel_nu!r} not known. Valid values are: {list(KERNEL_NUS)}"

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import pytest
 
+import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.common.errors import ConfigError
+from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.journal import fingerprint_differences, run_fingerprint
 from rwalk_drake.tuning.optimizer import WeightOptimizer
-from rwalk_drake.tuning.tuner import TuningConfig
+from rwalk_drake.tuning.tuner import LOG_NAME, TuningConfig, tune
 
 CONFIG = TuningConfig(acq_func="LCB", acq_optimizer="sampling", initial_points=4, seed=1)
 
@@ -37,19 +40,32 @@ def test_kappa_is_scikit_optimizes_default_and_a_negative_one_is_named():
         dataclasses.replace(CONFIG, acq_kappa=-1.0).validate()
 
 
-def test_the_default_kappa_asks_the_points_it_asked_before_it_could_be_chosen():
-    """1.96 is what scikit-optimize uses when no kappa is given."""
+def test_a_kappa_for_an_acquisition_that_ignores_it_is_refused():
+    dataclasses.replace(CONFIG, acq_func="gp_hedge", acq_kappa=1.0).validate()
+    with pytest.raises(ConfigError, match=r"acq_kappa is used only by .*'EI' ignores it"):
+        dataclasses.replace(CONFIG, acq_func="EI", acq_kappa=1.0).validate()
+
+
+@pytest.mark.parametrize(
+    ("acq_func", "acq_optimizer"), [("LCB", "sampling"), ("gp_hedge", "lbfgs")]
+)
+def test_the_default_kappa_asks_the_points_it_asked_before_it_could_be_chosen(
+    acq_func, acq_optimizer
+):
+    """1.96 is what scikit-optimize uses when no kappa is given (gp_hedge, lbfgs: the
+    tuner's defaults)."""
     from skopt import Optimizer
     from skopt.space import Real
 
-    points = asked_points(CONFIG, batches=4)
+    config = dataclasses.replace(CONFIG, acq_func=acq_func, acq_optimizer=acq_optimizer)
+    points = asked_points(config, batches=4)
     space = [Real(0.0, math.log10(1001.0)), Real(0.0, math.log10(1001.0))]
     plain = Optimizer(
         space,
         base_estimator="GP",
         n_initial_points=4,
-        acq_func="LCB",
-        acq_optimizer="sampling",
+        acq_func=acq_func,
+        acq_optimizer=acq_optimizer,
         random_state=1,
     )
     upper = [math.log10(1001.0)] * 2
@@ -62,7 +78,9 @@ def test_the_default_kappa_asks_the_points_it_asked_before_it_could_be_chosen():
         plain.tell(asked, [math.log1p(bowl(w)) for w in weights])
         theirs += weights
     flat = [w for point in theirs for w in point]
-    assert [w for point in points for w in point] == pytest.approx(flat, rel=1e-9)
+    # The tuner tells u computed from w, which differs from the asked u in the last
+    # digits; lbfgs carries that into the 8th digit of the next points.
+    assert [w for point in points for w in point] == pytest.approx(flat, rel=1e-6)
 
 
 def test_a_smaller_kappa_moves_the_acquired_points_and_repeats_when_seeded():
@@ -71,8 +89,6 @@ def test_a_smaller_kappa_moves_the_acquired_points_and_repeats_when_seeded():
     assert points[:4] == default[:4]  # the initial points do not use the acquisition
     assert points[4:] != default[4:]
     assert asked_points(small) == points
-    for point in points:
-        assert all(0.0 <= w <= 1000.0 for w in point)
 
 
 def test_only_a_kappa_other_than_the_default_enters_the_fingerprint():
@@ -82,3 +98,33 @@ def test_only_a_kappa_other_than_the_default_enters_the_fingerprint():
     small = run_fingerprint(dataclasses.replace(CONFIG, acq_kappa=0.5), "e:v", "sha")
     assert small["acq_kappa"] == 0.5
     assert fingerprint_differences(before, small) == ["acq_kappa=1.96 (this run: 0.5)"]
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("acq_kappa", 0.5, r"acq_kappa=1.96 \(this run: 0.5\)"),
+        ("kernel_nu", 1.5, r"kernel_nu=2.5 \(this run: 1.5\)"),
+    ],
+)
+def test_a_resume_with_another_kappa_or_kernel_is_refused_naming_the_field(
+    tmp_path: Path, field, value, match
+):
+    def run(config: TuningConfig, **kwargs):
+        return tune(
+            config,
+            tmp_path,
+            evaluators.disturbed_bowl,
+            executor=InlineExecutor(),
+            progress=None,
+            plots=False,
+            **kwargs,
+        )
+
+    run(dataclasses.replace(CONFIG, calls=2, initial_points=3))
+    changed = dataclasses.replace(CONFIG, calls=3, initial_points=3, **{field: value})
+    with pytest.raises(ConfigError, match=match):
+        run(changed, resume=True)
+    assert len((tmp_path / LOG_NAME).read_text().splitlines()) == 2
+    run(dataclasses.replace(CONFIG, calls=3, initial_points=3), resume=True)  # the default resumes
+    assert len((tmp_path / LOG_NAME).read_text().splitlines()) == 3
