@@ -39,9 +39,14 @@ variants (``tuner_linear_raw``, the paper's linear space and raw J;
 ``tuner_log_raw``, ``tuner_log_capped``, ``tuner_linear_log``), which separate
 the effect of the search space from that of the cost transform, and
 ``tuner_lcb``, the tuner with the LCB acquisition instead of gp_hedge, and
-``tuner_lcb_sobol``, LCB after a Sobol initial design (``initial_design:
-sobol``) instead of random initial points (the candidate defaults of
-``examples/tuner_defaults_screen.py``).
+the other candidate defaults of ``examples/tuner_defaults_screen.py``
+(:data:`TUNER_VARIANTS`): ``tuner_lcb_sobol``, LCB after a Sobol initial
+design (``initial_design: sobol``); ``tuner_lcb_kappa_1``, LCB with its
+exploration constant at 1 (``acq_kappa``; 1.96 by default);
+``tuner_cap_falls`` and ``tuner_lcb_cap_falls``, a fall told to the surrogate
+as little more than the worst walk (``cost_transform: log_capped``); and
+``tuner_nu_1.5`` and ``tuner_nu_0.5``, a rougher Matern kernel
+(``kernel_nu``; 2.5 by default).
 
 Every method's first call is (1000, 1000), where the paper begins (Optuna's:
 ``study.enqueue_trial``), and every method evaluates ``--workers`` calls at
