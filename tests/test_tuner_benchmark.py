@@ -391,18 +391,25 @@ def test_the_verdicts_compare_the_tuner_with_every_peer_and_the_grid_at_its_25()
     assert tb._verdicts(alone["methods"], 30) == []
 
 
+def _variant_runs(args, methods: tuple[str, ...]) -> tuple[dict, dict]:
+    """The runs of ``methods`` on push_friction seed 0 of the stand-in, and their
+    (beta, gamma) per call."""
+    runs = {
+        method: tb._run_tuner("push_friction", method, 0, args, _pool(), tb.valley)
+        for method in methods
+    }
+    points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
+    return runs, points
+
+
 def test_the_lcb_variant_runs_the_tuner_with_lcb_and_departs_from_it_after_the_initial_points(
     tmp_path,
 ):
     args = _args(tmp_path, "--calls", "10", "--disturbances", "2")
-    runs = {
-        method: tb._run_tuner("push_friction", method, 0, args, _pool(), tb.valley)
-        for method in ("tuner", "tuner_lcb")
-    }
+    _, points = _variant_runs(args, ("tuner", "tuner_lcb"))
     for method, acq_func in (("tuner", "gp_hedge"), ("tuner_lcb", "LCB")):
         run = json.loads((tb._folder(args, "push_friction", method, 0) / "run.json").read_text())
         assert f'"acq_func": "{acq_func}"' in json.dumps(run)
-    points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
     # The same first point and initial design (the seed's), then the acquisitions' own points.
     assert points["tuner"][:6] == points["tuner_lcb"][:6]
     assert points["tuner"][6:] != points["tuner_lcb"][6:]
@@ -410,14 +417,10 @@ def test_the_lcb_variant_runs_the_tuner_with_lcb_and_departs_from_it_after_the_i
 
 def test_the_lcb_sobol_variant_draws_its_initial_points_from_a_sobol_design(tmp_path):
     args = _args(tmp_path, "--calls", "6", "--disturbances", "2")
-    runs = {
-        method: tb._run_tuner("push_friction", method, 0, args, _pool(), tb.valley)
-        for method in ("tuner_lcb", "tuner_lcb_sobol")
-    }
+    _, points = _variant_runs(args, ("tuner_lcb", "tuner_lcb_sobol"))
     folder = tb._folder(args, "push_friction", "tuner_lcb_sobol", 0)
     fingerprint = json.loads((folder / "run.json").read_text())["fingerprint"]
     assert (fingerprint["acq_func"], fingerprint["initial_design"]) == ("LCB", "sobol")
-    points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
     assert points["tuner_lcb_sobol"][0] == points["tuner_lcb"][0] == (1000.0, 1000.0)
     pairs = zip(points["tuner_lcb_sobol"][1:], points["tuner_lcb"][1:], strict=True)
     assert all(a != b for a, b in pairs)
@@ -427,16 +430,12 @@ def test_the_cap_falls_variant_tells_the_surrogate_capped_costs_and_moves_its_la
     tmp_path,
 ):
     args = _args(tmp_path, "--calls", "10", "--disturbances", "2")
-    runs = {
-        method: tb._run_tuner("push_friction", method, 0, args, _pool(), tb.valley)
-        for method in ("tuner", "tuner_cap_falls")
-    }
+    runs, points = _variant_runs(args, ("tuner", "tuner_cap_falls"))
     folder = tb._folder(args, "push_friction", "tuner_cap_falls", 0)
     fingerprint = json.loads((folder / "run.json").read_text())["fingerprint"]
     assert (fingerprint["cost_transform"], fingerprint["cost_cap"]) == ("log_capped", 100.0)
     # The records keep J itself: the cap is only what the surrogate is told.
     assert max(r["cost"] for r in runs["tuner_cap_falls"]) > 100.0
-    points = {m: [(r["beta"], r["gamma"]) for r in records] for m, records in runs.items()}
     assert points["tuner"][:6] == points["tuner_cap_falls"][:6]
     assert points["tuner"][6:] != points["tuner_cap_falls"][6:]
 

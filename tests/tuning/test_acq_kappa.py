@@ -4,16 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
 
 import pytest
 
-import tests.support.tuning_evaluators as evaluators
 from rwalk_drake.common.errors import ConfigError
-from rwalk_drake.tuning.executors import InlineExecutor
 from rwalk_drake.tuning.journal import fingerprint_differences, run_fingerprint
 from rwalk_drake.tuning.optimizer import WeightOptimizer
-from rwalk_drake.tuning.tuner import LOG_NAME, TuningConfig, tune
+from rwalk_drake.tuning.tuner import TuningConfig
 
 CONFIG = TuningConfig(acq_func="LCB", acq_optimizer="sampling", initial_points=4, seed=1)
 
@@ -98,33 +95,3 @@ def test_only_a_kappa_other_than_the_default_enters_the_fingerprint():
     small = run_fingerprint(dataclasses.replace(CONFIG, acq_kappa=0.5), "e:v", "sha")
     assert small["acq_kappa"] == 0.5
     assert fingerprint_differences(before, small) == ["acq_kappa=1.96 (this run: 0.5)"]
-
-
-@pytest.mark.parametrize(
-    ("field", "value", "match"),
-    [
-        ("acq_kappa", 0.5, r"acq_kappa=1.96 \(this run: 0.5\)"),
-        ("kernel_nu", 1.5, r"kernel_nu=2.5 \(this run: 1.5\)"),
-    ],
-)
-def test_a_resume_with_another_kappa_or_kernel_is_refused_naming_the_field(
-    tmp_path: Path, field, value, match
-):
-    def run(config: TuningConfig, **kwargs):
-        return tune(
-            config,
-            tmp_path,
-            evaluators.disturbed_bowl,
-            executor=InlineExecutor(),
-            progress=None,
-            plots=False,
-            **kwargs,
-        )
-
-    run(dataclasses.replace(CONFIG, calls=2, initial_points=3))
-    changed = dataclasses.replace(CONFIG, calls=3, initial_points=3, **{field: value})
-    with pytest.raises(ConfigError, match=match):
-        run(changed, resume=True)
-    assert len((tmp_path / LOG_NAME).read_text().splitlines()) == 2
-    run(dataclasses.replace(CONFIG, calls=3, initial_points=3), resume=True)  # the default resumes
-    assert len((tmp_path / LOG_NAME).read_text().splitlines()) == 3

@@ -57,7 +57,20 @@ def test_only_a_design_other_than_random_enters_the_fingerprint():
     assert run_fingerprint(sobol, "e:v", "sha")["initial_design"] == "sobol"
 
 
-def test_a_resume_with_another_design_is_refused_naming_the_field(tmp_path: Path):
+@pytest.mark.parametrize(
+    ("field", "value", "match"),
+    [
+        ("initial_design", "sobol", r"initial_design='random' \(this run: 'sobol'\)"),
+        ("acq_kappa", 0.5, r"acq_kappa=1.96 \(this run: 0.5\)"),
+        ("kernel_nu", 1.5, r"kernel_nu=2.5 \(this run: 1.5\)"),
+    ],
+)
+def test_a_resume_with_another_design_is_refused_naming_the_field(
+    tmp_path: Path, field, value, match
+):
+    """And so is one with another of the optimiser's fields that a run leaves out of
+    its fingerprint at their default (``acq_kappa``, ``kernel_nu``)."""
+
     def run(config: TuningConfig, **kwargs):
         return tune(
             config,
@@ -70,10 +83,14 @@ def test_a_resume_with_another_design_is_refused_naming_the_field(tmp_path: Path
         )
 
     run(dataclasses.replace(CONFIG, calls=2, initial_points=3))
-    sobol = dataclasses.replace(CONFIG, calls=3, initial_points=3, initial_design="sobol")
-    with pytest.raises(ConfigError, match=r"initial_design='random' \(this run: 'sobol'\)"):
-        run(sobol, resume=True)
+    changed = dataclasses.replace(CONFIG, calls=3, initial_points=3, **{field: value})
+    if field == "acq_kappa":
+        changed = dataclasses.replace(changed, acq_func="LCB")  # EI ignores kappa
+    with pytest.raises(ConfigError, match=match):
+        run(changed, resume=True)
     assert len((tmp_path / LOG_NAME).read_text().splitlines()) == 2
+    run(dataclasses.replace(CONFIG, calls=3, initial_points=3), resume=True)  # the default resumes
+    assert len((tmp_path / LOG_NAME).read_text().splitlines()) == 3
 
 
 @pytest.mark.parametrize("batch_size", [1, 2, 4])
