@@ -33,6 +33,9 @@ INITIAL_DESIGNS = ("random", "sobol", "halton", "hammersly", "lhs")
 #: Smoothness nu of the GP's Matern kernel (scikit-optimize's GP: 2.5): 0.5 is the
 #: roughest (an exponential kernel), the values scikit-optimize has gradients for.
 KERNEL_NUS = (0.5, 1.5, 2.5)
+#: scikit-optimize's defaults: LCB's exploration constant and the Matern kernel's nu.
+DEFAULT_ACQ_KAPPA = 1.96
+DEFAULT_KERNEL_NU = 2.5
 #: Coordinates of the surrogate: u = log10(1 + w) per weight, or u = w.
 SEARCH_SPACES = ("log", "linear")
 #: What the surrogate models: log(1 + J), min(J, cost_cap), log(1 + min(J, cost_cap)), or J.
@@ -176,9 +179,9 @@ class TuningConfig:
     initial_points: int = 6
     initial_design: str = "random"
     acq_func: str = "gp_hedge"
-    acq_kappa: float = 1.96
+    acq_kappa: float = DEFAULT_ACQ_KAPPA
     acq_optimizer: str = "lbfgs"
-    kernel_nu: float = 2.5
+    kernel_nu: float = DEFAULT_KERNEL_NU
     search_space: str = "log"
     cost_transform: str = "log"
     cost_cap: float = 100.0
@@ -216,11 +219,6 @@ class TuningConfig:
             positive("duration", self.duration, "s")
         positive("cost_cap", self.cost_cap)
         non_negative("acq_kappa", self.acq_kappa)
-        if self.acq_kappa != 1.96 and self.acq_func not in ("LCB", "gp_hedge"):
-            raise ConfigError(
-                f"acq_kappa is used only by acq_func 'LCB' and 'gp_hedge'; "
-                f"'{self.acq_func}' ignores it: leave it at 1.96."
-            )
         if self.kernel_nu not in KERNEL_NUS:
             raise ConfigError(
                 f"kernel_nu {self.kernel_nu!r} not known. Valid values are: {list(KERNEL_NUS)}"
@@ -229,6 +227,11 @@ class TuningConfig:
         if self.acq_func not in ACQ_FUNCS:
             raise ConfigError(
                 f"acq_func '{self.acq_func}' not known. Valid names are: {list(ACQ_FUNCS)}"
+            )
+        if self.acq_kappa != DEFAULT_ACQ_KAPPA and self.acq_func not in ("LCB", "gp_hedge"):
+            raise ConfigError(
+                f"acq_kappa is used only by acq_func 'LCB' and 'gp_hedge'; "
+                f"'{self.acq_func}' ignores it: leave it at {DEFAULT_ACQ_KAPPA}."
             )
         if self.acq_optimizer not in ACQ_OPTIMIZERS:
             raise ConfigError(

@@ -34,7 +34,7 @@ from rwalk_drake.experiment.latin_hypercube import LATTICE_VERSION
 from rwalk_drake.experiment.scenarios import ExperimentConfig
 from rwalk_drake.experiment.yaml_loading import load_typed
 from rwalk_drake.tuning.aggregates import aggregate_costs
-from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.config import DEFAULT_ACQ_KAPPA, DEFAULT_KERNEL_NU, TuningConfig
 from rwalk_drake.tuning.dispatch import cost_and_fall
 from rwalk_drake.tuning.errors import TuningError, TuningWarning
 
@@ -48,8 +48,8 @@ RESULT_NAME = "result.json"
 ABSENT_MEANS = {
     "aggregate": "mean",
     "initial_design": "random",
-    "acq_kappa": 1.96,
-    "kernel_nu": 2.5,
+    "acq_kappa": DEFAULT_ACQ_KAPPA,
+    "kernel_nu": DEFAULT_KERNEL_NU,
 }
 
 

@@ -42,7 +42,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from rwalk_drake.tuning.config import TuningConfig
+from rwalk_drake.tuning.config import DEFAULT_KERNEL_NU, TuningConfig
 
 #: How scikit-optimize's warning about a point proposed again begins.
 REPEATED_POINT = "The objective has been evaluated at point"
@@ -52,8 +52,6 @@ REPEATED_POINT = "The objective has been evaluated at point"
 #: the design again (and discards it for the original's), so the warning would
 #: repeat every batch.
 SOBOL_BALANCE = "The balance properties of Sobol' points"
-#: The smoothness of scikit-optimize's Matern kernel for ``base_estimator="GP"``.
-DEFAULT_KERNEL_NU = 2.5
 
 
 def to_search(config: TuningConfig, weights: Sequence[float]) -> list[float]:
